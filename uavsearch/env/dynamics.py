@@ -1,0 +1,35 @@
+"""Searcher kinematics (eq. 1, 11) with the action and speed bounds of Table 1."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from uavsearch.env.geometry import wrap_angle
+
+
+def clip_actions(actions: jax.Array, params) -> jax.Array:
+    """Clip [N, 2] physical actions (a_v m/s^2, a_theta rad/s) to their bounds."""
+    bound = jnp.array([params.accel_max, params.turn_rate_max], dtype=jnp.float32)
+    return jnp.clip(actions, -bound, bound)
+
+
+def scale_actions(unit_actions: jax.Array, params) -> jax.Array:
+    """Map actions in [-1, 1]^2 to physical units (a_v, a_theta)."""
+    bound = jnp.array([params.accel_max, params.turn_rate_max], dtype=jnp.float32)
+    return jnp.clip(unit_actions, -1.0, 1.0) * bound
+
+
+def move_searchers(pos, heading, speed, actions, params):
+    """One Euler step: v += a_v dt (clipped), theta += a_theta dt, p += v (cos, sin) dt.
+
+    Args:
+      pos: [N, 2]; heading, speed: [N]; actions: [N, 2] physical units (clipped here).
+    Returns:
+      (pos, heading, speed) after the step.
+    """
+    a = clip_actions(actions, params)
+    speed = jnp.clip(speed + a[:, 0] * params.dt, params.speed_min, params.speed_max)
+    heading = wrap_angle(heading + a[:, 1] * params.dt)
+    step = speed[:, None] * jnp.stack([jnp.cos(heading), jnp.sin(heading)], -1) * params.dt
+    return pos + step, heading, speed

@@ -1,0 +1,106 @@
+"""The evader (§5.2): random or evasive motion at constant speed with obstacle and boundary avoidance.
+
+Shape legend: N searchers, M obstacles, C candidate headings.
+Invariant (tested): the evader never enters an obstacle, never leaves the area, and always moves
+exactly `evader_speed * dt` per step.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from uavsearch.env.geometry import inside_area, inside_rects, nearest_on_rects, rotated, wrap_angle
+
+N_CANDIDATES = 24  # fallback headings, pi/12 apart, tried nearest to the desired one first
+AVOID_GAIN = 3.0  # weight of the repulsion against the desired direction (choice)
+SAFETY_MARGIN = 0.5  # m kept from obstacle faces by the fallback
+
+
+def spawn_ok(p: jax.Array, obstacles: jax.Array, params) -> jax.Array:
+    """Whether a spawn point is valid: margin from obstacles and boundary, unseen at t = 0."""
+    m = params.evader_spawn_margin
+    in_area = jnp.all((p >= m) & (p <= params.size - m))
+    starts = jnp.asarray(params.starts, dtype=jnp.float32)
+    unseen = jnp.all(jnp.sum((starts - p) ** 2, axis=-1) > params.sensing_radius**2)
+    if obstacles.shape[0] == 0:
+        return in_area & unseen
+    gap = p - nearest_on_rects(p, obstacles)  # squared distances: no sqrt in the hot reset path
+    clear = jnp.all(jnp.sum(gap**2, axis=-1) >= m**2)
+    return in_area & unseen & clear
+
+
+def spawn(key: jax.Array, obstacles: jax.Array, params, batch: int = 8) -> jax.Array:
+    """Uniform rejection sampling of one valid spawn point ([2]).
+
+    Draws `batch` candidates at a time and keeps the first valid one, so that under `vmap` the
+    loop almost never runs a second round.
+    """
+
+    def draw(k):
+        pts = jax.random.uniform(k, (batch, 2), minval=0.0, maxval=params.size)
+        ok = jax.vmap(lambda q: spawn_ok(q, obstacles, params))(pts)
+        return pts[jnp.argmax(ok)], jnp.any(ok)
+
+    def body(carry):
+        k, _, _ = carry
+        k, k_draw = jax.random.split(k)
+        return (k, *draw(k_draw))
+
+    key, k0 = jax.random.split(key)
+    _, p, _ = jax.lax.while_loop(lambda c: ~c[2], body, (key, *draw(k0)))
+    return p
+
+
+def _repulsion(p: jax.Array, obstacles: jax.Array, params) -> jax.Array:
+    """Sum of unit pushes away from obstacles and walls closer than the avoid distance ([2])."""
+    reach = params.evader_avoid_distance
+    rep = jnp.zeros(2)
+    if obstacles.shape[0] > 0:
+        away = p - nearest_on_rects(p, obstacles)  # [M, 2]
+        d = jnp.linalg.norm(away, axis=-1, keepdims=True)
+        w = jnp.clip((reach - d) / reach, 0.0, 1.0)
+        rep = rep + jnp.sum(away / jnp.maximum(d, 1e-6) * w, axis=0)
+    walls = jnp.stack([p[0], params.size - p[0], p[1], params.size - p[1]])
+    normals = jnp.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    w = jnp.clip((reach - walls) / reach, 0.0, 1.0)
+    return rep + jnp.sum(normals * w[:, None], axis=0)
+
+
+def desired_heading(key, p, heading, searchers, seen, obstacles, params) -> jax.Array:
+    """The heading the evader wants before the turn limit: wander, flee, then avoid."""
+    wander = heading + jax.random.uniform(
+        key, (), minval=-params.evader_random_turn, maxval=params.evader_random_turn
+    )
+    want = wander
+    if params.evader == "evasive":
+        gaps = p - searchers  # [N, 2]
+        nearest = jnp.argmin(jnp.sum(gaps**2, axis=-1))
+        flee = jnp.arctan2(gaps[nearest, 1], gaps[nearest, 0])
+        want = jnp.where(seen, flee, wander)
+    rep = _repulsion(p, obstacles, params)
+    vec = jnp.stack([jnp.cos(want), jnp.sin(want)]) + AVOID_GAIN * rep
+    return jnp.where(jnp.any(rep != 0.0), jnp.arctan2(vec[1], vec[0]), want)
+
+
+def move_evader(key, p, heading, searchers, seen, obstacles, params):
+    """One evader step; the turn is limited, and a blocked step falls back to the nearest free heading.
+
+    Args:
+      p: [2] position; heading: [] rad; searchers: [N, 2]; seen: [] bool (at the step's start).
+    Returns:
+      (position [2], heading []).
+    """
+    want = desired_heading(key, p, heading, searchers, seen, obstacles, params)
+    limit = params.evader_turn_max * params.dt
+    turned = heading + jnp.clip(wrap_angle(want - heading), -limit, limit)
+    k = jnp.arange(N_CANDIDATES)
+    offsets = jnp.where(k % 2 == 1, 1.0, -1.0) * ((k + 1) // 2) * (2 * jnp.pi / N_CANDIDATES)
+    cand = turned + offsets  # [C], offsets 0, +d, -d, +2d, ...
+    new = p + params.evader_speed * params.dt * rotated(turned, offsets)  # [C, 2]
+    ok = inside_area(new, params.size)
+    if obstacles.shape[0] > 0:
+        ok = ok & ~jnp.any(inside_rects(new, obstacles, SAFETY_MARGIN), axis=-1)
+    first = jnp.argmax(ok)
+    any_ok = jnp.any(ok)
+    return jnp.where(any_ok, new[first], p), wrap_angle(jnp.where(any_ok, cand[first], heading))

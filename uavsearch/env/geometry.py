@@ -1,0 +1,116 @@
+"""Plane geometry on axis-aligned rectangles: inside tests, distances, ray casts (radar, eq. 15).
+
+Shape legend: N searchers, M obstacles, R radar rays. Rectangles are [M, 4] (xmin, ymin, xmax, ymax).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+BIG = 1e9
+
+
+def wrap_angle(a: jax.Array) -> jax.Array:
+    """Map angles to [-pi, pi)."""
+    return (a + jnp.pi) % (2 * jnp.pi) - jnp.pi
+
+
+def inside_rects(p: jax.Array, rects: jax.Array, margin: float = 0.0) -> jax.Array:
+    """[..., 2] points -> [..., M] whether each lies in each closed rectangle grown by margin."""
+    x, y = p[..., None, 0], p[..., None, 1]
+    return (
+        (x >= rects[:, 0] - margin)
+        & (x <= rects[:, 2] + margin)
+        & (y >= rects[:, 1] - margin)
+        & (y <= rects[:, 3] + margin)
+    )
+
+
+def inside_area(p: jax.Array, size: float) -> jax.Array:
+    """[..., 2] points -> [...] whether each lies in the closed square [0, size]^2."""
+    return jnp.all((p >= 0.0) & (p <= size), axis=-1)
+
+
+def nearest_on_rects(p: jax.Array, rects: jax.Array) -> jax.Array:
+    """[..., 2] points -> [..., M, 2] nearest point of each rectangle (the point itself if inside)."""
+    qx = jnp.clip(p[..., None, 0], rects[:, 0], rects[:, 2])
+    qy = jnp.clip(p[..., None, 1], rects[:, 1], rects[:, 3])
+    return jnp.stack([qx, qy], axis=-1)
+
+
+def rect_distance(p: jax.Array, rects: jax.Array) -> jax.Array:
+    """[..., 2] points -> [..., M] Euclidean distance to each rectangle (0 inside)."""
+    return jnp.linalg.norm(p[..., None, :] - nearest_on_rects(p, rects), axis=-1)
+
+
+def rotated(heading: jax.Array, offsets: jax.Array) -> jax.Array:
+    """[...] headings, [K] constant offsets -> [..., K, 2] unit vectors at heading + offset.
+
+    Rotating (cos, sin) of the heading by constant angles costs one sin/cos per heading instead
+    of one per ray; transcendental functions are the slow part of a step on the CPU.
+    """
+    c, s = jnp.cos(heading)[..., None], jnp.sin(heading)[..., None]
+    co, so = jnp.cos(offsets), jnp.sin(offsets)
+    return jnp.stack([c * co - s * so, s * co + c * so], axis=-1)
+
+
+def ray_directions(heading: jax.Array, n_rays: int) -> jax.Array:
+    """[...] headings -> [..., R, 2] unit vectors of rays evenly spaced from the heading."""
+    return rotated(heading, 2 * jnp.pi * jnp.arange(n_rays) / n_rays)
+
+
+def relative_sin_cos(vec: jax.Array, heading: jax.Array):
+    """sin and cos of (bearing of vec) - heading without atan2: [..., 2], [...] -> ([...], [...])."""
+    norm = jnp.maximum(jnp.linalg.norm(vec, axis=-1), 1e-6)
+    c, s = jnp.cos(heading), jnp.sin(heading)
+    return (vec[..., 1] * c - vec[..., 0] * s) / norm, (vec[..., 0] * c + vec[..., 1] * s) / norm
+
+
+def _safe_inverse(d: jax.Array) -> jax.Array:
+    """1/d, with |d| < 1e-9 treated as 1e-9 so that axis-parallel rays stay finite."""
+    return 1.0 / jnp.where(jnp.abs(d) < 1e-9, 1e-9, d)
+
+
+def ray_cast(
+    origin: jax.Array,
+    dirs: jax.Array,
+    rects: jax.Array,
+    max_range: float,
+    size: float | None,
+) -> jax.Array:
+    """Length of each ray until it meets a rectangle or (if size is given) the area boundary.
+
+    The slab test, written per axis (no trailing axis of 2) so that XLA vectorises it well.
+
+    Args:
+      origin: [..., 2] ray origins.
+      dirs: [..., R, 2] unit directions.
+      rects: [M, 4] obstacles.
+      max_range: rays longer than this return max_range.
+      size: side of the square area whose boundary the rays also see, or None.
+    Returns:
+      [..., R] distances in [0, max_range]; 0 when the origin is inside an obstacle.
+    """
+    ox, oy = origin[..., None, 0], origin[..., None, 1]  # [..., 1]
+    ix, iy = _safe_inverse(dirs[..., 0]), _safe_inverse(dirs[..., 1])  # [..., R]
+    hit = jnp.full(dirs.shape[:-1], max_range)
+    if rects.shape[0] > 0:
+        ox3, oy3, ix3, iy3 = ox[..., None], oy[..., None], ix[..., None], iy[..., None]
+        tx1, tx2 = (rects[:, 0] - ox3) * ix3, (rects[:, 2] - ox3) * ix3  # [..., R, M]
+        ty1, ty2 = (rects[:, 1] - oy3) * iy3, (rects[:, 3] - oy3) * iy3
+        t_near = jnp.maximum(jnp.maximum(jnp.minimum(tx1, tx2), jnp.minimum(ty1, ty2)), 0.0)
+        t_far = jnp.minimum(jnp.maximum(tx1, tx2), jnp.maximum(ty1, ty2))
+        hit = jnp.minimum(hit, jnp.min(jnp.where(t_far >= t_near, t_near, BIG), axis=-1))
+    if size is not None:
+        wx = jnp.where(ix > 0, (size - ox) * ix, -ox * ix)  # rays nearly parallel give huge values
+        wy = jnp.where(iy > 0, (size - oy) * iy, -oy * iy)
+        hit = jnp.minimum(hit, jnp.maximum(jnp.minimum(wx, wy), 0.0))
+    return hit
+
+
+def radar(pos: jax.Array, heading: jax.Array, rects: jax.Array, params) -> jax.Array:
+    """Radar returns lambda of every searcher: [N, 2], [N] -> [N, R] metres (eq. 15)."""
+    dirs = ray_directions(heading, params.radar_rays)
+    size = params.size if params.radar_sees_boundary else None
+    return ray_cast(pos, dirs, rects, params.radar_range, size)

@@ -1,0 +1,102 @@
+"""The coverage grid as packed bits: one uint32 word holds 32 cells of a row.
+
+Shape legend: G grid rows (= columns), W uint32 words per row, B visit-count bit planes.
+A disc or rectangle covers a contiguous run of cells in each row, so its mask is built from two
+column indices per row with shifts, and areas are popcounts. This keeps a step's coverage work
+at O(G * W) word operations instead of O(G^2) cell tests (hand-written because no library does
+this; it is what makes the vmapped simulator fast). A cell belongs to a shape when its centre
+does.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+FULL = jnp.uint32(0xFFFFFFFF)
+
+
+def _ones_below(k: jax.Array) -> jax.Array:
+    """Words whose lowest k bits are set, k in [0, 32]."""
+    k = k.astype(jnp.uint32)
+    low = jnp.left_shift(jnp.uint32(1), jnp.minimum(k, 31)) - jnp.uint32(1)
+    return jnp.where(k >= 32, FULL, low)
+
+
+def runs_to_bits(lo: jax.Array, hi: jax.Array, n_words: int) -> jax.Array:
+    """Mask of the cells lo..hi (inclusive) of each row; empty where hi < lo.
+
+    Args:
+      lo, hi: [..., G] int32 first and last covered column of each row.
+    Returns:
+      [..., G, W] uint32.
+    """
+    base = 32 * jnp.arange(n_words, dtype=jnp.int32)
+    a = jnp.clip(lo[..., None] - base, 0, 32)
+    b = jnp.clip(hi[..., None] + 1 - base, 0, 32)
+    return _ones_below(b) & ~_ones_below(a) & jnp.where(b > a, FULL, jnp.uint32(0))
+
+
+def disc_bits(centre: jax.Array, radius: jax.Array, n_cells: int, cell: float) -> jax.Array:
+    """Cells whose centres lie within `radius` of `centre` ([2]); returns [G, W]."""
+    yc = (jnp.arange(n_cells, dtype=jnp.float32) + 0.5) * cell
+    h2 = radius**2 - (yc - centre[1]) ** 2
+    h = jnp.sqrt(jnp.maximum(h2, 0.0))
+    lo = jnp.ceil((centre[0] - h) / cell - 0.5).astype(jnp.int32)
+    hi = jnp.floor((centre[0] + h) / cell - 0.5).astype(jnp.int32)
+    lo = jnp.maximum(lo, 0)
+    hi = jnp.where(h2 >= 0, jnp.minimum(hi, n_cells - 1), -1)
+    return runs_to_bits(lo, hi, (n_cells + 31) // 32)
+
+
+def rect_bits(rect: jax.Array, n_cells: int, cell: float) -> jax.Array:
+    """Cells whose centres lie in the closed rectangle (xmin, ymin, xmax, ymax); [G, W]."""
+    yc = (jnp.arange(n_cells, dtype=jnp.float32) + 0.5) * cell
+    inside = (yc >= rect[1]) & (yc <= rect[3])
+    lo = jnp.maximum(jnp.ceil(rect[0] / cell - 0.5).astype(jnp.int32), 0)
+    hi = jnp.minimum(jnp.floor(rect[2] / cell - 0.5).astype(jnp.int32), n_cells - 1)
+    return runs_to_bits(jnp.full((n_cells,), lo), jnp.where(inside, hi, -1), (n_cells + 31) // 32)
+
+
+def union(masks: jax.Array) -> jax.Array:
+    """Bitwise OR over the leading axis: [K, G, W] -> [G, W]."""
+    return jax.lax.reduce(masks, jnp.uint32(0), jax.lax.bitwise_or, (0,))
+
+
+def count(bits: jax.Array) -> jax.Array:
+    """Number of set cells in a [..., G, W] mask, as int32 over the last two axes."""
+    return jnp.sum(jax.lax.population_count(bits).astype(jnp.int32), axis=(-2, -1))
+
+
+def free_bits(obstacles: jax.Array, n_cells: int, cell: float) -> jax.Array:
+    """Cells not inside any obstacle ([M, 4] rectangles); [G, W], padding bits cleared."""
+    n_words = (n_cells + 31) // 32
+    full_rows = runs_to_bits(jnp.zeros((n_cells,), jnp.int32), jnp.full((n_cells,), n_cells - 1), n_words)
+    if obstacles.shape[0] == 0:
+        return full_rows
+    blocked = union(jax.vmap(lambda r: rect_bits(r, n_cells, cell))(obstacles))
+    return full_rows & ~blocked
+
+
+def add_visits(planes: jax.Array, mask: jax.Array) -> jax.Array:
+    """Add one visit to the cells of `mask` in bit-sliced saturating counters [B, G, W]."""
+    carry = mask
+    out = []
+    for b in range(planes.shape[0]):
+        out.append(planes[b] ^ carry)
+        carry = planes[b] & carry
+    out = jnp.stack(out)
+    return out | carry[None]  # cells that overflowed stay at the maximum (all ones)
+
+
+def unpack(bits: jax.Array, n_cells: int) -> jax.Array:
+    """[..., G, W] uint32 -> [..., G, G] bool (row = y index, column = x index)."""
+    shifts = jnp.arange(32, dtype=jnp.uint32)
+    cells = (bits[..., None] >> shifts) & jnp.uint32(1)
+    return cells.reshape(*bits.shape[:-1], -1)[..., :n_cells].astype(bool)
+
+
+def visit_counts(planes: jax.Array, n_cells: int) -> jax.Array:
+    """Decode bit-sliced counters [B, G, W] into int32 counts [G, G]."""
+    weights = (2 ** jnp.arange(planes.shape[0], dtype=jnp.int32))[:, None, None]
+    return jnp.sum(unpack(planes, n_cells).astype(jnp.int32) * weights, axis=0)

@@ -1,0 +1,187 @@
+"""Static environment parameters (hashable, passed to jit as a static argument).
+
+Every number here is either the paper's (Table 1, Table 2, §5.1) or a documented choice; the
+README's table "where the paper is silent, what we chose" lists each choice by its field name.
+Obstacles are axis-aligned rectangles `(xmin, ymin, xmax, ymax)` in metres.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Literal
+
+Rect = tuple[float, float, float, float]
+
+
+@dataclasses.dataclass(frozen=True)
+class RandomObstacles:
+    """Rectangles re-drawn at every reset (scenario S3)."""
+
+    count: int = 10
+    side_min: float = 40.0  # m, §5.4
+    side_max: float = 120.0  # m, §5.4
+    min_gap: float = 30.0  # m between rectangles (choice: keeps every gap passable)
+    start_clearance: float = 50.0  # m from every searcher start (choice)
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvParams:
+    """Everything that defines a scenario; frozen so that it can be a static jit argument."""
+
+    # --- area, time (§5.1) ---
+    size: float = 1000.0  # m, square area [0, size]^2
+    dt: float = 1.0  # s (choice)
+    max_steps: int = 140  # T_max / dt, T_max = 140 s (§5.1)
+    # --- searchers (§5.1, Table 1) ---
+    starts: tuple[tuple[float, float], ...] = ((80.0, 80.0), (80.0, 100.0), (100.0, 80.0))
+    start_heading: float = math.pi / 4  # rad (choice)
+    start_speed: float = 10.0  # m/s (choice)
+    speed_min: float = 9.0
+    speed_max: float = 11.0
+    accel_max: float = 1.0  # m/s^2
+    turn_rate_max: float = math.pi / 3  # rad/s
+    sensing_radius: float = 200.0  # R, m
+    safe_distance: float = 1.0  # delta_s, m
+    # --- radar (eq. 15) ---
+    radar_rays: int = 16  # choice
+    radar_range: float = 100.0  # lambda_max, m
+    radar_sees_boundary: bool = True  # choice
+    warning_distance: float = 25.0  # delta_w, m
+    # --- evader (§5.2, Table 1) ---
+    evader: Literal["random", "evasive"] = "evasive"
+    evader_speed: float = 12.0  # m/s
+    evader_turn_max: float = math.pi / 3  # rad/s (choice)
+    evader_random_turn: float = math.pi / 6  # rad per step, bound of the random turn (choice)
+    evader_avoid_distance: float = 25.0  # m (§5.2)
+    evader_spawn_margin: float = 25.0  # m from obstacles and boundary (choice)
+    # --- task ---
+    task: Literal["pursuit", "static_targets"] = "pursuit"  # S5 is static_targets
+    n_targets: int = 1
+    monitor_steps: int = 10  # T_s / dt, T_s = 10 s
+    focus_timeout: float = 30.0  # s (choice)
+    # --- obstacles ---
+    obstacles: tuple[Rect, ...] = ()
+    random_obstacles: RandomObstacles | None = None
+    # --- coverage grid (choice) ---
+    cell_size: float = 10.0  # m
+    visit_count_bits: int = 4  # a visit = a cell entering the field of view; saturates at 2**bits - 1
+    area_unit: Literal["cell", "m2"] = "cell"
+    # --- rewards (Table 2) ---
+    c1: float = 1e4
+    c2: float = 1.5e5
+    c3: float = 100.0
+    c4: float = 0.25
+    c5: float = 1.2
+    c6: float = 0.02
+    r_success: float = 10.0
+    r_fall: float = -10.0
+    tracking_sign: Literal["per_agent", "team"] = "per_agent"  # choice for eq. 19 and 22
+    # --- observation and critic ---
+    observed_teammates: int | None = None  # None = N - 1
+    obstacle_neighbours: int = 3  # K nearest obstacles per searcher for MHGAT-O
+    privileged_critic: bool = False
+
+    @property
+    def n_agents(self) -> int:
+        """Number of searchers."""
+        return len(self.starts)
+
+    @property
+    def n_obstacles(self) -> int:
+        """Number of obstacle rectangles (fixed or random)."""
+        if self.random_obstacles is not None:
+            return self.random_obstacles.count
+        return len(self.obstacles)
+
+    @property
+    def n_teammates(self) -> int:
+        """Number of teammates in each observation."""
+        if self.observed_teammates is None:
+            return self.n_agents - 1
+        return self.observed_teammates
+
+    @property
+    def grid_cells(self) -> int:
+        """Cells along each side of the coverage grid."""
+        return int(round(self.size / self.cell_size))
+
+    @property
+    def grid_words(self) -> int:
+        """uint32 words per grid row (the grid is stored as packed bits)."""
+        return (self.grid_cells + 31) // 32
+
+    @property
+    def area_per_cell(self) -> float:
+        """Area units per grid cell: 1 when areas are counted in cells, cell_size^2 in m^2."""
+        return 1.0 if self.area_unit == "cell" else self.cell_size**2
+
+    @property
+    def focus_steps(self) -> int:
+        """Steps of focused search before falling back to search."""
+        return int(round(self.focus_timeout / self.dt))
+
+    def replace(self, **changes) -> "EnvParams":
+        """Return a copy with some fields changed (validated)."""
+        return validate(dataclasses.replace(self, **changes))
+
+
+def square(cx: float, cy: float, side: float) -> Rect:
+    """An axis-aligned square obstacle from its centre and side."""
+    h = side / 2
+    return (cx - h, cy - h, cx + h, cy + h)
+
+
+def _rects_overlap(a: Rect, b: Rect, gap: float = 0.0) -> bool:
+    """True when two rectangles overlap or come closer than `gap`."""
+    return not (
+        a[2] + gap <= b[0] or b[2] + gap <= a[0] or a[3] + gap <= b[1] or b[3] + gap <= a[1]
+    )
+
+
+def _point_in_rect(p: tuple[float, float], r: Rect, margin: float = 0.0) -> bool:
+    """True when p lies inside the rectangle grown by margin (closed)."""
+    return r[0] - margin <= p[0] <= r[2] + margin and r[1] - margin <= p[1] <= r[3] + margin
+
+
+def validate(p: EnvParams) -> EnvParams:
+    """Check a parameter set; raise ValueError naming the key and value when it is invalid."""
+    positive = ["size", "dt", "sensing_radius", "radar_range", "evader_speed", "cell_size"]
+    for name in positive:
+        if not getattr(p, name) > 0:
+            raise ValueError(f"{name}={getattr(p, name)!r} must be > 0")
+    if p.max_steps <= 0:
+        raise ValueError(f"max_steps={p.max_steps!r} must be > 0")
+    if not p.speed_min <= p.start_speed <= p.speed_max:
+        raise ValueError(f"start_speed={p.start_speed!r} must lie in [speed_min, speed_max]")
+    if p.n_agents < 1:
+        raise ValueError(f"starts={p.starts!r} must name at least one searcher")
+    if p.evader not in ("random", "evasive"):
+        raise ValueError(f"evader={p.evader!r} must be 'random' or 'evasive'")
+    if p.task not in ("pursuit", "static_targets"):
+        raise ValueError(f"task={p.task!r} must be 'pursuit' or 'static_targets'")
+    if p.task == "pursuit" and p.n_targets != 1:
+        raise ValueError(f"n_targets={p.n_targets!r} must be 1 for task 'pursuit'")
+    if p.area_unit not in ("cell", "m2"):
+        raise ValueError(f"area_unit={p.area_unit!r} must be 'cell' or 'm2'")
+    if abs(p.grid_cells * p.cell_size - p.size) > 1e-6:
+        raise ValueError(f"cell_size={p.cell_size!r} must divide size={p.size!r}")
+    if not 1 <= p.visit_count_bits <= 16:
+        raise ValueError(f"visit_count_bits={p.visit_count_bits!r} must be in 1..16")
+    if not 0 <= p.n_teammates <= p.n_agents - 1:
+        raise ValueError(f"observed_teammates={p.observed_teammates!r} must be in 0..N-1")
+    for i, s in enumerate(p.starts):
+        if not (0 <= s[0] <= p.size and 0 <= s[1] <= p.size):
+            raise ValueError(f"starts[{i}]={s!r} lies outside the area [0, {p.size}]^2")
+    for i, r in enumerate(p.obstacles):
+        if not (r[0] < r[2] and r[1] < r[3]):
+            raise ValueError(f"obstacles[{i}]={r!r} must have xmin < xmax and ymin < ymax")
+        if not (0 <= r[0] and r[2] <= p.size and 0 <= r[1] and r[3] <= p.size):
+            raise ValueError(f"obstacles[{i}]={r!r} lies outside the area [0, {p.size}]^2")
+        for j, q in enumerate(p.obstacles[:i]):
+            if _rects_overlap(r, q):
+                raise ValueError(f"obstacles[{i}]={r!r} overlaps obstacles[{j}]={q!r}")
+        for k, s in enumerate(p.starts):
+            if _point_in_rect(s, r):
+                raise ValueError(f"starts[{k}]={s!r} lies inside obstacles[{i}]={r!r}")
+    return p

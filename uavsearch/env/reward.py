@@ -1,0 +1,68 @@
+"""The team reward of §4.2.4, eq. 16-25, one function per phase plus the warning penalty.
+
+Shape legend: N searchers. Areas are in `params.area_unit` (cells by default).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from uavsearch.env.geometry import relative_sin_cos
+from uavsearch.env.state import FOCUSED, SEARCH, TRACK
+
+
+def search_reward(new_area, union_area, prev_union_area, params) -> jax.Array:
+    """eq. 16-18: S_n / C1 + s * S_c / C2, s = +1 when S_c did not shrink."""
+    sign = jnp.where(union_area >= prev_union_area, 1.0, -1.0)
+    return new_area / params.c1 + sign * union_area / params.c2
+
+
+def _approach(dist, prev_dist, params) -> jax.Array:
+    """eq. 19/22: sum_i +-C3 / d_i, + where the distance decreased (per agent or as a team)."""
+    d = jnp.maximum(dist, 1.0)
+    if params.tracking_sign == "team":
+        sign = jnp.where(jnp.sum(dist) < jnp.sum(prev_dist), 1.0, -1.0)
+    else:
+        sign = jnp.where(dist < prev_dist, 1.0, -1.0)
+    return jnp.sum(sign * params.c3 / d)
+
+
+def track_reward(pos, prev_pos, heading, target, prev_target, params) -> jax.Array:
+    """eq. 19-21: approach term plus sum_i C4 cos(theta_i - rho_ie).
+
+    Args:
+      pos, prev_pos: [N, 2] searchers now and one step before; heading: [N];
+      target, prev_target: [2] the evader now and one step before.
+    """
+    gap = target - pos
+    dist = jnp.linalg.norm(gap, axis=-1)
+    prev_dist = jnp.linalg.norm(prev_target - prev_pos, axis=-1)
+    _, cos_off = relative_sin_cos(gap, heading)  # cos(theta_i - rho_ie), without atan2
+    return _approach(dist, prev_dist, params) + jnp.sum(params.c4 * cos_off)
+
+
+def focused_reward(pos, prev_pos, beta, lost_time, covered_m2, covered, prev_covered, params):
+    """eq. 22-24: approach to beta plus s * C5 * S_s / (pi (t_lost v_e)^2).
+
+    Args:
+      beta: [2] last known position; lost_time: [] seconds since the loss (clamped >= dt);
+      covered_m2: S_s in m^2 (for the ratio); covered, prev_covered: S_s now and before.
+    """
+    dist = jnp.linalg.norm(beta - pos, axis=-1)
+    prev_dist = jnp.linalg.norm(beta - prev_pos, axis=-1)
+    radius = jnp.maximum(lost_time, params.dt) * params.evader_speed
+    sign = jnp.where(covered >= prev_covered, 1.0, -1.0)
+    ratio = covered_m2 / (jnp.pi * radius**2)
+    return _approach(dist, prev_dist, params) + sign * params.c5 * ratio
+
+
+def warning_penalty(radar: jax.Array, params) -> jax.Array:
+    """eq. 25: sum_i min(C6 (lambda_i - delta_w), 0), lambda_i the shortest return ([N, R])."""
+    shortest = jnp.min(radar, axis=-1)
+    return jnp.sum(jnp.minimum(params.c6 * (shortest - params.warning_distance), 0.0))
+
+
+def phase_reward(phase, search_r, track_r, focused_r) -> jax.Array:
+    """Pick the term of the phase at the end of the step."""
+    return jnp.select([phase == SEARCH, phase == TRACK, phase == FOCUSED], [search_r, track_r, focused_r])
