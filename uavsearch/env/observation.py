@@ -164,3 +164,18 @@ def graph_inputs(state: EnvState, params) -> GraphObs:
     pos, known = known_target(state, params)
     target = jnp.zeros(feats.shape[-1]).at[:2].set(jnp.where(known, 2.0 * pos / params.size - 1.0, 0.0))
     return GraphObs(feats, near, jnp.broadcast_to(mask, (n, k)), target, known)
+
+
+class ObsLayout(NamedTuple):
+    """Where each block of an observation lives; used by hand-written controllers and tests."""
+
+    radar: slice
+    teammates: slice
+    target: slice
+
+    @staticmethod
+    def of(params) -> "ObsLayout":
+        """The layout for a parameter set."""
+        r = SELF_BASE + params.radar_rays
+        t = r + TEAMMATE_SIZE * params.n_teammates
+        return ObsLayout(slice(SELF_BASE, r), slice(r, t), slice(t, t + TARGET_SIZE))

@@ -1,0 +1,159 @@
+"""A hand-written team controller that uses only the searchers' local observations (no learning).
+
+Search: the searchers fan out from their start along rays spread over `fan_degrees` towards the
+area's centre (a moving barrier of sensing discs), then patrol a square ring inset from the
+boundary, half the team each way. Track: pure pursuit of the evader; the searchers that are not
+the evader's nearest lead it along its likely escape line (away from the nearest searcher).
+Focused: each searcher heads for a point on the suspected disc's rim, in a cone of directions
+around the escape line (from the team centre through beta). Always: radar-based obstacle and
+boundary avoidance (the clear ray nearest to the wanted heading) and teammate repulsion.
+Shape legend: N searchers, J teammates, R radar rays.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from uavsearch.algorithms.policy import Policy
+from uavsearch.env.geometry import wrap_angle
+from uavsearch.env.observation import TEAMMATE_SIZE, ObsLayout
+from uavsearch.env.state import FOCUSED, TRACK
+
+
+@dataclasses.dataclass(frozen=True)
+class HeuristicConfig:
+    """Constants of the heuristic planner (metres, degrees)."""
+
+    fan_degrees: float = 70.0  # spread of the fan-out rays
+    ring_inset: float = 150.0  # patrol ring distance from the boundary
+    lookahead: float = 60.0  # pure-pursuit lookahead on rays and the ring
+    lead: float = 0.5  # fraction of the distance led ahead of a fleeing evader
+    focus_cone_degrees: float = 70.0  # spread of the focused-search aim points
+    clearance: float = 45.0  # radar return below which a ray counts as blocked
+    teammate_radius: float = 40.0  # teammates closer than this repel
+
+
+def _fan(params, cfg: HeuristicConfig):
+    """(origin [2], ray angles [N], ring directions [N]) fixed by the scenario's starts."""
+    starts = np.asarray(params.starts, dtype=np.float64)
+    c0 = starts.mean(axis=0)
+    centre = np.full(2, params.size / 2)
+    toward = math.atan2(*(centre - c0)[::-1]) if np.linalg.norm(centre - c0) > 1 else math.pi / 4
+    n = len(starts)
+    spread = math.radians(cfg.fan_degrees)
+    offsets = np.zeros(1) if n == 1 else np.linspace(-spread / 2, spread / 2, n)
+    # the searcher furthest to the left of the fan axis takes the leftmost ray: paths never cross
+    left = (starts - c0) @ np.array([-math.sin(toward), math.cos(toward)])
+    rank = np.argsort(np.argsort(left + 1e-9 * np.arange(n)))
+    angles = toward + offsets[rank]
+    ring_dir = np.where(offsets[rank] >= 0, 1.0, -1.0)  # left half counter-clockwise
+    return c0, angles, ring_dir, offsets[rank]
+
+
+def _ring_target(pos: jax.Array, direction: jax.Array, size: float, cfg: HeuristicConfig):
+    """Pure-pursuit point on the square patrol ring, `lookahead` ahead in `direction` (+1 = ccw)."""
+    d = cfg.ring_inset
+    side = size - 2 * d
+    corners = jnp.array([[d, d], [size - d, d], [size - d, size - d], [d, size - d]])
+    edges = jnp.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    t = jnp.clip(jnp.einsum("nkc,kc->nk", pos[:, None] - corners, edges), 0.0, side)  # [N, 4]
+    foot = corners + t[..., None] * edges
+    k = jnp.argmin(jnp.sum((pos[:, None] - foot) ** 2, -1), axis=-1)
+    s = (k * side + jnp.take_along_axis(t, k[:, None], 1)[:, 0] + direction * cfg.lookahead) % (4 * side)
+    seg = jnp.floor(s / side).astype(jnp.int32) % 4
+    return corners[seg] + (s - seg * side)[:, None] * edges[seg]
+
+
+def _unit(v: jax.Array) -> jax.Array:
+    """Vectors scaled to length 1 (zero stays zero)."""
+    return v / jnp.maximum(jnp.linalg.norm(v, axis=-1, keepdims=True), 1e-6)
+
+
+def _rot(v: jax.Array, a: jax.Array) -> jax.Array:
+    """Rotate [N, 2] vectors by angles [N]."""
+    c, s = jnp.cos(a), jnp.sin(a)
+    return jnp.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]], -1)
+
+
+def _avoid(want: jax.Array, heading: jax.Array, radar: jax.Array, cfg: HeuristicConfig) -> jax.Array:
+    """Keep the wanted heading if the rays around it are clear, else take the nearest clear ray."""
+    n_rays = radar.shape[-1]
+    rel = wrap_angle(want - heading)  # [N]
+    ray_angle = 2 * jnp.pi * jnp.arange(n_rays) / n_rays
+    clear = radar >= cfg.clearance
+    wide = clear & jnp.roll(clear, 1, -1) & jnp.roll(clear, -1, -1)  # a gap, not a sliver
+    lo = jnp.floor((rel % (2 * jnp.pi)) / (2 * jnp.pi / n_rays)).astype(jnp.int32) % n_rays
+    hi = (lo + 1) % n_rays
+    direct = jnp.take_along_axis(clear, lo[:, None], 1)[:, 0] & jnp.take_along_axis(clear, hi[:, None], 1)[:, 0]
+    score = jnp.cos(ray_angle - rel[:, None])
+    score = jnp.where(wide, score, jnp.where(clear, score - 2.0, radar / 1e4 - 4.0))
+    best = heading + ray_angle[jnp.argmax(score, axis=-1)]
+    return jnp.where(direct, want, best)
+
+
+def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:
+    """Build the heuristic team policy for a scenario. The carry is each searcher's search mode."""
+    n, size = params.n_agents, params.size
+    layout = ObsLayout.of(params)
+    c0, angles, ring_dir, offsets = _fan(params, cfg)
+    rays = np.stack([np.cos(angles), np.sin(angles)], -1)
+    far = size - cfg.ring_inset  # leave the ray where it crosses the far sides of the ring
+    with np.errstate(divide="ignore"):
+        exits = np.min(np.where(rays > 1e-9, (far - c0) / rays, np.inf), axis=-1)
+    c0, rays, exits = jnp.asarray(c0), jnp.asarray(rays), jnp.asarray(exits)
+    ring_dir, cone = jnp.asarray(ring_dir), jnp.asarray(offsets) * cfg.focus_cone_degrees / max(cfg.fan_degrees, 1e-9)
+    focus_max = params.evader_speed * params.focus_timeout
+    half = cfg.teammate_radius
+
+    def act(key, obs, ring_mode):
+        del key
+        pos = (obs[:, 0:2] + 1.0) * size / 2
+        heading = jnp.arctan2(obs[:, 3], obs[:, 4])
+        radar = obs[:, layout.radar] * params.radar_range
+        tgt = obs[:, layout.target]
+        phase = jnp.argmax(tgt[0, :3])
+        gap = tgt[:, 3:5] * size  # world-frame offset to the evader (track) or beta (focused)
+        mates = obs[:, layout.teammates].reshape(n, -1, TEAMMATE_SIZE)[..., 0:2] * size  # [N, J, 2]
+
+        # search: ray until the ring's far side, then the ring
+        proj = jnp.sum((pos - c0) * rays, -1)
+        ring_mode = ring_mode | (proj >= exits)
+        q_ray = c0 + jnp.maximum(proj + cfg.lookahead, cfg.lookahead)[:, None] * rays
+        q_search = jnp.where(ring_mode[:, None], _ring_target(pos, ring_dir, size, cfg), q_ray)
+
+        # track: the evader's nearest searcher pursues, the others lead along the escape line
+        target = pos + gap
+        d_self = jnp.linalg.norm(gap, axis=-1)
+        d_mates = jnp.linalg.norm(gap[:, None] - mates, axis=-1) if mates.shape[1] else jnp.full((n, 1), jnp.inf)
+        nearest_is_me = d_self <= jnp.min(d_mates, -1)
+        nearest_pos = jnp.where(
+            nearest_is_me[:, None], pos,
+            pos + jnp.take_along_axis(mates, jnp.argmin(d_mates, -1)[:, None, None], 1)[:, 0] if mates.shape[1] else pos,
+        )  # fmt: skip
+        flee = _unit(target - nearest_pos)
+        q_track = jnp.where(nearest_is_me[:, None], target, target + cfg.lead * d_self[:, None] * flee)
+
+        # focused: rim points of the suspected disc, in a cone around the escape line
+        centre = pos + jnp.mean(jnp.concatenate([jnp.zeros((n, 1, 2)), mates], 1), 1)
+        radius = tgt[:, 8] * focus_max
+        q_focus = target + radius[:, None] * _rot(_unit(target - centre), cone)
+
+        q = jnp.select([phase == TRACK, phase == FOCUSED], [q_track, q_focus], q_search)
+        q = jnp.clip(q, 60.0, size - 60.0)
+        want_vec = _unit(q - pos)
+        if mates.shape[1]:
+            dm = jnp.linalg.norm(mates, axis=-1, keepdims=True)
+            push = jnp.sum(-mates / jnp.maximum(dm, 1e-6) * jnp.clip((half - dm) / half, 0.0, 1.0), 1)
+            want_vec = want_vec + 2.0 * push
+        want = jnp.arctan2(want_vec[:, 1], want_vec[:, 0])
+        want = _avoid(want, heading, radar, cfg)
+        turn = jnp.clip(wrap_angle(want - heading) / params.dt, -params.turn_rate_max, params.turn_rate_max)
+        actions = jnp.stack([jnp.full((n,), params.accel_max), turn], -1)
+        return actions, ring_mode
+
+    return Policy(init=lambda key: jnp.zeros((n,), bool), act=act)

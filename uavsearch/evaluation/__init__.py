@@ -1,0 +1,1 @@
+"""One evaluator for every policy: vmapped episodes, per-episode records and aggregates."""

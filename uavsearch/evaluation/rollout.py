@@ -1,0 +1,82 @@
+"""Many episodes in one vmapped, jitted rollout; each episode is frozen once it ends.
+
+Shape legend: E episodes, T = max_steps, N searchers.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from uavsearch.algorithms.policy import Policy
+from uavsearch.env.core import reset, step_env
+from uavsearch.env.state import EnvState
+
+
+class EpisodeRecord(NamedTuple):
+    """Per-episode outcome; every field is [E] after a batched rollout."""
+
+    ret: jax.Array  # return (sum of team rewards)
+    success: jax.Array  # bool
+    collision: jax.Array  # bool, obstacle or searcher-searcher
+    departure: jax.Array  # bool
+    length: jax.Array  # int32 steps taken
+    first_seen: jax.Array  # int32 step of the first detection, -1 if never
+    lost_steps: jax.Array  # int32 steps unseen after the first detection (all losses)
+    losses: jax.Array  # int32 number of losses
+
+
+class Trajectory(NamedTuple):
+    """One step of a recorded episode, stacked over time: leaves are [T, ...]."""
+
+    state: EnvState
+    reward: jax.Array
+    done: jax.Array
+
+
+def _episode(key: jax.Array, policy: Policy, params, record: bool):
+    """Run one episode to its end (at most max_steps); optionally keep the trajectory."""
+    k_reset, k_init, k_loop = jax.random.split(key, 3)
+    obs, state = reset(k_reset, params)
+    carry0 = (obs, state, policy.init(k_init), jnp.array(False), jnp.array(False), jnp.array(False), jnp.array(False))
+
+    def body(carry, k):
+        obs, state, pc, done, success, collision, departure = carry
+        k_act, k_env = jax.random.split(k)
+        actions, pc2 = policy.act(k_act, obs, pc)
+        obs2, state2, reward, term, trunc, info = step_env(k_env, state, actions, params)
+        keep = lambda new, old: jax.tree.map(lambda a, b: jnp.where(done, b, a), new, old)  # noqa: E731
+        out = (
+            keep(obs2, obs), keep(state2, state), keep(pc2, pc), done | term | trunc,
+            success | (~done & info["success"]), collision | (~done & info["collision"]),
+            departure | (~done & info["departure"]),
+        )  # fmt: skip
+        traj = Trajectory(out[1], jnp.where(done, 0.0, reward), out[3]) if record else None
+        return out, traj
+
+    final, traj = jax.lax.scan(body, carry0, jax.random.split(k_loop, params.max_steps))
+    _, s, _, _, success, collision, departure = final
+    rec = EpisodeRecord(s.ret, success, collision, departure, s.t, s.first_seen, s.lost_total, s.losses)
+    return rec, (state, traj)
+
+
+@partial(jax.jit, static_argnums=(1, 2, 3))
+def _evaluate(key, policy, params, n_episodes):
+    """Jitted batch of episodes (policy and params are static)."""
+    recs, _ = jax.vmap(lambda k: _episode(k, policy, params, False))(jax.random.split(key, n_episodes))
+    return recs
+
+
+def evaluate(key: jax.Array, policy: Policy, params, n_episodes: int) -> EpisodeRecord:
+    """Records of `n_episodes` independent episodes ([E] fields), one vmapped rollout."""
+    return _evaluate(key, policy, params, n_episodes)
+
+
+@partial(jax.jit, static_argnums=(1, 2))
+def record_episode(key: jax.Array, policy: Policy, params):
+    """(record, initial state, trajectory) of one episode, for rendering."""
+    rec, (s0, traj) = _episode(key, policy, params, True)
+    return rec, s0, traj
