@@ -16,15 +16,10 @@ import jax.numpy as jnp
 FULL = jnp.uint32(0xFFFFFFFF)
 
 
-def _ones_below(k: jax.Array) -> jax.Array:
-    """Words whose lowest k bits are set, k in [0, 32]."""
-    k = k.astype(jnp.uint32)
-    low = jnp.left_shift(jnp.uint32(1), jnp.minimum(k, 31)) - jnp.uint32(1)
-    return jnp.where(k >= 32, FULL, low)
-
-
 def runs_to_bits(lo: jax.Array, hi: jax.Array, n_words: int) -> jax.Array:
     """Mask of the cells lo..hi (inclusive) of each row; empty where hi < lo.
+
+    Relies on XLA's shift semantics: a shift by >= 32 bits gives 0, so FULL << 32 == 0.
 
     Args:
       lo, hi: [..., G] int32 first and last covered column of each row.
@@ -33,8 +28,8 @@ def runs_to_bits(lo: jax.Array, hi: jax.Array, n_words: int) -> jax.Array:
     """
     base = 32 * jnp.arange(n_words, dtype=jnp.int32)
     a = jnp.clip(lo[..., None] - base, 0, 32)
-    b = jnp.clip(hi[..., None] + 1 - base, 0, 32)
-    return _ones_below(b) & ~_ones_below(a) & jnp.where(b > a, FULL, jnp.uint32(0))
+    b = jnp.maximum(jnp.clip(hi[..., None] + 1 - base, 0, 32), a)
+    return jnp.left_shift(FULL, a.astype(jnp.uint32)) ^ jnp.left_shift(FULL, b.astype(jnp.uint32))
 
 
 def disc_bits(centre: jax.Array, radius: jax.Array, n_cells: int, cell: float) -> jax.Array:

@@ -1,0 +1,126 @@
+"""Environment throughput: one env in lax.scan, many vmapped envs, and PettingZoo MPE2 simple_tag.
+
+The vmapped figure splits the environments evenly over one XLA CPU device per core
+(`--xla_force_host_platform_device_count`, set before JAX starts) and runs them with `pmap`;
+the same number on a single device is reported too. All figures are medians over repeats,
+measured in the same process.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+if "jax" not in sys.modules:  # one CPU device per core; must precede the first JAX import
+    os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count() or 1}")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from uavsearch.env.core import reset, step  # noqa: E402
+from uavsearch.env.scenarios import make  # noqa: E402
+
+
+def _rollout(params, n_envs: int, n_steps: int):
+    """A function key -> sum of rewards of n_envs auto-resetting envs over n_steps random steps."""
+    bound = jnp.array([params.accel_max, params.turn_rate_max])
+
+    def run(key):
+        obs, s = jax.vmap(reset, in_axes=(0, None))(jax.random.split(key, n_envs), params)
+
+        def body(s, k):
+            k_act, k_env = jax.random.split(k)
+            a = jax.random.uniform(k_act, (n_envs, params.n_agents, 2), minval=-1.0, maxval=1.0) * bound
+            obs, s, r, *_ = jax.vmap(step, in_axes=(0, 0, 0, None))(jax.random.split(k_env, n_envs), s, a, params)
+            return s, jnp.sum(r) + jnp.sum(obs)
+
+        _, out = jax.lax.scan(body, s, jax.random.split(key, n_steps))
+        return jnp.sum(out)
+
+    return run
+
+
+def _median_rate(fn, args, steps: int, repeats: int) -> float:
+    """Median env-steps per second of a compiled function (compilation excluded)."""
+    jax.block_until_ready(fn(*args))
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        rates.append(steps / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def mpe2_rate(n_steps: int, repeats: int) -> float | None:
+    """Median env-steps/s of MPE2 simple_tag (3 adversaries, 1 good agent, random actions)."""
+    try:
+        from mpe2 import simple_tag_v3
+    except ImportError:
+        return None
+    env = simple_tag_v3.parallel_env(num_good=1, num_adversaries=3, max_cycles=10**9)
+    rng = np.random.default_rng(0)
+    rates = []
+    for _ in range(repeats):
+        env.reset(seed=0)
+        acts = {a: rng.integers(0, env.action_space(a).n, n_steps) for a in env.possible_agents}
+        t0 = time.perf_counter()
+        for t in range(n_steps):
+            env.step({a: int(acts[a][t]) for a in env.agents})
+        rates.append(n_steps / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def run(scenario: str = "S0", num_envs: int = 1024, steps: int = 500, single_steps: int = 5000, repeats: int = 5) -> dict:
+    """All throughput figures as one JSON-ready dict."""
+    params = make(scenario, "evasive")
+    key = jax.random.PRNGKey(0)
+    single = _median_rate(jax.jit(_rollout(params, 1, single_steps)), (key,), single_steps, repeats)
+    one_device = _median_rate(jax.jit(_rollout(params, num_envs, steps)), (key,), num_envs * steps, repeats)
+    n_dev = jax.local_device_count()
+    if num_envs % n_dev:
+        raise ValueError(f"num_envs={num_envs} must be a multiple of the device count {n_dev}")
+    sharded = jax.pmap(_rollout(params, num_envs // n_dev, steps))
+    vmapped = _median_rate(sharded, (jax.random.split(key, n_dev),), num_envs * steps, repeats)
+    mpe = mpe2_rate(20000, repeats)
+    return {
+        "scenario": scenario,
+        "single_env_steps_per_s": single,
+        "vmapped_env_steps_per_s": vmapped,
+        "vmapped_env_steps_per_s_one_device": one_device,
+        "num_envs": num_envs,
+        "devices": n_dev,
+        "mpe2_env_steps_per_s": mpe,
+        "ratio_vs_mpe2": None if mpe is None else vmapped / mpe,
+        "repeats": repeats,
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        "jax": jax.__version__,
+    }
+
+
+def main(argv=None) -> None:
+    """Command line: print the JSON (and write it to --out)."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--scenario", default="S0")
+    ap.add_argument("--num-envs", type=int, default=1024)
+    ap.add_argument("--steps", type=int, default=500)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--json", action="store_true", help="print only the JSON object")
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args(argv)
+    res = run(a.scenario, a.num_envs, a.steps, repeats=a.repeats)
+    text = json.dumps(res, indent=None if a.json else 2)
+    print(text)
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(json.dumps(res, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

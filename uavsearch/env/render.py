@@ -1,0 +1,68 @@
+"""Draw a state as an RGB frame: explored grid, obstacles, sensing discs, searchers, evader,
+the suspected disc while focused, and trajectories coloured by phase (the paper's Figure 12)."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle, Rectangle  # noqa: E402
+
+from uavsearch.env import grid  # noqa: E402
+from uavsearch.env.state import FOCUSED, PHASE_NAMES  # noqa: E402
+
+PHASE_COLOURS = ("tab:blue", "tab:green", "gold")  # search, track, focused
+
+
+def draw_state(ax, state, params, history=None, show_grid: bool = True) -> None:
+    """Draw one (unbatched) state on a matplotlib axis; history = (positions [t, N, 2], phases [t])."""
+    size = params.size
+    ax.set_xlim(0, size)
+    ax.set_ylim(0, size)
+    ax.set_aspect("equal")
+    if show_grid:
+        explored = np.asarray(grid.unpack(np.asarray(state.explored), params.grid_cells))
+        ax.imshow(explored, origin="lower", extent=(0, size, 0, size), cmap="Greys", vmin=0, vmax=4, alpha=0.6)
+    for r in np.asarray(state.obstacles):
+        ax.add_patch(Rectangle((r[0], r[1]), r[2] - r[0], r[3] - r[1], color="dimgray"))
+    pos = np.asarray(state.pos)
+    for p in pos:
+        ax.add_patch(Circle(p, params.sensing_radius, fill=False, ls="--", lw=0.6, color="tab:blue"))
+    if int(state.phase) == FOCUSED:
+        radius = params.evader_speed * max(int(state.lost_steps), 1) * params.dt
+        ax.add_patch(Circle(np.asarray(state.last_known), radius, color="gold", alpha=0.25))
+    if history is not None:
+        draw_paths(ax, *history)
+    h = np.asarray(state.heading)
+    ax.quiver(pos[:, 0], pos[:, 1], np.cos(h), np.sin(h), color="black", scale=25, width=0.006)
+    seen = bool(state.seen) if params.task == "pursuit" else False
+    for i, t in enumerate(np.asarray(state.target_pos)):
+        found = seen or (params.task == "static_targets" and bool(state.found[i]))
+        ax.plot(*t, marker="*", ms=12, color="red" if found else "white", mec="red")
+    ax.set_title(f"t = {int(state.t) * params.dt:.0f} s   phase: {PHASE_NAMES[int(state.phase)]}", fontsize=9)
+
+
+def draw_paths(ax, positions: np.ndarray, phases: np.ndarray) -> None:
+    """Searcher paths [t, N, 2] with each segment coloured by the phase [t] at its end."""
+    for k in range(1, len(positions)):
+        colour = PHASE_COLOURS[int(phases[k])]
+        for i in range(positions.shape[1]):
+            ax.plot(positions[k - 1 : k + 1, i, 0], positions[k - 1 : k + 1, i, 1], color=colour, lw=1.5)
+
+
+def figure_to_rgb(fig) -> np.ndarray:
+    """Rasterise a matplotlib figure into a uint8 [H, W, 3] array."""
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+
+def render_frame(state, params, history=None, dpi: int = 80) -> np.ndarray:
+    """An RGB frame (uint8 [H, W, 3]) of one state."""
+    fig, ax = plt.subplots(figsize=(5, 5), dpi=dpi)
+    draw_state(ax, state, params, history)
+    fig.tight_layout()
+    frame = figure_to_rgb(fig)
+    plt.close(fig)
+    return frame

@@ -1,0 +1,1 @@
+"""Figures: learning curves, trajectories by phase (Figure 12), animations."""

@@ -1,0 +1,55 @@
+"""Episode figures: the trajectory plot coloured by phase (Figure 12) and an animated GIF."""
+
+from __future__ import annotations
+
+import pathlib
+
+import imageio.v2 as imageio
+import jax
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.lines import Line2D
+
+from uavsearch.env.render import PHASE_COLOURS, draw_paths, draw_state, render_frame
+from uavsearch.env.state import PHASE_NAMES
+
+
+def episode_states(s0, traj, length: int) -> list:
+    """The initial state and the `length` states of a recorded episode, as a list of pytrees."""
+    states = [s0]
+    for t in range(length):
+        states.append(jax.tree.map(lambda x: np.asarray(x[t]), traj.state))
+    return states
+
+
+def _history(states) -> tuple[np.ndarray, np.ndarray]:
+    """(positions [t, N, 2], phases [t]) of a list of states."""
+    return np.stack([np.asarray(s.pos) for s in states]), np.array([int(s.phase) for s in states])
+
+
+def trajectory_figure(states, params, path: str | pathlib.Path, title: str = "") -> None:
+    """Save the whole episode's paths by phase, with the evader's path, as a PNG."""
+    fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
+    draw_state(ax, states[-1], params, show_grid=False)
+    draw_paths(ax, *_history(states))
+    evader = np.stack([np.asarray(s.target_pos) for s in states])  # [t, T, 2]
+    for j in range(evader.shape[1]):
+        ax.plot(evader[:, j, 0], evader[:, j, 1], color="red", lw=1.0, ls=":")
+    handles = [Line2D([0], [0], color=c, lw=2, label=n) for c, n in zip(PHASE_COLOURS, PHASE_NAMES)]
+    handles.append(Line2D([0], [0], color="red", ls=":", label="evader"))
+    ax.legend(handles=handles, loc="upper left", fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def episode_gif(states, params, path: str | pathlib.Path, fps: int = 10, every: int = 1) -> None:
+    """Save an animated GIF of an episode, one frame per `every` steps (and the last)."""
+    idx = list(range(0, len(states), every))
+    if idx[-1] != len(states) - 1:
+        idx.append(len(states) - 1)
+    positions, phases = _history(states)
+    frames = [render_frame(states[k], params, (positions[: k + 1], phases[: k + 1])) for k in idx]
+    imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
