@@ -81,19 +81,27 @@ def _rot(v: jax.Array, a: jax.Array) -> jax.Array:
 
 
 def _avoid(want: jax.Array, heading: jax.Array, radar: jax.Array, cfg: HeuristicConfig) -> jax.Array:
-    """Keep the wanted heading if the rays around it are clear, else take the nearest clear ray."""
+    """Steer within the clear arc around the nose that a turn can reach without crossing a blocked ray.
+
+    Rays are swept from the nose to each side until the first blocked one; the wanted heading is
+    clipped into that arc (half a ray inside its edges). If the nose itself is blocked, turn
+    towards the more open side.
+    """
     n_rays = radar.shape[-1]
-    rel = wrap_angle(want - heading)  # [N]
-    ray_angle = 2 * jnp.pi * jnp.arange(n_rays) / n_rays
-    clear = radar >= cfg.clearance
-    wide = clear & jnp.roll(clear, 1, -1) & jnp.roll(clear, -1, -1)  # a gap, not a sliver
-    lo = jnp.floor((rel % (2 * jnp.pi)) / (2 * jnp.pi / n_rays)).astype(jnp.int32) % n_rays
-    hi = (lo + 1) % n_rays
-    direct = jnp.take_along_axis(clear, lo[:, None], 1)[:, 0] & jnp.take_along_axis(clear, hi[:, None], 1)[:, 0]
-    score = jnp.cos(ray_angle - rel[:, None])
-    score = jnp.where(wide, score, jnp.where(clear, score - 2.0, radar / 1e4 - 4.0))
-    best = heading + ray_angle[jnp.argmax(score, axis=-1)]
-    return jnp.where(direct, want, best)
+    step = 2 * jnp.pi / n_rays
+    half = n_rays // 2
+    clear = radar >= cfg.clearance  # [N, R]
+    left = jnp.cumprod(clear[:, : half + 1], axis=-1)  # rays 0, 1, ..., R/2 (counter-clockwise)
+    right = jnp.cumprod(jnp.concatenate([clear[:, :1], clear[:, ::-1][:, : half]], -1), axis=-1)  # 0, R-1, ...
+    left_edge = (jnp.sum(left, -1) - 1.5) * step  # last reachable clear ray, half a ray inside
+    right_edge = (jnp.sum(right, -1) - 1.5) * step
+    all_clear = jnp.all(clear, -1)
+    rel = wrap_angle(want - heading)
+    inside = jnp.clip(rel, -jnp.maximum(right_edge, 0.0), jnp.maximum(left_edge, 0.0))
+    open_left = jnp.sum(radar[:, 1:half], -1) >= jnp.sum(radar[:, half + 1 :], -1)
+    blocked = jnp.where(open_left, jnp.pi, -jnp.pi)  # full turn towards the open side
+    rel = jnp.where(all_clear, rel, jnp.where(clear[:, 0], inside, blocked))
+    return heading + rel
 
 
 def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:

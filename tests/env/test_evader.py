@@ -1,0 +1,80 @@
+"""Evader invariants over >= 100,000 vmapped random steps, and the evasive flight direction."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from uavsearch.env import make
+from uavsearch.env.core import reset, step
+from uavsearch.env.evader import move_evader
+from uavsearch.env.geometry import wrap_angle
+from uavsearch.env.params import EnvParams
+
+N_ENVS, N_STEPS = 512, 200  # 102,400 evader steps per scenario
+
+
+def _random_run(params, key):
+    """Per step: previous and new evader positions, obstacles, seen flags and reset flags."""
+    bound = jnp.array([params.accel_max, params.turn_rate_max])
+
+    def run(key):
+        _, s = jax.vmap(reset, in_axes=(0, None))(jax.random.split(key, N_ENVS), params)
+
+        def body(s, k):
+            k_a, k_s = jax.random.split(k)
+            # mostly straight flight so that episodes last and the evader is often seen
+            a = jax.random.uniform(k_a, (N_ENVS, params.n_agents, 2), minval=-0.2, maxval=0.2) * bound
+            _, s2, _, term, trunc, info = jax.vmap(step, in_axes=(0, 0, 0, None))(jax.random.split(k_s, N_ENVS), s, a, params)
+            fin = info["final_state"]
+            return s2, (s.target_pos[:, 0], fin.target_pos[:, 0], fin.obstacles, s.seen, s2.target_pos[:, 0], s2.obstacles)
+
+        return jax.lax.scan(body, s, jax.random.split(key, N_STEPS))[1]
+
+    return jax.jit(run)(key)
+
+
+@pytest.mark.parametrize("scenario,evader", [("S0", "evasive"), ("S3", "random")])
+def test_evader_invariants(scenario, evader):
+    p = make(scenario, evader)
+    run = _random_run(p, jax.random.PRNGKey(0))
+    before, after, obstacles, seen, respawn, new_obstacles = (np.asarray(x) for x in run)
+    # each position against the obstacles of its own episode (S3 draws new ones at a reset)
+    pts = np.concatenate([after.reshape(-1, 2), respawn.reshape(-1, 2)])
+    rects = np.concatenate([obstacles.reshape(-1, p.n_obstacles, 4), new_obstacles.reshape(-1, p.n_obstacles, 4)])
+    assert pts.shape[0] >= 2 * 100_000
+    inside = (pts[:, None, 0] >= rects[..., 0]) & (pts[:, None, 0] <= rects[..., 2]) & (
+        pts[:, None, 1] >= rects[..., 1]) & (pts[:, None, 1] <= rects[..., 3])  # fmt: skip
+    assert not inside.any(), "evader inside an obstacle"
+    assert (pts >= 0).all() and (pts <= p.size).all(), "evader outside the area"
+    speed = np.linalg.norm(after - before, axis=-1) / p.dt
+    np.testing.assert_allclose(speed, 12.0, atol=1e-3)
+    assert seen.mean() > 0.01  # the run really exercises the seen (fleeing) branch
+
+
+def test_evasive_turns_away_from_the_nearest_searcher_by_hand():
+    p = EnvParams(evader="evasive")  # no obstacles
+    searchers = jnp.array([[400.0, 500.0], [100.0, 900.0], [900.0, 100.0]])
+    pos, heading = move_evader(jax.random.PRNGKey(0), jnp.array([500.0, 500.0]), jnp.float32(math.pi / 2), searchers, True, jnp.zeros((0, 4)), p)
+    # flee direction is 0 (east); the turn is limited to pi/3: heading pi/2 -> pi/6
+    assert math.isclose(float(heading), math.pi / 6, abs_tol=1e-5)
+    np.testing.assert_allclose(pos, [500 + 12 * math.cos(math.pi / 6), 500 + 12 * math.sin(math.pi / 6)], atol=1e-3)
+    pos, heading = move_evader(jax.random.PRNGKey(1), pos, heading, searchers, True, jnp.zeros((0, 4)), p)
+    assert abs(float(wrap_angle(heading - math.atan2(pos[1] - 500.0, pos[0] - 400.0)))) < 0.1
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(100, 900), st.floats(100, 900), st.floats(-math.pi, math.pi), st.floats(0, 2 * math.pi), st.floats(30, 190))
+def test_evasive_heading_converges_to_flight_direction(x, y, heading, angle, dist):
+    p = EnvParams(evader="evasive")
+    me = jnp.array([x, y], jnp.float32)
+    nearest = me - dist * jnp.array([math.cos(angle), math.sin(angle)], jnp.float32)
+    searchers = jnp.stack([nearest, nearest + 2000.0, nearest - 2000.0])
+    _, new = move_evader(jax.random.PRNGKey(0), me, jnp.float32(heading), searchers, True, jnp.zeros((0, 4)), p)
+    before = abs(float(wrap_angle(heading - angle)))
+    after = abs(float(wrap_angle(new - angle)))
+    assert after <= max(before - math.pi / 3, 0.0) + 1e-4
