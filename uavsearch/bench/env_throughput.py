@@ -77,7 +77,14 @@ def mpe2_rate(n_steps: int, repeats: int) -> float | None:
     return statistics.median(rates)
 
 
-def run(scenario: str = "S0", num_envs: int = 1024, steps: int = 500, single_steps: int = 5000, repeats: int = 5) -> dict:
+def run(
+    scenario: str = "S0",
+    num_envs: int = 1024,
+    steps: int = 500,
+    single_steps: int = 5000,
+    mpe_steps: int = 20000,
+    repeats: int = 5,
+) -> dict:
     """All throughput figures as one JSON-ready dict."""
     params = make(scenario, "evasive")
     key = jax.random.PRNGKey(0)
@@ -88,7 +95,7 @@ def run(scenario: str = "S0", num_envs: int = 1024, steps: int = 500, single_ste
         raise ValueError(f"num_envs={num_envs} must be a multiple of the device count {n_dev}")
     sharded = jax.pmap(_rollout(params, num_envs // n_dev, steps))
     vmapped = _median_rate(sharded, (jax.random.split(key, n_dev),), num_envs * steps, repeats)
-    mpe = mpe2_rate(20000, repeats)
+    mpe = mpe2_rate(mpe_steps, repeats)
     return {
         "scenario": scenario,
         "single_env_steps_per_s": single,
@@ -104,6 +111,18 @@ def run(scenario: str = "S0", num_envs: int = 1024, steps: int = 500, single_ste
     }
 
 
+def _commit() -> str:
+    """Short git commit of the working tree ('unknown' outside a checkout), '+dirty' if modified."""
+    import subprocess
+
+    try:
+        head = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], text=True, stderr=subprocess.DEVNULL).strip()
+        dirty = subprocess.call(["git", "diff", "--quiet", "HEAD"], stderr=subprocess.DEVNULL) != 0
+        return head + ("+dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
 def main(argv=None) -> None:
     """Command line: print the JSON (and write it to --out)."""
     ap = argparse.ArgumentParser(description=__doc__)
@@ -114,7 +133,11 @@ def main(argv=None) -> None:
     ap.add_argument("--json", action="store_true", help="print only the JSON object")
     ap.add_argument("--out", default=None)
     a = ap.parse_args(argv)
+    t0 = time.perf_counter()
     res = run(a.scenario, a.num_envs, a.steps, repeats=a.repeats)
+    res["command"] = " ".join(["python -m uavsearch.bench.env_throughput", *(argv if argv is not None else sys.argv[1:])])
+    res["commit"] = _commit()
+    res["wall_clock_s"] = round(time.perf_counter() - t0, 1)
     text = json.dumps(res, indent=None if a.json else 2)
     print(text)
     if a.out:

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 
 from uavsearch.env.geometry import inside_area, inside_rects, nearest_on_rects, rotated, wrap_angle
 
-N_CANDIDATES = 24  # fallback headings, pi/12 apart, tried nearest to the desired one first
+N_CANDIDATES = 16  # fallback headings, pi/8 apart, tried nearest to the desired one first
 AVOID_GAIN = 3.0  # weight of the repulsion against the desired direction (choice)
 SAFETY_MARGIN = 0.5  # m kept from obstacle faces by the fallback
 

@@ -1,0 +1,59 @@
+"""The command line: the exact commands other work depends on, and clear errors on bad input."""
+
+import json
+
+import imageio.v2 as imageio
+import pytest
+
+from uavsearch.bench.env_throughput import run as bench_run
+from uavsearch.cli import main
+
+KEYS = ("episodes reward_mean reward_std success_rate task_time_mean task_time_std collision_departure_rate "
+        "search_time_mean search_time_std disappearance_time_mean disappearance_time_std").split()  # fmt: skip
+
+
+def test_list(capsys):
+    main(["list"])
+    out = capsys.readouterr().out
+    for word in ("S0", "S5", "random", "evasive", "heuristic"):
+        assert word in out
+
+
+@pytest.mark.parametrize("policy", ["heuristic", "random"])
+def test_evaluate_writes_the_documented_keys(tmp_path, capsys, policy):
+    out = tmp_path / "m.json"
+    main(["evaluate", "--policy", policy, "--scenario", "S0", "--evader", "evasive", "--episodes", "20", "--seed", "0", "--out", str(out)])
+    m = json.loads(out.read_text())
+    assert all(k in m for k in KEYS) and m["episodes"] == 20
+    assert 0.0 <= m["success_rate"] <= 1.0 and m["meta"]["policy"] == policy
+    assert "success_rate" in capsys.readouterr().out  # the table is printed too
+
+
+def test_render_writes_gif_and_png(tmp_path):
+    gif = tmp_path / "episode.gif"
+    main(["render", "--policy", "heuristic", "--scenario", "S0", "--evader", "evasive", "--seed", "0", "--out", str(gif), "--every", "20"])
+    assert gif.exists() and (tmp_path / "episode.png").exists()
+    frames = imageio.mimread(gif)
+    assert len(frames) >= 2 and frames[0].shape[2] == 3
+
+
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["evaluate", "--episodes", "0"], "--episodes=0 must be > 0"),
+        (["evaluate", "--policy", "nope"], "policy='nope' is unknown"),
+        (["evaluate", "--scenario", "S9"], "scenario='S9' is unknown"),
+        (["render", "--evader", "slow"], "evader='slow' is unknown"),
+    ],
+)
+def test_bad_input_fails_clearly(argv, message):
+    with pytest.raises(SystemExit, match=message):
+        main(argv)
+
+
+def test_bench_json_keys_and_ratio():
+    res = bench_run(num_envs=4, steps=5, single_steps=5, mpe_steps=50, repeats=1)
+    for k in ("single_env_steps_per_s", "vmapped_env_steps_per_s", "num_envs", "mpe2_env_steps_per_s", "ratio_vs_mpe2"):
+        assert k in res
+    assert res["num_envs"] == 4 and res["vmapped_env_steps_per_s"] > 0
+    assert abs(res["ratio_vs_mpe2"] - res["vmapped_env_steps_per_s"] / res["mpe2_env_steps_per_s"]) < 1e-9
