@@ -16,7 +16,7 @@ import jax.numpy as jnp
 from uavsearch.env import grid
 from uavsearch.env.dynamics import move_searchers
 from uavsearch.env.evader import move_evader, spawn
-from uavsearch.env.geometry import inside_area, inside_rects, radar
+from uavsearch.env.geometry import inside_area, inside_rects, length, radar
 from uavsearch.env.observation import global_state, graph_inputs, observations
 from uavsearch.env.obstacles import layout
 from uavsearch.env.reward import focused_reward, phase_reward, search_reward, track_reward, warning_penalty
@@ -61,7 +61,7 @@ def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
         free=free,
         explored=covered,
         in_view=covered,
-        visits=grid.add_visits(jnp.zeros((params.visit_count_bits, *free.shape), jnp.uint32), covered),
+        visits=grid.add_visits((zeros,) * params.visit_count_bits, covered),
         covered_since_loss=zeros,
         union_area=grid.count(covered) * params.area_per_cell,
         suspected_area=jnp.float32(0.0),
@@ -85,6 +85,9 @@ def _failures(pos: jax.Array, obstacles: jax.Array, params):
     if obstacles.shape[0] > 0:
         collided = jnp.any(inside_rects(pos, obstacles))
     n = params.n_agents
+    # keep this a reduction (norm), not geometry.length: XLA then materialises the new positions
+    # once instead of fusing their computation into every cell of the coverage-grid kernels
+    # (measured: 2.5x slower steps with the elementwise form; benchmarks/env_throughput.py)
     dist = jnp.linalg.norm(pos[:, None] - pos[None], axis=-1) + jnp.eye(n) * 1e9
     collided = collided | jnp.any(dist < params.safe_distance)
     departed = ~jnp.all(inside_area(pos, params.size))
@@ -111,7 +114,7 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
     search_r = search_reward(new_area, union_area, state.union_area, params)
 
     # detection, shared instantly by all searchers (§3.1)
-    seen_each = jnp.any(jnp.linalg.norm(target_pos[:, None] - pos[None], axis=-1) <= params.sensing_radius, axis=1)
+    seen_each = jnp.any(length(target_pos[:, None] - pos[None]) <= params.sensing_radius, axis=1)
     t_now = state.t + 1
     if params.task == "pursuit":
         seen = seen_each[0]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env.geometry import inside_area, inside_rects, nearest_on_rects, rotated, wrap_angle
+from uavsearch.env.geometry import inside_area, inside_rects, length, length2, nearest_on_rects, rotated, wrap_angle
 
 N_CANDIDATES = 16  # fallback headings, pi/8 apart, tried nearest to the desired one first
 AVOID_GAIN = 3.0  # weight of the repulsion against the desired direction (choice)
@@ -22,11 +22,11 @@ def spawn_ok(p: jax.Array, obstacles: jax.Array, params) -> jax.Array:
     m = params.evader_spawn_margin
     in_area = jnp.all((p >= m) & (p <= params.size - m))
     starts = jnp.asarray(params.starts, dtype=jnp.float32)
-    unseen = jnp.all(jnp.sum((starts - p) ** 2, axis=-1) > params.sensing_radius**2)
+    unseen = jnp.all(length2(starts - p) > params.sensing_radius**2)
     if obstacles.shape[0] == 0:
         return in_area & unseen
     gap = p - nearest_on_rects(p, obstacles)  # squared distances: no sqrt in the hot reset path
-    clear = jnp.all(jnp.sum(gap**2, axis=-1) >= m**2)
+    clear = jnp.all(length2(gap) >= m**2)
     return in_area & unseen & clear
 
 
@@ -58,7 +58,7 @@ def _repulsion(p: jax.Array, obstacles: jax.Array, params) -> jax.Array:
     rep = jnp.zeros(2)
     if obstacles.shape[0] > 0:
         away = p - nearest_on_rects(p, obstacles)  # [M, 2]
-        d = jnp.linalg.norm(away, axis=-1, keepdims=True)
+        d = length(away)[:, None]
         w = jnp.clip((reach - d) / reach, 0.0, 1.0)
         rep = rep + jnp.sum(away / jnp.maximum(d, 1e-6) * w, axis=0)
     walls = jnp.stack([p[0], params.size - p[0], p[1], params.size - p[1]])
@@ -75,7 +75,7 @@ def desired_heading(key, p, heading, searchers, seen, obstacles, params) -> jax.
     want = wander
     if params.evader == "evasive":
         gaps = p - searchers  # [N, 2]
-        nearest = jnp.argmin(jnp.sum(gaps**2, axis=-1))
+        nearest = jnp.argmin(length2(gaps))
         flee = jnp.arctan2(gaps[nearest, 1], gaps[nearest, 0])
         want = jnp.where(seen, flee, wander)
     rep = _repulsion(p, obstacles, params)

@@ -11,6 +11,20 @@ import jax.numpy as jnp
 BIG = 1e9
 
 
+def length(v: jax.Array) -> jax.Array:
+    """Euclidean length over a trailing axis of 2, written per component.
+
+    `jnp.linalg.norm(v, axis=-1)` lowers to a reduction over an axis of 2, which XLA:CPU runs
+    as a separate, slow kernel; two multiplies and an add fuse with their neighbours.
+    """
+    return jnp.sqrt(length2(v))
+
+
+def length2(v: jax.Array) -> jax.Array:
+    """Squared Euclidean length over a trailing axis of 2."""
+    return v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1]
+
+
 def wrap_angle(a: jax.Array) -> jax.Array:
     """Map angles to [-pi, pi)."""
     return (a + jnp.pi) % (2 * jnp.pi) - jnp.pi
@@ -29,7 +43,7 @@ def inside_rects(p: jax.Array, rects: jax.Array, margin: float = 0.0) -> jax.Arr
 
 def inside_area(p: jax.Array, size: float) -> jax.Array:
     """[..., 2] points -> [...] whether each lies in the closed square [0, size]^2."""
-    return jnp.all((p >= 0.0) & (p <= size), axis=-1)
+    return (p[..., 0] >= 0.0) & (p[..., 0] <= size) & (p[..., 1] >= 0.0) & (p[..., 1] <= size)
 
 
 def nearest_on_rects(p: jax.Array, rects: jax.Array) -> jax.Array:
@@ -41,7 +55,7 @@ def nearest_on_rects(p: jax.Array, rects: jax.Array) -> jax.Array:
 
 def rect_distance(p: jax.Array, rects: jax.Array) -> jax.Array:
     """[..., 2] points -> [..., M] Euclidean distance to each rectangle (0 inside)."""
-    return jnp.linalg.norm(p[..., None, :] - nearest_on_rects(p, rects), axis=-1)
+    return length(p[..., None, :] - nearest_on_rects(p, rects))
 
 
 def rotated(heading: jax.Array, offsets: jax.Array) -> jax.Array:
@@ -62,7 +76,7 @@ def ray_directions(heading: jax.Array, n_rays: int) -> jax.Array:
 
 def relative_sin_cos(vec: jax.Array, heading: jax.Array):
     """sin and cos of (bearing of vec) - heading without atan2: [..., 2], [...] -> ([...], [...])."""
-    norm = jnp.maximum(jnp.linalg.norm(vec, axis=-1), 1e-6)
+    norm = jnp.maximum(length(vec), 1e-6)
     c, s = jnp.cos(heading), jnp.sin(heading)
     return (vec[..., 1] * c - vec[..., 0] * s) / norm, (vec[..., 0] * c + vec[..., 1] * s) / norm
 

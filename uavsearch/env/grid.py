@@ -73,15 +73,18 @@ def free_bits(obstacles: jax.Array, n_cells: int, cell: float) -> jax.Array:
     return full_rows & ~blocked
 
 
-def add_visits(planes: jax.Array, mask: jax.Array) -> jax.Array:
-    """Add one visit to the cells of `mask` in bit-sliced saturating counters [B, G, W]."""
+def add_visits(planes: tuple[jax.Array, ...], mask: jax.Array) -> tuple[jax.Array, ...]:
+    """Add one visit to the cells of `mask` in bit-sliced saturating counters (B planes [G, W]).
+
+    The planes are separate arrays, not one stacked [B, G, W]: stacking inside `vmap` gave XLA a
+    transposed layout and an extra copy that cost a third of a step.
+    """
     carry = mask
     out = []
-    for b in range(planes.shape[0]):
-        out.append(planes[b] ^ carry)
-        carry = planes[b] & carry
-    out = jnp.stack(out)
-    return out | carry[None]  # cells that overflowed stay at the maximum (all ones)
+    for plane in planes:
+        out.append(plane ^ carry)
+        carry = plane & carry
+    return tuple(p | carry for p in out)  # cells that overflowed stay at the maximum (all ones)
 
 
 def unpack(bits: jax.Array, n_cells: int) -> jax.Array:
@@ -91,7 +94,6 @@ def unpack(bits: jax.Array, n_cells: int) -> jax.Array:
     return cells.reshape(*bits.shape[:-1], -1)[..., :n_cells].astype(bool)
 
 
-def visit_counts(planes: jax.Array, n_cells: int) -> jax.Array:
-    """Decode bit-sliced counters [B, G, W] into int32 counts [G, G]."""
-    weights = (2 ** jnp.arange(planes.shape[0], dtype=jnp.int32))[:, None, None]
-    return jnp.sum(unpack(planes, n_cells).astype(jnp.int32) * weights, axis=0)
+def visit_counts(planes: tuple[jax.Array, ...], n_cells: int) -> jax.Array:
+    """Decode bit-sliced counters (B planes [G, W]) into int32 counts [G, G]."""
+    return sum((2**b) * unpack(p, n_cells).astype(jnp.int32) for b, p in enumerate(planes))

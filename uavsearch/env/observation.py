@@ -13,7 +13,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env.geometry import rect_distance, relative_sin_cos
+from uavsearch.env.geometry import length, rect_distance, relative_sin_cos
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
 
 SELF_BASE = 5  # position (2), speed, sin/cos heading (2) before the R radar ratios
@@ -78,7 +78,7 @@ def _teammates(state: EnvState, params) -> jax.Array:
     if j == 0:
         return jnp.zeros((n, 0))
     gap = state.pos[None, :, :] - state.pos[:, None, :]  # [N, N, 2] from i to k
-    dist = jnp.linalg.norm(gap, axis=-1)
+    dist = length(gap)
     _, order = jax.lax.top_k(-jnp.where(jnp.eye(n, dtype=bool), jnp.inf, dist), j)  # [N, J] nearest
     g = jnp.take_along_axis(gap, order[..., None], axis=1)  # [N, J, 2]
     d = jnp.take_along_axis(dist, order, axis=1)
@@ -104,7 +104,7 @@ def _target_block(state: EnvState, params) -> jax.Array:
     """[N, 9] phase one-hot and what the team knows of the evader, zeros in search."""
     pos, known = known_target(state, params)
     gap = pos - state.pos
-    dist = jnp.linalg.norm(gap, axis=-1)
+    dist = length(gap)
     sin_bear, cos_bear = relative_sin_cos(gap, state.heading)
     radius = suspected_radius(state, params) / (params.evader_speed * params.focus_timeout)
     info = jnp.concatenate(

@@ -8,7 +8,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env.geometry import relative_sin_cos
+from uavsearch.env.geometry import length, relative_sin_cos
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK
 
 
@@ -36,8 +36,8 @@ def track_reward(pos, prev_pos, heading, target, prev_target, params) -> jax.Arr
       target, prev_target: [2] the evader now and one step before.
     """
     gap = target - pos
-    dist = jnp.linalg.norm(gap, axis=-1)
-    prev_dist = jnp.linalg.norm(prev_target - prev_pos, axis=-1)
+    dist = length(gap)
+    prev_dist = length(prev_target - prev_pos)
     _, cos_off = relative_sin_cos(gap, heading)  # cos(theta_i - rho_ie), without atan2
     return _approach(dist, prev_dist, params) + jnp.sum(params.c4 * cos_off)
 
@@ -49,8 +49,8 @@ def focused_reward(pos, prev_pos, beta, lost_time, covered_m2, covered, prev_cov
       beta: [2] last known position; lost_time: [] seconds since the loss (clamped >= dt);
       covered_m2: S_s in m^2 (for the ratio); covered, prev_covered: S_s now and before.
     """
-    dist = jnp.linalg.norm(beta - pos, axis=-1)
-    prev_dist = jnp.linalg.norm(beta - prev_pos, axis=-1)
+    dist = length(beta - pos)
+    prev_dist = length(beta - prev_pos)
     radius = jnp.maximum(lost_time, params.dt) * params.evader_speed
     sign = jnp.where(covered >= prev_covered, 1.0, -1.0)
     ratio = covered_m2 / (jnp.pi * radius**2)
