@@ -135,8 +135,10 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     res = run(a.scenario, a.num_envs, a.steps, repeats=a.repeats)
-    script = "python -m uavsearch.bench.env_throughput" if sys.argv[0].endswith("__main__.py") or argv is not None else f"python {sys.argv[0]}"
-    res["command"] = " ".join([script, *(argv if argv is not None else sys.argv[1:])])
+    if argv is None:  # the command line as typed, interpreter shown as `python`
+        res["command"] = " ".join(["python", *sys.orig_argv[1:]])
+    else:
+        res["command"] = " ".join(["python -m uavsearch.bench.env_throughput", *argv])
     res["commit"] = _commit()
     res["wall_clock_s"] = round(time.perf_counter() - t0, 1)
     text = json.dumps(res, indent=None if a.json else 2)

@@ -1,0 +1,42 @@
+"""Longer checks (`make test-slow`): paper-sized evaluations and a million evader steps."""
+
+import jax
+import numpy as np
+import pytest
+
+from uavsearch.algorithms.heuristic.policy import make_heuristic
+from uavsearch.algorithms.policy import random_policy
+from uavsearch.env import SCENARIOS, make
+from uavsearch.evaluation.metrics import aggregate
+from uavsearch.evaluation.rollout import evaluate
+from tests.env.test_evader import _random_run
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("evader", ["random", "evasive"])
+def test_heuristic_far_above_random_over_1000_episodes(evader):
+    p = make("S0", evader)
+    h = aggregate(evaluate(jax.random.PRNGKey(0), make_heuristic(p), p, 1000), p)
+    r = aggregate(evaluate(jax.random.PRNGKey(0), random_policy(p), p, 1000), p)
+    assert h["success_ci95"][0] > 0.8 and r["success_ci95"][1] < 0.2
+    assert h["collision_departure_ci95"][1] < 0.05
+
+
+@pytest.mark.parametrize("scenario", list(SCENARIOS))
+def test_heuristic_on_every_scenario_over_1000_episodes(scenario):
+    p = make(scenario, "evasive")
+    m = aggregate(evaluate(jax.random.PRNGKey(2), make_heuristic(p), p, 1000), p)
+    assert m["success_ci95"][0] > 0.5, m
+
+
+def test_evader_invariants_over_a_million_steps_in_the_dense_scenario():
+    p = make("S2", "evasive")
+    for seed in range(10):  # 10 x 102,400 steps
+        before, after, obstacles, seen, respawn, new_obstacles = (np.asarray(x) for x in _random_run(p, jax.random.PRNGKey(seed)))
+        pts = np.concatenate([after.reshape(-1, 2), respawn.reshape(-1, 2)])
+        rects = np.concatenate([obstacles.reshape(-1, p.n_obstacles, 4), new_obstacles.reshape(-1, p.n_obstacles, 4)])
+        inside = (pts[:, None, 0] >= rects[..., 0]) & (pts[:, None, 0] <= rects[..., 2]) & (
+            pts[:, None, 1] >= rects[..., 1]) & (pts[:, None, 1] <= rects[..., 3])  # fmt: skip
+        assert not inside.any() and (pts >= 0).all() and (pts <= p.size).all()
+        np.testing.assert_allclose(np.linalg.norm(after - before, axis=-1), 12.0, atol=1e-3)
