@@ -27,8 +27,8 @@ class ListArgs:
 
 
 @dataclasses.dataclass(frozen=True)
-class EvaluateArgs:
-    """Evaluate a policy over many episodes and print (and save) the metrics table."""
+class EpisodeArgs:
+    """What every episode command needs: a policy, a scenario, an evader and a seed."""
 
     policy: str = "heuristic"
     """policy name (see `uavsearch list`)"""
@@ -36,26 +36,24 @@ class EvaluateArgs:
     """scenario name S0-S5 or a .yaml/.json map file"""
     evader: str = "evasive"
     """evader strategy: random or evasive"""
+    seed: int = 0
+    """PRNG seed"""
+
+
+@dataclasses.dataclass(frozen=True)
+class EvaluateArgs(EpisodeArgs):
+    """Evaluate a policy over many episodes and print (and save) the metrics table."""
+
     episodes: int = 1000
     """number of episodes (one vmapped rollout)"""
-    seed: int = 0
-    """PRNG seed of the evaluation"""
     out: str | None = None
     """write the metrics as JSON to this path"""
 
 
 @dataclasses.dataclass(frozen=True)
-class RenderArgs:
+class RenderArgs(EpisodeArgs):
     """Render one episode as a GIF, with the trajectory figure (PNG) beside it."""
 
-    policy: str = "heuristic"
-    """policy name (see `uavsearch list`)"""
-    scenario: str = "S0"
-    """scenario name S0-S5 or a .yaml/.json map file"""
-    evader: str = "evasive"
-    """evader strategy: random or evasive"""
-    seed: int = 0
-    """PRNG seed of the episode"""
     out: str = "episode.gif"
     """GIF path; the PNG is written beside it with the same stem"""
     every: int = 1

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from uavsearch.env import SCENARIOS, global_state_size, make, obs_size
-from uavsearch.env.core import critic_inputs, reset, step
+from uavsearch.env.batched import random_rollout
+from uavsearch.env.core import critic_inputs, reset
 
 CASES = [(s, e) for s in SCENARIOS for e in ("random", "evasive")]
 
@@ -32,21 +33,13 @@ def test_shapes(scenario, evader):
 @pytest.mark.parametrize("scenario", list(SCENARIOS))
 def test_no_nan_or_inf_in_10000_random_steps(scenario):
     p = make(scenario, "evasive")
-    bound = jnp.array([p.accel_max, p.turn_rate_max])
     n_envs, n_steps = 50, 200
 
-    def run(key):
-        _, s = jax.vmap(reset, in_axes=(0, None))(jax.random.split(key, n_envs), p)
+    def collect(_, out):
+        obs, s, r, te, tr, info = out
+        return obs, r, info["final_obs"], info["global_state"], info["graph"], s.suspected_area, s.union_area
 
-        def body(s, k):
-            k_a, k_s = jax.random.split(k)
-            a = jax.random.uniform(k_a, (n_envs, p.n_agents, 2), minval=-1.0, maxval=1.0) * bound
-            obs, s, r, te, tr, info = jax.vmap(step, in_axes=(0, 0, 0, None))(jax.random.split(k_s, n_envs), s, a, p)
-            keep = (obs, r, info["final_obs"], info["global_state"], info["graph"], s.suspected_area, s.union_area)
-            return s, keep
-
-        return jax.lax.scan(body, s, jax.random.split(key, n_steps))[1]
-
+    run = lambda key: random_rollout(key, p, n_envs, n_steps, collect)  # noqa: E731
     out = jax.jit(run)(jax.random.PRNGKey(1))
     assert np.asarray(out[1]).size == 10_000
     assert _finite(out)

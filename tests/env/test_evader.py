@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uavsearch.env import make
-from uavsearch.env.core import reset, step
+from uavsearch.env.batched import random_rollout
 from uavsearch.env.evader import move_evader
 from uavsearch.env.geometry import wrap_angle
 from uavsearch.env.params import EnvParams
@@ -20,22 +20,14 @@ N_ENVS, N_STEPS = 512, 200  # 102,400 evader steps per scenario
 
 def _random_run(params, key):
     """Per step: previous and new evader positions, obstacles, seen flags and reset flags."""
-    bound = jnp.array([params.accel_max, params.turn_rate_max])
 
-    def run(key):
-        _, s = jax.vmap(reset, in_axes=(0, None))(jax.random.split(key, N_ENVS), params)
+    def collect(s, out):
+        s2, info = out[1], out[5]
+        fin = info["final_state"]
+        return s.target_pos[:, 0], fin.target_pos[:, 0], fin.obstacles, s.seen, s2.target_pos[:, 0], s2.obstacles
 
-        def body(s, k):
-            k_a, k_s = jax.random.split(k)
-            # mostly straight flight so that episodes last and the evader is often seen
-            a = jax.random.uniform(k_a, (N_ENVS, params.n_agents, 2), minval=-0.2, maxval=0.2) * bound
-            _, s2, _, term, trunc, info = jax.vmap(step, in_axes=(0, 0, 0, None))(jax.random.split(k_s, N_ENVS), s, a, params)
-            fin = info["final_state"]
-            return s2, (s.target_pos[:, 0], fin.target_pos[:, 0], fin.obstacles, s.seen, s2.target_pos[:, 0], s2.obstacles)
-
-        return jax.lax.scan(body, s, jax.random.split(key, N_STEPS))[1]
-
-    return jax.jit(run)(key)
+    # mostly straight flight (actions within 20% of the bounds) so that the evader is often seen
+    return jax.jit(lambda k: random_rollout(k, params, N_ENVS, N_STEPS, collect, scale=0.2))(key)
 
 
 @pytest.mark.parametrize("scenario,evader", [("S0", "evasive"), ("S3", "random")])

@@ -31,6 +31,8 @@ def test_valid_yaml_and_json(tmp_path):
     j = _write(tmp_path, json.dumps({"obstacles": [[0, 0, 50, 50]], "starts": [[100, 100]]}), "m.json")
     q = make(j, "evasive")
     assert q.n_agents == 1 and q.evader == "evasive" and q.n_obstacles == 1
+    r = load_map(_write(tmp_path, "observed_teammates: 1", "t.yaml"))
+    assert r.observed_teammates == 1 and isinstance(r.observed_teammates, int)
 
 
 @pytest.mark.parametrize(
@@ -48,6 +50,7 @@ def test_valid_yaml_and_json(tmp_path):
         ("random_obstacles: {count: 3, colour: red}", r"random_obstacles.colour='red' is an unknown key"),
         ("base: S9", r"base='S9' is unknown"),
         ("radar_sees_boundary: 1", r"radar_sees_boundary=1 must be true or false"),
+        ("observed_teammates: 1.5", r"observed_teammates=1.5 must be an integer"),
         ("- just a list", r"must be a mapping"),
     ],
 )

@@ -24,27 +24,22 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from uavsearch.env.core import reset, step  # noqa: E402
+from uavsearch.env.batched import random_rollout  # noqa: E402
 from uavsearch.env.scenarios import make  # noqa: E402
 
 
 def _rollout(params, n_envs: int, n_steps: int):
-    """A function key -> sum of rewards of n_envs auto-resetting envs over n_steps random steps."""
-    bound = jnp.array([params.accel_max, params.turn_rate_max])
+    """A function key -> checksum of n_envs auto-resetting envs over n_steps random steps.
 
-    def run(key):
-        obs, s = jax.vmap(reset, in_axes=(0, None))(jax.random.split(key, n_envs), params)
+    The checksum uses every step's rewards and observations, so nothing the step computes for
+    a learner can be optimised away.
+    """
 
-        def body(s, k):
-            k_act, k_env = jax.random.split(k)
-            a = jax.random.uniform(k_act, (n_envs, params.n_agents, 2), minval=-1.0, maxval=1.0) * bound
-            obs, s, r, *_ = jax.vmap(step, in_axes=(0, 0, 0, None))(jax.random.split(k_env, n_envs), s, a, params)
-            return s, jnp.sum(r) + jnp.sum(obs)
+    def checksum(prev_state, out):
+        obs, _, reward, *_ = out
+        return jnp.sum(reward) + jnp.sum(obs)
 
-        _, out = jax.lax.scan(body, s, jax.random.split(key, n_steps))
-        return jnp.sum(out)
-
-    return run
+    return lambda key: jnp.sum(random_rollout(key, params, n_envs, n_steps, checksum))
 
 
 def _median_rate(fn, args, steps: int, repeats: int) -> float:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import pathlib
+import types
 import typing
 
 import yaml
@@ -102,7 +103,7 @@ def parse_map(data, source: str = "<map>") -> EnvParams:
             changes[key] = None
         else:
             annotation = hints[key]
-            if typing.get_origin(annotation) is typing.Union:  # `int | None` fields
+            if typing.get_origin(annotation) in (typing.Union, types.UnionType):  # `int | None` fields
                 annotation = typing.get_args(annotation)[0]
             changes[key] = _scalar(key, value, annotation)
     params = dataclasses.replace(SCENARIOS[base]("evasive"), **changes)

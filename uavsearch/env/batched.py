@@ -1,0 +1,37 @@
+"""Many auto-resetting environments stepped together with uniform random actions.
+
+Used by the throughput benchmark and by the invariant tests. Shape legend: E environments,
+N searchers, T steps.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+
+from uavsearch.env.core import reset, step
+
+
+def random_actions(key: jax.Array, n_envs: int, params, scale: float = 1.0) -> jax.Array:
+    """[E, N, 2] physical actions uniform in +-scale times the bounds of Table 1."""
+    bound = jnp.array([params.accel_max, params.turn_rate_max]) * scale
+    return jax.random.uniform(key, (n_envs, params.n_agents, 2), minval=-1.0, maxval=1.0) * bound
+
+
+def random_rollout(key: jax.Array, params, n_envs: int, n_steps: int, collect: Callable, scale: float = 1.0):
+    """Step E auto-resetting envs T times; returns `collect(prev_state, step_outputs)` stacked over T.
+
+    `step_outputs` is the vmapped `step`'s (obs, state, reward, terminated, truncated, info).
+    """
+    k_reset, k_run = jax.random.split(key)
+    _, state = jax.vmap(reset, in_axes=(0, None))(jax.random.split(k_reset, n_envs), params)
+    batched_step = jax.vmap(step, in_axes=(0, 0, 0, None))
+
+    def body(s, k):
+        k_act, k_env = jax.random.split(k)
+        out = batched_step(jax.random.split(k_env, n_envs), s, random_actions(k_act, n_envs, params, scale), params)
+        return out[1], collect(s, out)
+
+    return jax.lax.scan(body, state, jax.random.split(k_run, n_steps))[1]
