@@ -40,14 +40,14 @@ def _layout_and_start(key: jax.Array, params):
 
 def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
     """Start an episode: fixed searcher starts, a fresh evader (and obstacles for S3)."""
-    k_obstacles, k_targets, k_heading = jax.random.split(key, 3)
+    k_obstacles, k_targets = jax.random.split(key)
     n, t = params.n_agents, params.n_targets
     if params.random_obstacles is None:  # fixed layout: evaluate once, while tracing
         with jax.ensure_compile_time_eval():
             obstacles, free, radar0, covered = _layout_and_start(k_obstacles, params)
     else:
         obstacles, free, radar0, covered = _layout_and_start(k_obstacles, params)
-    targets = jax.vmap(lambda k: spawn(k, obstacles, params))(jax.random.split(k_targets, t))
+    targets, target_heading = spawn(k_targets, obstacles, params)
     zeros = jnp.zeros_like(free)
     state = EnvState(
         pos=jnp.asarray(params.starts, dtype=jnp.float32),
@@ -55,7 +55,7 @@ def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
         speed=jnp.full((n,), params.start_speed, jnp.float32),
         radar=radar0,
         target_pos=targets,
-        target_heading=jax.random.uniform(k_heading, (t,), minval=-jnp.pi, maxval=jnp.pi),
+        target_heading=target_heading,
         found=jnp.zeros((t,), bool),
         obstacles=obstacles,
         free=free,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env.geometry import inside_area, inside_rects, length, length2, nearest_on_rects, rotated, wrap_angle
+from uavsearch.env.geometry import inside_area, inside_rects, length2, rect_offsets, rotated, wrap_angle
 
 N_CANDIDATES = 16  # fallback headings, pi/8 apart, tried nearest to the desired one first
 AVOID_GAIN = 3.0  # weight of the repulsion against the desired direction (choice)
@@ -25,31 +25,39 @@ def spawn_ok(p: jax.Array, obstacles: jax.Array, params) -> jax.Array:
     unseen = jnp.all(length2(starts - p) > params.sensing_radius**2)
     if obstacles.shape[0] == 0:
         return in_area & unseen
-    gap = p - nearest_on_rects(p, obstacles)  # squared distances: no sqrt in the hot reset path
-    clear = jnp.all(length2(gap) >= m**2)
+    dx, dy = rect_offsets(p, obstacles)  # squared distances: no sqrt in the hot reset path
+    clear = jnp.all(dx * dx + dy * dy >= m**2)
     return in_area & unseen & clear
 
 
-def spawn(key: jax.Array, obstacles: jax.Array, params, batch: int = 8) -> jax.Array:
-    """Uniform rejection sampling of one valid spawn point ([2]).
+def spawn(key: jax.Array, obstacles: jax.Array, params, batch: int = 8) -> tuple[jax.Array, jax.Array]:
+    """Uniform rejection sampling of every target's spawn point, and uniform headings.
 
-    Draws `batch` candidates at a time and keeps the first valid one, so that under `vmap` the
-    loop almost never runs a second round.
+    One random draw gives each target `batch` candidates (the first valid one is kept) and its
+    heading, so that under `vmap` the retry loop almost never runs: random draws are a large
+    share of an auto-reset's cost on the CPU.
+
+    Returns:
+      (positions [T, 2], headings [T]).
     """
+    n = params.n_targets
 
     def draw(k):
-        pts = jax.random.uniform(k, (batch, 2), minval=0.0, maxval=params.size)
-        ok = jax.vmap(lambda q: spawn_ok(q, obstacles, params))(pts)
-        return pts[jnp.argmax(ok)], jnp.any(ok)
+        u = jax.random.uniform(k, (n, 2 * batch + 1))
+        pts = u[:, : 2 * batch].reshape(n, batch, 2) * params.size
+        ok = jax.vmap(jax.vmap(lambda q: spawn_ok(q, obstacles, params)))(pts)  # [T, batch]
+        first = jnp.argmax(ok, axis=-1)
+        return pts[jnp.arange(n), first], jnp.any(ok, axis=-1), (2 * u[:, -1] - 1) * jnp.pi
 
-    def body(carry):
-        k, _, _ = carry
-        k, k_draw = jax.random.split(k)
-        return (k, *draw(k_draw))
+    pos, ok, heading = draw(key)
 
-    key, k0 = jax.random.split(key)
-    _, p, _ = jax.lax.while_loop(lambda c: ~c[2], body, (key, *draw(k0)))
-    return p
+    def retry(carry):
+        round_, pos, ok = carry
+        new_pos, new_ok, _ = draw(jax.random.fold_in(key, round_))
+        return round_ + 1, jnp.where(ok[:, None], pos, new_pos), ok | new_ok
+
+    _, pos, _ = jax.lax.while_loop(lambda c: ~jnp.all(c[2]), retry, (jnp.int32(1), pos, ok))
+    return pos, heading
 
 
 def _repulsion(p: jax.Array, obstacles: jax.Array, params) -> jax.Array:
@@ -57,14 +65,13 @@ def _repulsion(p: jax.Array, obstacles: jax.Array, params) -> jax.Array:
     reach = params.evader_avoid_distance
     rep = jnp.zeros(2)
     if obstacles.shape[0] > 0:
-        away = p - nearest_on_rects(p, obstacles)  # [M, 2]
-        d = length(away)[:, None]
-        w = jnp.clip((reach - d) / reach, 0.0, 1.0)
-        rep = rep + jnp.sum(away / jnp.maximum(d, 1e-6) * w, axis=0)
-    walls = jnp.stack([p[0], params.size - p[0], p[1], params.size - p[1]])
-    normals = jnp.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
-    w = jnp.clip((reach - walls) / reach, 0.0, 1.0)
-    return rep + jnp.sum(normals * w[:, None], axis=0)
+        dx, dy = rect_offsets(p, obstacles)  # [M] each
+        d = jnp.sqrt(dx * dx + dy * dy)
+        w = jnp.clip((reach - d) / reach, 0.0, 1.0) / jnp.maximum(d, 1e-6)
+        rep = rep + jnp.stack([jnp.sum(dx * w), jnp.sum(dy * w)])
+    walls = jnp.stack([p[0], params.size - p[0], p[1], params.size - p[1]])  # west, east, south, north
+    w = jnp.clip((reach - walls) / reach, 0.0, 1.0)  # pushes along +x, -x, +y, -y
+    return rep + jnp.stack([w[0] - w[1], w[2] - w[3]])
 
 
 def desired_heading(key, p, heading, searchers, seen, obstacles, params) -> jax.Array:

@@ -46,16 +46,20 @@ def inside_area(p: jax.Array, size: float) -> jax.Array:
     return (p[..., 0] >= 0.0) & (p[..., 0] <= size) & (p[..., 1] >= 0.0) & (p[..., 1] <= size)
 
 
-def nearest_on_rects(p: jax.Array, rects: jax.Array) -> jax.Array:
-    """[..., 2] points -> [..., M, 2] nearest point of each rectangle (the point itself if inside)."""
-    qx = jnp.clip(p[..., None, 0], rects[:, 0], rects[:, 2])
-    qy = jnp.clip(p[..., None, 1], rects[:, 1], rects[:, 3])
-    return jnp.stack([qx, qy], axis=-1)
+def rect_offsets(p: jax.Array, rects: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """[..., 2] points -> ([..., M], [..., M]) x and y offsets from each rectangle's nearest point.
+
+    Kept as two arrays rather than one [..., M, 2]: stacking and slicing the pair back costs
+    more than the arithmetic itself on the CPU.
+    """
+    x, y = p[..., None, 0], p[..., None, 1]
+    return x - jnp.clip(x, rects[:, 0], rects[:, 2]), y - jnp.clip(y, rects[:, 1], rects[:, 3])
 
 
 def rect_distance(p: jax.Array, rects: jax.Array) -> jax.Array:
     """[..., 2] points -> [..., M] Euclidean distance to each rectangle (0 inside)."""
-    return length(p[..., None, :] - nearest_on_rects(p, rects))
+    dx, dy = rect_offsets(p, rects)
+    return jnp.sqrt(dx * dx + dy * dy)
 
 
 def rotated(heading: jax.Array, offsets: jax.Array) -> jax.Array:

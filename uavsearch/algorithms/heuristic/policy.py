@@ -136,20 +136,16 @@ def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:
 
         # track: the evader's nearest searcher pursues, the others lead along the escape line
         target = pos + gap
-        d_self = jnp.linalg.norm(gap, axis=-1)
-        d_mates = jnp.linalg.norm(gap[:, None] - mates, axis=-1) if mates.shape[1] else jnp.full((n, 1), jnp.inf)
-        nearest_is_me = d_self <= jnp.min(d_mates, -1)
-        nearest_pos = jnp.where(
-            nearest_is_me[:, None], pos,
-            pos + jnp.take_along_axis(mates, jnp.argmin(d_mates, -1)[:, None, None], 1)[:, 0] if mates.shape[1] else pos,
-        )  # fmt: skip
+        team = jnp.concatenate([jnp.zeros((n, 1, 2)), mates], 1)  # [N, 1 + J, 2] me first, then teammates
+        nearest = jnp.argmin(jnp.linalg.norm(gap[:, None] - team, axis=-1), -1)  # the evader's nearest
+        nearest_pos = pos + jnp.take_along_axis(team, nearest[:, None, None], 1)[:, 0]
         flee = _unit(target - nearest_pos)
-        q_track = jnp.where(nearest_is_me[:, None], target, target + cfg.lead * d_self[:, None] * flee)
+        lead = cfg.lead * jnp.linalg.norm(gap, axis=-1, keepdims=True) * flee
+        q_track = jnp.where((nearest == 0)[:, None], target, target + lead)
 
         # focused: rim points of the suspected disc, in a cone around the escape line
-        centre = pos + jnp.mean(jnp.concatenate([jnp.zeros((n, 1, 2)), mates], 1), 1)
         radius = tgt[:, 8] * focus_max
-        q_focus = target + radius[:, None] * _rot(_unit(target - centre), cone)
+        q_focus = target + radius[:, None] * _rot(_unit(target - (pos + jnp.mean(team, 1))), cone)
 
         q = jnp.select([phase == TRACK, phase == FOCUSED], [q_track, q_focus], q_search)
         q = jnp.clip(q, 60.0, size - 60.0)
