@@ -42,15 +42,15 @@ def _rollout(params, n_envs: int, n_steps: int):
     return lambda key: jnp.sum(random_rollout(key, params, n_envs, n_steps, checksum))
 
 
-def _median_rate(fn, args, steps: int, repeats: int) -> float:
-    """Median env-steps per second of a compiled function (compilation excluded)."""
+def _rates(fn, args, steps: int, repeats: int) -> list[float]:
+    """Env-steps per second of each repeat of a compiled function (compilation excluded)."""
     jax.block_until_ready(fn(*args))
     rates = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         jax.block_until_ready(fn(*args))
         rates.append(steps / (time.perf_counter() - t0))
-    return statistics.median(rates)
+    return rates
 
 
 def mpe2_rate(n_steps: int, repeats: int) -> float | None:
@@ -83,23 +83,25 @@ def run(
     """All throughput figures as one JSON-ready dict."""
     params = make(scenario, "evasive")
     key = jax.random.PRNGKey(0)
-    single = _median_rate(jax.jit(_rollout(params, 1, single_steps)), (key,), single_steps, repeats)
-    one_device = _median_rate(jax.jit(_rollout(params, num_envs, steps)), (key,), num_envs * steps, repeats)
+    single = _rates(jax.jit(_rollout(params, 1, single_steps)), (key,), single_steps, repeats)
+    one_device = _rates(jax.jit(_rollout(params, num_envs, steps)), (key,), num_envs * steps, repeats)
     n_dev = jax.local_device_count()
     if num_envs % n_dev:
         raise ValueError(f"num_envs={num_envs} must be a multiple of the device count {n_dev}")
     sharded = jax.pmap(_rollout(params, num_envs // n_dev, steps))
-    vmapped = _median_rate(sharded, (jax.random.split(key, n_dev),), num_envs * steps, repeats)
+    vmapped = _rates(sharded, (jax.random.split(key, n_dev),), num_envs * steps, repeats)
     mpe = mpe2_rate(mpe_steps, repeats)
+    med = statistics.median
     return {
         "scenario": scenario,
-        "single_env_steps_per_s": single,
-        "vmapped_env_steps_per_s": vmapped,
-        "vmapped_env_steps_per_s_one_device": one_device,
+        "single_env_steps_per_s": med(single),
+        "vmapped_env_steps_per_s": med(vmapped),
+        "vmapped_env_steps_per_s_one_device": med(one_device),
         "num_envs": num_envs,
         "devices": n_dev,
         "mpe2_env_steps_per_s": mpe,
-        "ratio_vs_mpe2": None if mpe is None else vmapped / mpe,
+        "ratio_vs_mpe2": None if mpe is None else med(vmapped) / mpe,
+        "vmapped_repeats_env_steps_per_s": vmapped,
         "repeats": repeats,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "jax": jax.__version__,
