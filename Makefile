@@ -20,7 +20,7 @@ test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/env_throughput.py --out benchmarks/results/env_throughput.json
+	$(BIN)/python benchmarks/env_throughput.py --repeats 11 --out benchmarks/results/env_throughput.json
 
 clean:
 	rm -rf $(VENV) runs
