@@ -24,7 +24,11 @@ from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
 
 
 def _coverage(pos: jax.Array, free: jax.Array, params) -> jax.Array:
-    """Free cells inside the union of all sensing discs ([G, W])."""
+    """Free cells inside the union of all sensing discs ([G, W]).
+
+    Keep the vmap over discs and the reduction: an explicit OR chain let XLA fuse the searchers'
+    kinematics into every grid cell (measured 2.5x slower steps; see `_failures`).
+    """
     discs = jax.vmap(lambda c: grid.disc_bits(c, params.sensing_radius, params.grid_cells, params.cell_size))(pos)
     return grid.union(discs) & free
 
