@@ -9,21 +9,13 @@ import argparse
 import json
 import pathlib
 import platform
-import subprocess
 import time
 
 from uavsearch.cli import EvaluateArgs, RenderArgs, cmd_evaluate, cmd_render
+from uavsearch.provenance import git_commit
 
 KEYS = ("success_rate", "reward_mean", "task_time_mean", "collision_departure_rate", "search_time_mean",
         "disappearance_time_mean")  # fmt: skip
-
-
-def _commit() -> str:
-    """The git commit of the working tree, or 'unknown'."""
-    try:
-        return subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def _fmt(v) -> str:
@@ -49,7 +41,7 @@ def main(argv=None) -> None:
             )
     cmd_render(RenderArgs(policy="heuristic", scenario="S0", evader="evasive", seed=a.seed, out=str(out / "episode.gif")))
     meta = {"command": f"python -m uavsearch.demo --out {a.out} --episodes {a.episodes} --seed {a.seed}",
-            "commit": _commit(), "seed": a.seed, "wall_clock_s": round(time.perf_counter() - t0, 1),
+            "commit": git_commit(), "seed": a.seed, "wall_clock_s": round(time.perf_counter() - t0, 1),
             "machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
     (out / "metrics.json").write_text(json.dumps({"results": results, "meta": meta}, indent=2) + "\n")
     lines = ["| policy / evader | " + " | ".join(KEYS) + " |", "|---" * (len(KEYS) + 1) + "|"]

@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 
 from uavsearch.env.batched import random_rollout  # noqa: E402
 from uavsearch.env.scenarios import make  # noqa: E402
+from uavsearch.provenance import git_commit  # noqa: E402
 
 
 def _rollout(params, n_envs: int, n_steps: int):
@@ -108,18 +109,6 @@ def run(
     }
 
 
-def _commit() -> str:
-    """Short git commit of the working tree ('unknown' outside a checkout), '+dirty' if modified."""
-    import subprocess
-
-    try:
-        head = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], text=True, stderr=subprocess.DEVNULL).strip()
-        dirty = subprocess.call(["git", "diff", "--quiet", "HEAD"], stderr=subprocess.DEVNULL) != 0
-        return head + ("+dirty" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def main(argv=None) -> None:
     """Command line: print the JSON (and write it to --out)."""
     ap = argparse.ArgumentParser(description=__doc__)
@@ -136,7 +125,7 @@ def main(argv=None) -> None:
         res["command"] = " ".join(["python", *sys.orig_argv[1:]])
     else:
         res["command"] = " ".join(["python -m uavsearch.bench.env_throughput", *argv])
-    res["commit"] = _commit()
+    res["commit"] = git_commit()
     res["wall_clock_s"] = round(time.perf_counter() - t0, 1)
     text = json.dumps(res, indent=None if a.json else 2)
     print(text)

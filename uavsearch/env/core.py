@@ -33,19 +33,28 @@ def _coverage(pos: jax.Array, free: jax.Array, params) -> jax.Array:
     return grid.union(discs) & free
 
 
+def _start_pose(params):
+    """(positions [N, 2], headings [N], speeds [N]) of the searchers at the start."""
+    n = params.n_agents
+    return (
+        jnp.asarray(params.starts, dtype=jnp.float32),
+        jnp.full((n,), params.start_heading, jnp.float32),
+        jnp.full((n,), params.start_speed, jnp.float32),
+    )
+
+
 def _layout_and_start(key: jax.Array, params):
     """(obstacles, free cells, radar, initial coverage) at the start of an episode."""
     obstacles = layout(key, params)
     free = grid.free_bits(obstacles, params.grid_cells, params.cell_size)
-    pos = jnp.asarray(params.starts, dtype=jnp.float32)
-    heading = jnp.full((params.n_agents,), params.start_heading, jnp.float32)
+    pos, heading, _ = _start_pose(params)
     return obstacles, free, radar(pos, heading, obstacles, params), _coverage(pos, free, params)
 
 
 def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
     """Start an episode: fixed searcher starts, a fresh evader (and obstacles for S3)."""
     k_obstacles, k_targets = jax.random.split(key)
-    n, t = params.n_agents, params.n_targets
+    t = params.n_targets
     if params.random_obstacles is None:  # fixed layout: evaluate once, while tracing
         with jax.ensure_compile_time_eval():
             obstacles, free, radar0, covered = _layout_and_start(k_obstacles, params)
@@ -53,10 +62,11 @@ def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
         obstacles, free, radar0, covered = _layout_and_start(k_obstacles, params)
     targets, target_heading = spawn(k_targets, obstacles, params)
     zeros = jnp.zeros_like(free)
+    pos, heading, speed = _start_pose(params)
     state = EnvState(
-        pos=jnp.asarray(params.starts, dtype=jnp.float32),
-        heading=jnp.full((n,), params.start_heading, jnp.float32),
-        speed=jnp.full((n,), params.start_speed, jnp.float32),
+        pos=pos,
+        heading=heading,
+        speed=speed,
         radar=radar0,
         target_pos=targets,
         target_heading=target_heading,
