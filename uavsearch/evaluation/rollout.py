@@ -75,6 +75,16 @@ def evaluate(key: jax.Array, policy: Policy, params, n_episodes: int) -> Episode
     return _evaluate(key, policy, params, n_episodes)
 
 
+@partial(jax.jit, static_argnums=(1, 3, 4))
+def evaluate_weights(key: jax.Array, make_policy, weights, params, n_episodes: int) -> EpisodeRecord:
+    """Like `evaluate` for a policy built as make_policy(weights) inside the jit.
+
+    `make_policy` is static (hashable) and `weights` traced, so evaluating new weights during
+    training does not recompile.
+    """
+    return _evaluate.__wrapped__(key, make_policy(weights), params, n_episodes)
+
+
 @partial(jax.jit, static_argnums=(1, 2))
 def record_episode(key: jax.Array, policy: Policy, params):
     """(record, initial state, trajectory) of one episode, for rendering."""

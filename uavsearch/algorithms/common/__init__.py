@@ -1,0 +1,1 @@
+"""Pieces every trainer shares: replay, input normalisation, schedules, checkpoints, logging, the run loop."""

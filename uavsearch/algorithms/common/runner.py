@@ -1,0 +1,155 @@
+"""The run loop every trainer shares: chunks of jitted steps, evaluation, logging, checkpoints, resume.
+
+A run directory holds config.json, metrics.jsonl, tb/, and checkpoints/{last,best}. `last` is the
+whole training state (replay included) so a resumed run continues exactly; `best` holds the acting
+weights of the highest evaluation success so far. A finished run is never overwritten, and a
+directory made by another config is never touched.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+import platform
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from uavsearch.algorithms.common import checkpoint, replay
+from uavsearch.algorithms.common.logger import MetricsLogger
+from uavsearch.evaluation.metrics import aggregate
+from uavsearch.evaluation.rollout import evaluate_weights
+from uavsearch.provenance import git_commit
+
+
+class RunDirError(RuntimeError):
+    """The run directory cannot be used for this config (another config, or already finished)."""
+
+
+def run_config(trainer, seed: int) -> dict:
+    """The JSON identity of a run: the trainer config and the seed."""
+    return {**dataclasses.asdict(trainer.config), "seed": seed}
+
+
+def check_run_dir(run_dir: pathlib.Path, config: dict) -> str:
+    """'new', 'resume' or raise RunDirError, without writing anything."""
+    cfg_path = run_dir / "config.json"
+    if not cfg_path.exists():
+        if run_dir.exists() and any(run_dir.iterdir()):
+            raise RunDirError(f"run_dir={str(run_dir)!r} is not empty and holds no config.json; choose another")
+        return "new"
+    saved = json.loads(cfg_path.read_text())
+    diff = {k: (saved.get(k), v) for k, v in config.items() if saved.get(k) != v}
+    diff.update({k: (v, None) for k, v in saved.items() if k not in config})
+    if diff:
+        shown = ", ".join(f"{k}: {a!r} there, {b!r} here" for k, (a, b) in sorted(diff.items()))
+        raise RunDirError(f"run_dir={str(run_dir)!r} holds another config ({shown}); choose another run dir")
+    meta_path = run_dir / "checkpoints" / "last" / "meta.json"
+    if meta_path.exists() and json.loads(meta_path.read_text()).get("finished"):
+        raise RunDirError(f"run_dir={str(run_dir)!r} holds a finished run; it is left as it is")
+    return "resume" if meta_path.exists() else "new"
+
+
+def _summary(m: dict) -> dict:
+    """Chunk metrics [n] -> the logged means: episodes that ended in the chunk and losses of updated steps."""
+    m = {k: np.asarray(v) for k, v in m.items()}
+    done = m["train/done"].astype(bool)
+    out = {"train/episodes": float(done.sum()), "train/reward_per_step": float(m["train/reward"].mean())}
+    if done.any():
+        out["train/return"] = float(m["train/return"][done].mean())
+        out["train/success_rate"] = float(m["train/success"][done].mean())
+        out["train/collision_departure_rate"] = float(m["train/collision_departure"][done].mean())
+        out["train/length"] = float(m["train/length"][done].mean())
+    updated = m["losses/q"] != 0
+    for k, v in m.items():
+        if k.startswith("losses/") and updated.any():
+            out[k] = float(v[updated].mean())
+    return out
+
+
+def _save_last(run_dir, state, step, wall, best, finished=False):
+    """checkpoints/last: the full state with the replay compacted."""
+    meta = {"step": step, "wall_clock_s": wall, "best_success": best, "finished": finished, "commit": git_commit(),
+            "machine": f"{platform.machine()}, {platform.system()}, {jax.device_count()} {jax.default_backend()} device(s)"}  # fmt: skip
+    checkpoint.save(run_dir / "checkpoints" / "last", state._replace(replay=None), replay.compact(state.replay), meta)
+
+
+def load_state(run_dir: pathlib.Path, trainer, seed: int):
+    """(state, meta) of checkpoints/last, restored onto a fresh template."""
+    template = trainer.init(jax.random.PRNGKey(seed))
+    tree, extra, meta = checkpoint.load(run_dir / "checkpoints" / "last", template._replace(replay=None))
+    return tree._replace(replay=replay.expand(extra, template.replay)), meta
+
+
+def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: bool = True,
+              tensorboard: bool = True, stop_after: int | None = None) -> dict:  # fmt: skip
+    """Train (or resume) a run to config.steps; returns the final meta. `stop_after` ends early (tests)."""
+    run_dir = pathlib.Path(run_dir)
+    cfg, config = trainer.config, run_config(trainer, seed)
+    mode = check_run_dir(run_dir, config)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if mode == "new":
+        (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+        state, meta = trainer.init(jax.random.PRNGKey(seed)), {"step": 0, "wall_clock_s": 0.0, "best_success": -1.0}
+    else:
+        state, meta = load_state(run_dir, trainer, seed)
+    state = jax.tree.map(jnp.copy, state)  # one buffer per leaf: the loop donates the state
+    logger = MetricsLogger(run_dir, tensorboard)
+    logger.truncate_after(meta["step"])
+    run = jax.jit(trainer.run, static_argnums=1, donate_argnums=0)
+    key_eval = jax.random.fold_in(jax.random.PRNGKey(seed), 0x5EED)
+    step, wall, best = meta["step"], meta["wall_clock_s"], meta["best_success"]
+    end = cfg.steps if stop_after is None else min(cfg.steps, stop_after)
+    bar = _progress(progress, cfg.steps, step)
+    while step < end:
+        n = min(cfg.eval_every - step % cfg.eval_every, end - step)
+        t0 = time.perf_counter()
+        state, m = run(state, n)
+        jax.block_until_ready(state)
+        record = _summary(m)
+        step += n
+        if step % cfg.eval_every == 0 or step == cfg.steps:
+            rec = evaluate_weights(jax.random.fold_in(key_eval, step), trainer.policy, trainer.weights(state),
+                                   trainer.env_params, cfg.eval_episodes)  # fmt: skip
+            ev = aggregate(rec, trainer.env_params)
+            record.update({f"eval/{k}": ev[k] for k in ("success_rate", "reward_mean", "task_time_mean",
+                                                         "collision_departure_rate") if ev[k] is not None})  # fmt: skip
+            if ev["success_rate"] > best:
+                best = ev["success_rate"]
+                checkpoint.save(run_dir / "checkpoints" / "best", trainer.weights(state),
+                                meta={"step": step, "success_rate": best})  # fmt: skip
+        dt = time.perf_counter() - t0
+        wall += dt
+        record["train/steps_per_s"] = n / dt
+        logger.log(step, record)
+        _save_last(run_dir, state, step, round(wall, 1), best, finished=step == cfg.steps)
+        bar(step, record)
+    logger.close()
+    bar(None, None)
+    return json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
+
+
+def _progress(enabled: bool, total: int, start: int):
+    """A callback (step, record) drawing a rich progress bar; (None, None) closes it."""
+    if not enabled:
+        return lambda step, record: None
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(TextColumn("[bold]train"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                   TextColumn("{task.fields[info]}"), TimeRemainingColumn())  # fmt: skip
+    bar.start()
+    task = bar.add_task("train", total=total, completed=start, info="")
+
+    def update(step, record):
+        if step is None:
+            bar.stop()
+            return
+        info = f"{record['train/steps_per_s']:.0f} steps/s"
+        if "eval/success_rate" in record:
+            info += f", eval success {record['eval/success_rate']:.2f}"
+        bar.update(task, completed=step, info=info)
+
+    return update

@@ -1,0 +1,1 @@
+"""Centralised soft actor-critic for the team: NGASAC, its two ablations and MASAC (one trainer, two switches)."""

@@ -1,0 +1,1 @@
+"""Neural network building blocks: MLPs, planar-flow actors, masked multi-head GAT, critics."""
