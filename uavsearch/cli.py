@@ -1,8 +1,11 @@
-"""Command line: `uavsearch list | evaluate | render | bench`.
+"""Command line: `uavsearch list | train | evaluate | render | bench`.
 
 Examples::
 
     uavsearch list
+    uavsearch train --algo ngasac --scenario S0 --evader evasive --steps 500000 --seed 0 --run-dir runs/x
+    uavsearch evaluate --policy runs/x --scenario S0 --evader evasive --episodes 1000   # best checkpoint
+    uavsearch evaluate --policy runs/x:last ...                                         # last checkpoint
     uavsearch evaluate --policy heuristic --scenario S0 --evader evasive --episodes 1000 --seed 0 --out m.json
     uavsearch render --policy heuristic --scenario S0 --evader evasive --seed 0 --out episode.gif
     uavsearch bench env --json
@@ -31,7 +34,7 @@ class EpisodeArgs:
     """What every episode command needs: a policy, a scenario, an evader and a seed."""
 
     policy: str = "heuristic"
-    """policy name (see `uavsearch list`)"""
+    """policy name (see `uavsearch list`) or a run directory (`runs/x` best, `runs/x:last` last checkpoint)"""
     scenario: str = "S0"
     """scenario name S0-S5 or a .yaml/.json map file"""
     evader: str = "evasive"
@@ -95,12 +98,11 @@ def _metrics_table(metrics: dict, title: str) -> None:
 
 def _setup(policy: str, scenario: str, evader: str):
     """(params, policy) for a command, or exit with a clear message."""
-    from uavsearch.algorithms.registry import load_policy
+    from uavsearch.algorithms.registry import resolve
     from uavsearch.env.scenarios import make
 
     try:
-        params = make(scenario, evader)
-        return params, load_policy(policy, params)
+        return resolve(policy, make(scenario, evader))
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
 
@@ -116,6 +118,51 @@ def cmd_list(_: ListArgs) -> None:
     print("evaders:   " + ", ".join(EVADERS))
     print("policies:  " + ", ".join(POLICIES))
     print("algorithms (trainable): " + (", ".join(ALGORITHMS) if ALGORITHMS else "none yet"))
+
+
+def train_args_class(config_cls: type) -> type:
+    """The `train` arguments for an algorithm: its config fields, then the run's own."""
+
+    @dataclasses.dataclass(frozen=True)
+    class TrainArgs(config_cls):
+        """Train (or resume) a run; every Table 2 value is a default and can be overridden."""
+
+        seed: int = 0
+        """PRNG seed"""
+        run_dir: str = "runs/train"
+        """where config.json, metrics.jsonl, tb/ and checkpoints/ go; an unfinished run there resumes"""
+        progress: bool = True
+        """draw a progress bar"""
+        tensorboard: bool = True
+        """also write TensorBoard scalars (JSONL is always written)"""
+
+    return TrainArgs
+
+
+def cmd_train(argv: list[str]) -> dict:
+    """Parse `train` arguments for the --algo given, then train or resume the run."""
+    from uavsearch.algorithms.common.runner import RunDirError, train_run
+    from uavsearch.algorithms.registry import ALGORITHMS, TRAINERS
+
+    algo = "ngasac"
+    for i, tok in enumerate(argv):
+        if tok == "--algo" and i + 1 < len(argv):
+            algo = argv[i + 1]
+        elif tok.startswith("--algo="):
+            algo = tok.split("=", 1)[1]
+    if algo not in TRAINERS:
+        raise SystemExit(f"error: --algo={algo!r} is unknown; valid: {', '.join(ALGORITHMS)}")
+    config_cls, make_trainer = TRAINERS[algo]
+    a = tyro.cli(train_args_class(config_cls), args=argv, prog="uavsearch train")
+    fields = {f.name: getattr(a, f.name) for f in dataclasses.fields(config_cls)}
+    try:
+        trainer = make_trainer(config_cls(**fields).validate())
+        meta = train_run(trainer, a.run_dir, a.seed, progress=a.progress, tensorboard=a.tensorboard)
+    except (ValueError, RunDirError) as e:
+        raise SystemExit(f"error: {e}") from None
+    print(f"{algo}: {meta['step']} steps in {meta['wall_clock_s']} s, best eval success {meta['best_success']:.3f}; "
+          f"run in {a.run_dir}")  # fmt: skip
+    return meta
 
 
 def cmd_evaluate(a: EvaluateArgs) -> dict:
@@ -178,6 +225,10 @@ COMMANDS = {
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the `uavsearch` command."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["train"]:
+        cmd_train(argv[1:])
+        return
     args = tyro.extras.subcommand_cli_from_dict({k: v[0] for k, v in COMMANDS.items()}, args=argv)
     COMMANDS[{v[0]: k for k, v in COMMANDS.items()}[type(args)]][1](args)
 

@@ -1,18 +1,76 @@
-"""One registry of the policies that `evaluate` and `render` can run by name."""
+"""One registry of what `evaluate`, `render` and `train` can run by name: fixed policies and trainable algorithms."""
 
 from __future__ import annotations
 
+import json
+import pathlib
 from typing import Callable
 
+import jax
+
+from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.algorithms.policy import Policy, random_policy
+from uavsearch.algorithms.sac.config import VARIANTS, SACConfig
+from uavsearch.algorithms.sac.policy import for_scenario
+from uavsearch.algorithms.sac.train import make_trainer as make_sac_trainer
 
 POLICIES: dict[str, Callable[..., Policy]] = {"random": random_policy, "heuristic": make_heuristic}
-ALGORITHMS: tuple[str, ...] = ()  # trainable algorithms register here
+# algorithm name -> (config dataclass, make_trainer(config, env_params=None))
+TRAINERS: dict[str, tuple[type, Callable]] = {name: (SACConfig, make_sac_trainer) for name in VARIANTS}
+ALGORITHMS: tuple[str, ...] = tuple(TRAINERS)
+
+
+def make_config(algo: str, **fields):
+    """The config dataclass of an algorithm with the given fields (ValueError names a bad algo)."""
+    if algo not in TRAINERS:
+        raise ValueError(f"algo={algo!r} is unknown; valid: {', '.join(ALGORITHMS)}")
+    return TRAINERS[algo][0](algo=algo, **fields).validate()
+
+
+def load_run(spec: str):
+    """(trainer, weights) of a run directory's best checkpoint, or its last with 'runs/x:last'."""
+    path_str, _, which = spec.partition(":")
+    which = which or "best"
+    if which not in ("best", "last"):
+        raise ValueError(f"checkpoint={which!r} in {spec!r} is unknown; valid: best, last")
+    run_dir = pathlib.Path(path_str)
+    if not (run_dir / "config.json").exists():
+        raise ValueError(f"policy={spec!r} is neither a policy name nor a run directory with a config.json")
+    fields = json.loads((run_dir / "config.json").read_text())
+    seed = fields.pop("seed")
+    trainer = TRAINERS[fields["algo"]][1](make_config(**fields))
+    ckpt = run_dir / "checkpoints" / which
+    if not (ckpt / "state.npz").exists():
+        raise ValueError(f"policy={spec!r}: no {which} checkpoint in {run_dir} yet")
+    state = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
+    if which == "best":
+        weights, _, _ = checkpoint.load(ckpt, trainer.weights(state))
+    else:
+        tree, _, _ = checkpoint.load(ckpt, state._replace(replay=None))
+        weights = trainer.weights(tree)
+    return trainer, weights
+
+
+def resolve(name: str, params) -> tuple[object, Policy]:
+    """(env params, policy) for a policy name or a run directory, in a scenario's parameters.
+
+    A trained policy may adjust the parameters: with another number of searchers than it was
+    trained with, each searcher observes as many teammates as in training (see sac/policy.py).
+    """
+    if name in POLICIES:
+        return params, POLICIES[name](params)
+    if name in TRAINERS:
+        raise ValueError(f"policy={name!r} is an algorithm; train it first and pass the run directory")
+    if "/" not in name and ":" not in name and not pathlib.Path(name).is_dir():
+        raise ValueError(f"policy={name!r} is unknown; valid: {', '.join(POLICIES)} or a run directory")
+    trainer, weights = load_run(name)
+    trained = trainer.env_params.n_agents
+    params = for_scenario(params, trained)
+    builder = type(trainer.policy)(trainer.config, params, trained)
+    return params, builder(weights)
 
 
 def load_policy(name: str, params) -> Policy:
-    """Build a policy by name for a scenario's parameters."""
-    if name not in POLICIES:
-        raise ValueError(f"policy={name!r} is unknown; valid: {', '.join(POLICIES)}")
-    return POLICIES[name](params)
+    """A policy by name (or run directory) for a scenario's parameters."""
+    return resolve(name, params)[1]

@@ -63,9 +63,12 @@ class GraphCritic(nn.Module):
     def __call__(self, obs: jax.Array, act: jax.Array, graph: GraphObs, deterministic: bool = True) -> jax.Array:
         """obs [B, N*O], act [B, N*2], graph (batched GraphObs) -> q [B]."""
         o_u = MLP((self.hidden, self.hidden))(jnp.concatenate([obs, act], -1))  # eq. 38
-        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(*obstacle_graph(graph))
-        h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(*target_graph(graph))
-        h = jnp.concatenate([h_o.reshape(h_o.shape[:-2] + (-1,)), h_t.reshape(h_t.shape[:-2] + (-1,))], -1)
+        n = graph.searchers.shape[-2]
+        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(*obstacle_graph(graph))[..., :n, :]
+        h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(*target_graph(graph))[..., :n, :]
+        # the searcher nodes' outputs, in searcher order: they hold what attention drew from the obstacles
+        # and the target, and do not depend on the order in which a searcher's obstacles are listed
+        h = jnp.concatenate([h_o, h_t], -1).reshape(h_o.shape[:-2] + (-1,))
         h = nn.elu(HashDropout(self.dropout)(h, deterministic))
         return MLP((self.hidden,), out=1)(jnp.concatenate([o_u, h], -1))[..., 0]  # eq. 39
 

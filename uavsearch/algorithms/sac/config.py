@@ -39,8 +39,8 @@ class SACConfig:
     """planar flow layers F when the variant has flows"""
     heads: int = 2
     """attention heads of MHGAT-O and of MHGAT-T"""
-    gat_features: int = 16
-    """output features per head (choice)"""
+    gat_features: int = 8
+    """output features per head (choice: 8 trains ~30% faster than 16 on XLA:CPU, see the README)"""
     dropout: float = 0.01
     init_alpha: float = 1.0
     """initial temperature (choice)"""
