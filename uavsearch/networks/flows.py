@@ -15,12 +15,13 @@ import jax.numpy as jnp
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 _W_EPS = 1e-6  # keeps z's correction finite when w is (nearly) zero
+_MARGIN = 1e-3  # w.z >= -1 + margin: float32 rounding must not make a layer singular
 
 
 def constrain(z: jax.Array, w: jax.Array) -> jax.Array:
-    """Reparameterised z ([..., D]) with w.z >= -1: z + (m(w.z) - w.z) w / |w|^2, m(x) = -1 + softplus(x)."""
+    """Reparameterised z ([..., D]) with w.z > -1: z + (m(w.z) - w.z) w / |w|^2, m(x) = -1 + margin + softplus(x)."""
     wz = jnp.sum(w * z, -1, keepdims=True)
-    m = -1.0 + jax.nn.softplus(wz)
+    m = -1.0 + _MARGIN + jax.nn.softplus(wz)
     return z + (m - wz) * w / (jnp.sum(w * w, -1, keepdims=True) + _W_EPS)
 
 
