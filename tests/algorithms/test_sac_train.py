@@ -44,11 +44,13 @@ def test_same_seed_same_parameters_and_updates_happen(tiny_train):
     assert tiny_train._cache_size() == 1  # two seeds, one compilation
 
 
-def test_vmap_over_seeds_equals_solo_runs(tiny_train):
+def test_vmap_over_seeds_equals_solo_runs():
+    """Equal up to float rounding (vmapped reductions add in another order); 14 updates keep it small."""
+    short = SACConfig(**{**TINY.__dict__, "steps": 30})
     keys = jnp.stack([jax.random.PRNGKey(0), jax.random.PRNGKey(1)])
-    both, _ = jax.jit(jax.vmap(make_train(TINY)))(keys)
+    both, _ = jax.jit(jax.vmap(make_train(short)))(keys)
     for i in range(2):
-        solo, _ = tiny_train(keys[i])
+        solo, _ = jax.jit(make_train(short))(keys[i])
         for x, y in zip(jax.tree.leaves((solo.actor, solo.critic)), jax.tree.leaves((both.actor, both.critic))):
             np.testing.assert_allclose(np.asarray(y[i]), np.asarray(x), rtol=1e-4, atol=1e-5)
 

@@ -70,9 +70,9 @@ def _summary(m: dict) -> dict:
     return out
 
 
-def _save_last(run_dir, state, step, wall, best, finished=False):
+def _save_last(run_dir, state, step, wall, best, commits, finished=False):
     """checkpoints/last: the full state with the replay compacted."""
-    meta = {"step": step, "wall_clock_s": wall, "best_success": best, "finished": finished, "commit": git_commit(),
+    meta = {"step": step, "wall_clock_s": wall, "best_success": best, "finished": finished, "commits": commits,
             "machine": f"{platform.machine()}, {platform.system()}, {jax.device_count()} {jax.default_backend()} device(s)"}  # fmt: skip
     checkpoint.save(run_dir / "checkpoints" / "last", state._replace(replay=None), replay.compact(state.replay), meta)
 
@@ -102,6 +102,9 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     run = jax.jit(trainer.run, static_argnums=1, donate_argnums=0)
     key_eval = jax.random.fold_in(jax.random.PRNGKey(seed), 0x5EED)
     step, wall, best = meta["step"], meta["wall_clock_s"], meta["best_success"]
+    # the code that runs is the code at start: one entry per (re)start whose commit differs
+    commits = meta.get("commits", [])
+    commits = commits + [git_commit()] if not commits or commits[-1] != git_commit() else commits
     end = cfg.steps if stop_after is None else min(cfg.steps, stop_after)
     bar = _progress(progress, cfg.steps, step)
     while step < end:
@@ -125,7 +128,7 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
         wall += dt
         record["train/steps_per_s"] = n / dt
         logger.log(step, record)
-        _save_last(run_dir, state, step, round(wall, 1), best, finished=step == cfg.steps)
+        _save_last(run_dir, state, step, round(wall, 1), best, commits, finished=step == cfg.steps)
         bar(step, record)
     logger.close()
     bar(None, None)
