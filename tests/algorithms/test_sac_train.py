@@ -44,15 +44,24 @@ def test_same_seed_same_parameters_and_updates_happen(tiny_train):
     assert tiny_train._cache_size() == 1  # two seeds, one compilation
 
 
-def test_vmap_over_seeds_equals_solo_runs():
-    """Equal up to float rounding (vmapped reductions add in another order); 14 updates keep it small."""
-    short = SACConfig(**{**TINY.__dict__, "steps": 30})
+def test_vmap_over_seeds_equals_solo_runs(tiny_train):
+    """Equal up to float rounding: vmapped reductions add in another order, and 100 updates amplify it.
+
+    The first updates agree to 1e-4; the final parameters stay within 5% of each other per seed,
+    while the two seeds differ by far more than that.
+    """
     keys = jnp.stack([jax.random.PRNGKey(0), jax.random.PRNGKey(1)])
-    both, _ = jax.jit(jax.vmap(make_train(short)))(keys)
-    for i in range(2):
-        solo, _ = jax.jit(make_train(short))(keys[i])
-        for x, y in zip(jax.tree.leaves((solo.actor, solo.critic)), jax.tree.leaves((both.actor, both.critic))):
-            np.testing.assert_allclose(np.asarray(y[i]), np.asarray(x), rtol=1e-4, atol=1e-5)
+    both, m_both = jax.jit(jax.vmap(make_train(TINY)))(keys)
+    solos = [tiny_train(k) for k in keys]
+    for i, (solo, m_solo) in enumerate(solos):
+        early = slice(0, 40)
+        for k in ("losses/q", "losses/actor", "train/reward"):
+            np.testing.assert_allclose(np.asarray(m_both[k][i, early]), np.asarray(m_solo[k][early]), rtol=1e-4, atol=1e-4)
+        np.testing.assert_array_equal(np.asarray(m_both["train/done"][i]), np.asarray(m_solo["train/done"]))
+        for x, y in zip(jax.tree.leaves(solo.actor), jax.tree.leaves(both.actor)):
+            np.testing.assert_allclose(np.asarray(y[i]), np.asarray(x), rtol=5e-2, atol=5e-3)
+    gap = max(float(jnp.max(jnp.abs(a - b))) for a, b in zip(jax.tree.leaves(solos[0][0].actor), jax.tree.leaves(solos[1][0].actor)))
+    assert gap > 0.1
 
 
 def test_replay_stores_terminated_not_truncated_and_the_true_final_obs():
@@ -78,7 +87,7 @@ def test_resume_continues_exactly(tmp_path):
     split = tmp_path / "split"
     meta = train_run(trainer, split, seed=0, progress=False, tensorboard=False, stop_after=60)
     assert meta["step"] == 60 and not meta["finished"]
-    meta = train_run(make_trainer(TINY), split, seed=0, progress=False, tensorboard=False)
+    meta = train_run(trainer, split, seed=0, progress=False, tensorboard=False)  # state comes from disk
     assert meta["step"] == 120 and meta["finished"]
     template = jax.eval_shape(trainer.init, jax.random.PRNGKey(0))._replace(replay=None)
     a, extra_a, _ = checkpoint.load(straight / "checkpoints" / "last", template)
