@@ -40,3 +40,19 @@ def test_evader_invariants_over_a_million_steps_in_the_dense_scenario():
             pts[:, None, 1] >= rects[..., 1]) & (pts[:, None, 1] <= rects[..., 3])  # fmt: skip
         assert not inside.any() and (pts >= 0).all() and (pts <= p.size).all()
         np.testing.assert_allclose(np.linalg.norm(after - before, axis=-1), 12.0, atol=1e-3)
+
+
+def test_ngasac_learns_clearly_above_random_on_a_reduced_budget():
+    """10,000 steps of NGASAC on S0 against the evasive evader, then 500 evaluation episodes each."""
+    from uavsearch.algorithms.sac.config import SACConfig
+    from uavsearch.algorithms.sac.train import make_train, make_trainer
+    from uavsearch.evaluation.rollout import evaluate_weights
+
+    cfg = SACConfig(steps=10_000, buffer_size=10_000)
+    trainer = make_trainer(cfg)
+    state, _ = jax.jit(make_train(cfg))(jax.random.PRNGKey(0))
+    p = trainer.env_params
+    learned = aggregate(evaluate_weights(jax.random.PRNGKey(7), trainer.policy, trainer.weights(state), p, 500), p)
+    rand = aggregate(evaluate(jax.random.PRNGKey(7), random_policy(p), p, 500), p)
+    assert learned["success_ci95"][0] > rand["success_ci95"][1] + 0.05, (learned, rand)
+    assert learned["collision_departure_rate"] < rand["collision_departure_rate"] - 0.5

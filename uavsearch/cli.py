@@ -9,6 +9,7 @@ Examples::
     uavsearch evaluate --policy heuristic --scenario S0 --evader evasive --episodes 1000 --seed 0 --out m.json
     uavsearch render --policy heuristic --scenario S0 --evader evasive --seed 0 --out episode.gif
     uavsearch bench env --json
+    uavsearch bench update --json
 """
 
 from __future__ import annotations
@@ -67,8 +68,8 @@ class RenderArgs(EpisodeArgs):
 class BenchArgs:
     """Run a benchmark and print its JSON."""
 
-    which: tyro.conf.Positional[Literal["env"]] = "env"
-    """benchmark to run: env (environment throughput)"""
+    which: tyro.conf.Positional[Literal["env", "update"]] = "env"
+    """benchmark to run: env (environment throughput) or update (SAC update latency)"""
     json: bool = False
     """print only the JSON object"""
     out: str | None = None
@@ -209,7 +210,8 @@ def cmd_render(a: RenderArgs) -> None:
 
 def cmd_bench(a: BenchArgs) -> None:
     """Run the benchmark in a fresh process (it sets XLA's CPU device count before JAX starts)."""
-    cmd = [sys.executable, "-m", "uavsearch.bench.env_throughput"]
+    module = {"env": "uavsearch.bench.env_throughput", "update": "uavsearch.bench.update_latency"}[a.which]
+    cmd = [sys.executable, "-m", module]
     cmd += ["--json"] if a.json else []
     cmd += ["--out", a.out] if a.out else []
     raise SystemExit(subprocess.call(cmd))

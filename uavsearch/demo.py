@@ -1,6 +1,8 @@
-"""`make demo`: evaluate the heuristic and random policies on S0 for both evaders, render one episode.
+"""`make demo`: a short NGASAC training on S0, evaluated beside the heuristic and random policies.
 
-Writes under --out: metrics.json, metrics.md (the table), episode.gif and episode.png.
+Writes under --out: ngasac/ (the run: config, metrics.jsonl, tb/, checkpoints/), metrics.json and
+metrics.md (the table), curves.png (the learning curve), episode.gif / episode.png (the trained
+policy) and heuristic.gif / heuristic.png. A finished demo run is reused, never overwritten.
 """
 
 from __future__ import annotations
@@ -11,7 +13,12 @@ import pathlib
 import platform
 import time
 
+from uavsearch.algorithms.common.logger import read
+from uavsearch.algorithms.common.runner import RunDirError, check_run_dir, run_config, train_run
+from uavsearch.algorithms.sac.config import SACConfig
+from uavsearch.algorithms.sac.train import make_trainer
 from uavsearch.cli import EvaluateArgs, RenderArgs, cmd_evaluate, cmd_render
+from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
 
 KEYS = ("success_rate", "reward_mean", "task_time_mean", "collision_departure_rate", "search_time_mean",
@@ -23,33 +30,58 @@ def _fmt(v) -> str:
     return "n/a" if v is None else f"{v:.3f}"
 
 
+def _train(run_dir: pathlib.Path, steps: int, seed: int) -> None:
+    """Train the demo's NGASAC run unless a finished one is already there."""
+    cfg = SACConfig(algo="ngasac", scenario="S0", evader="evasive", steps=steps, buffer_size=steps,
+                    eval_every=max(steps // 4, 1), eval_episodes=50)  # fmt: skip
+    trainer = make_trainer(cfg)
+    try:
+        check_run_dir(run_dir, run_config(trainer, seed))
+    except RunDirError as e:
+        if "finished" not in str(e):
+            raise SystemExit(f"error: {e}") from None
+        print(f"{run_dir} holds a finished demo run; reusing it")
+        return
+    train_run(trainer, run_dir, seed)
+
+
 def main(argv=None) -> None:
     """Run the demo."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default="runs/demo")
+    ap.add_argument("--train-steps", type=int, default=20_000)
     ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    run_dir = out / "ngasac"
+    if a.train_steps > 0:
+        _train(run_dir, a.train_steps, a.seed)
+    policies = (["ngasac"] if a.train_steps > 0 else []) + ["heuristic", "random"]
     results = {}
     for evader in ("random", "evasive"):
-        for policy in ("heuristic", "random"):
+        for policy in policies:
+            name = str(run_dir) if policy == "ngasac" else policy
             results[f"{policy}/{evader}"] = cmd_evaluate(
-                EvaluateArgs(policy=policy, scenario="S0", evader=evader, episodes=a.episodes, seed=a.seed)
+                EvaluateArgs(policy=name, scenario="S0", evader=evader, episodes=a.episodes, seed=a.seed)
             )
-    cmd_render(RenderArgs(policy="heuristic", scenario="S0", evader="evasive", seed=a.seed, out=str(out / "episode.gif")))
-    meta = {"command": f"python -m uavsearch.demo --out {a.out} --episodes {a.episodes} --seed {a.seed}",
-            "commit": git_commit(), "seed": a.seed, "wall_clock_s": round(time.perf_counter() - t0, 1),
+    cmd_render(RenderArgs(policy="heuristic", scenario="S0", evader="evasive", seed=a.seed, out=str(out / "heuristic.gif")))
+    if a.train_steps > 0:
+        cmd_render(RenderArgs(policy=str(run_dir), scenario="S0", evader="evasive", seed=a.seed, out=str(out / "episode.gif")))
+        learning_curves({"ngasac": read(run_dir)}, out / "curves.png", f"NGASAC on S0 (evasive), {a.train_steps} steps, seed {a.seed}")
+    meta = {"command": f"python -m uavsearch.demo --out {a.out} --train-steps {a.train_steps} --episodes {a.episodes} "
+            f"--seed {a.seed}", "commit": git_commit(), "seed": a.seed, "wall_clock_s": round(time.perf_counter() - t0, 1),
             "machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
     (out / "metrics.json").write_text(json.dumps({"results": results, "meta": meta}, indent=2) + "\n")
     lines = ["| policy / evader | " + " | ".join(KEYS) + " |", "|---" * (len(KEYS) + 1) + "|"]
     lines += [f"| {name} | " + " | ".join(_fmt(m[k]) for k in KEYS) + " |" for name, m in results.items()]
-    lines += ["", f"S0, {a.episodes} episodes each, seed {a.seed}; commit {meta['commit']}; {meta['wall_clock_s']} s."]
+    lines += ["", f"S0, {a.episodes} episodes each, seed {a.seed}; NGASAC trained {a.train_steps} steps on the evasive "
+              f"evader; commit {meta['commit']}; {meta['wall_clock_s']} s."]  # fmt: skip
     (out / "metrics.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    print(f"wrote {out}/metrics.json, metrics.md, episode.gif, episode.png")
+    print(f"wrote {out}/metrics.json, metrics.md, curves.png, episode.gif, heuristic.gif")
 
 
 if __name__ == "__main__":

@@ -47,11 +47,13 @@ class Trainer(NamedTuple):
     """What the run loop needs from an algorithm.
 
     init(key) -> state; run(state, n) -> (state, per-step metrics [n]) with n static;
-    weights(state) -> what `policy` (a hashable weights -> Policy builder) acts with.
+    weights(state) -> what `policy` (a hashable weights -> Policy builder) acts with;
+    update(state, key) -> (state, losses): one gradient step alone (for benchmarks).
     """
 
     init: Any
     run: Any
+    update: Any
     weights: Any
     policy: Any
     config: SACConfig
@@ -161,7 +163,7 @@ def make_trainer(config: SACConfig, env_params=None) -> Trainer:
         """The acting part of a state."""
         return ActorWeights(ts.actor, ts.norm)
 
-    return Trainer(init, run, weights, SACPolicy(config, env_params, n_agents), config, env_params)
+    return Trainer(init, run, update, weights, SACPolicy(config, env_params, n_agents), config, env_params)
 
 
 def make_train(config: SACConfig, env_params=None):

@@ -1,0 +1,103 @@
+"""Report a finished training run beside the heuristic and the paper: 1000-episode evaluation, curves, GIF.
+
+    python -m uavsearch.experiments.report_run --run runs/ngasac_s0_evasive --out results/ngasac_s0_evasive
+
+Writes under --out: metrics.json (ours, the heuristic's, the paper's, with provenance), table.md,
+curves.png (evaluation reward and success against steps), episode.gif/.png of the best checkpoint,
+and copies of the run's config.json and metrics.jsonl.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import platform
+import shutil
+import time
+
+import jax
+
+from uavsearch.algorithms.common.logger import read
+from uavsearch.algorithms.registry import resolve
+from uavsearch.cli import RenderArgs, cmd_render
+from uavsearch.env.scenarios import make
+from uavsearch.evaluation.metrics import aggregate
+from uavsearch.evaluation.rollout import evaluate
+from uavsearch.experiments.paper import reported
+from uavsearch.plotting.curves import learning_curves
+from uavsearch.provenance import git_commit
+
+ROWS = [("reward", "reward_mean", "reward_std", 1.0), ("success", "success_rate", None, 100.0),
+        ("task_time", "task_time_mean", "task_time_std", 1.0), ("collision_departure", "collision_departure_rate", None, 100.0),
+        ("search_time", "search_time_mean", "search_time_std", 1.0),
+        ("disappearance_time", "disappearance_time_mean", "disappearance_time_std", 1.0)]  # fmt: skip
+
+
+def _cell(m: dict, mean_key: str, std_key: str | None, scale: float) -> str:
+    """'mean ± std' (or a rate in %) of one of our metrics."""
+    if m.get(mean_key) is None:
+        return "n/a"
+    text = f"{scale * m[mean_key]:.2f}" if scale == 1.0 else f"{scale * m[mean_key]:.1f}"
+    return text + (f" ± {m[std_key]:.2f}" if std_key and m.get(std_key) is not None else "")
+
+
+def _paper_cell(p: dict, name: str) -> str:
+    """The paper's value of a row."""
+    if name not in p:
+        return "—"
+    v, s = p[name]
+    return f"{v}" + (f" ± {s}" if s is not None else "")
+
+
+def main(argv=None) -> None:
+    """Evaluate the run's best checkpoint and the heuristic, and write the report."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--run", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--episodes", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args(argv)
+    run, out = pathlib.Path(a.run), pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    config = json.loads((run / "config.json").read_text())
+    last = json.loads((run / "checkpoints" / "last" / "meta.json").read_text())
+    best = json.loads((run / "checkpoints" / "best" / "meta.json").read_text())
+    algo, scenario, evader = config["algo"], config["scenario"], config["evader"]
+    t0 = time.perf_counter()
+    results = {}
+    for name in (str(run), "heuristic"):
+        params, policy = resolve(name, make(scenario, evader))
+        results[algo if name == str(run) else name] = aggregate(evaluate(jax.random.PRNGKey(a.seed), policy, params, a.episodes), params)
+    paper = reported(algo, evader)
+    records = read(run)
+    learning_curves({algo: records}, out / "curves.png", f"{algo} on {scenario} ({evader}), seed {config['seed']}",
+                    reference={"heuristic": results["heuristic"]["success_rate"]} | (
+                        {"paper": paper["success"][0] / 100} if "success" in paper else {}))  # fmt: skip
+    cmd_render(RenderArgs(policy=str(run), scenario=scenario, evader=evader, seed=a.seed, out=str(out / "episode.gif")))
+    for f in ("config.json", "metrics.jsonl"):
+        shutil.copy(run / f, out / f)
+    train_cmd = (f"uavsearch train --algo {algo} --scenario {scenario} --evader {evader} --steps {config['steps']} "
+                 f"--seed {config['seed']} --run-dir {a.run}")  # fmt: skip
+    meta = {"train_command": train_cmd, "report_command": f"python -m uavsearch.experiments.report_run --run {a.run} "
+            f"--out {a.out} --episodes {a.episodes} --seed {a.seed}", "train_commits": last.get("commits"),
+            "report_commit": git_commit(), "train_wall_clock_s": last["wall_clock_s"], "train_steps": last["step"],
+            "train_machine": last.get("machine"), "best_checkpoint_step": best["step"],
+            "best_checkpoint_eval_success_50_episodes": best["success_rate"], "eval_episodes": a.episodes,
+            "eval_seed": a.seed, "report_wall_clock_s": round(time.perf_counter() - t0, 1),
+            "report_machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
+    (out / "metrics.json").write_text(json.dumps({"results": results, "paper": paper, "meta": meta}, indent=2) + "\n")
+    lines = [f"| metric ({scenario}, {evader}) | {algo} (ours) | heuristic (ours) | {algo} (paper) |", "|---|---|---|---|"]
+    for name, mk, sk, scale in ROWS:
+        label = name.replace("_", " ") + (" %" if scale == 100.0 else (" s" if "time" in name else ""))
+        lines.append(f"| {label} | {_cell(results[algo], mk, sk, scale)} | {_cell(results['heuristic'], mk, sk, scale)} "
+                     f"| {_paper_cell(paper, name)} |")  # fmt: skip
+    lines += ["", f"{a.episodes} episodes each, evaluation seed {a.seed}; best checkpoint from step {best['step']} "
+              f"of {last['step']}; training {last['wall_clock_s'] / 60:.0f} min on {last.get('machine')}; "
+              f"commits {', '.join(last.get('commits') or [])}.", f"Train: `{train_cmd}`", f"Report: `{meta['report_command']}`"]  # fmt: skip
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
