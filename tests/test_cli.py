@@ -57,3 +57,39 @@ def test_bench_json_keys_and_ratio():
         assert k in res
     assert res["num_envs"] == 4 and res["vmapped_env_steps_per_s"] > 0
     assert abs(res["ratio_vs_mpe2"] - res["vmapped_env_steps_per_s"] / res["mpe2_env_steps_per_s"]) < 1e-9
+
+
+TRAIN_TINY = ["--steps", "60", "--buffer-size", "200", "--batch-size", "16", "--hidden", "8", "--eval-every", "30",
+              "--eval-episodes", "4", "--no-progress", "--no-tensorboard"]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [(["--algo", "sac"], "--algo='sac' is unknown; valid: ngasac"), (["--steps", "-5"], "steps=-5 must be > 0"),
+     (["--tau", "2.0"], "tau=2.0 must lie in"), (["--algo", "masac", "--batch-size", "900", "--buffer-size", "100"], "batch_size=900")],
+)  # fmt: skip
+def test_train_bad_input_fails_clearly_and_touches_nothing(tmp_path, capsys, args, message):
+    run = tmp_path / "run"
+    with pytest.raises(SystemExit) as e:
+        main(["train", *args, "--run-dir", str(run)])
+    assert message in str(e.value)
+    assert not run.exists()
+
+
+def test_train_then_evaluate_and_render_the_run(tmp_path, capsys):
+    run = tmp_path / "run"
+    main(["train", "--algo", "masac", *TRAIN_TINY, "--run-dir", str(run)])
+    assert (run / "checkpoints" / "best" / "state.npz").exists() and (run / "checkpoints" / "last" / "meta.json").exists()
+    with pytest.raises(SystemExit) as e:  # the same directory with another config
+        main(["train", "--algo", "masac", *TRAIN_TINY[:-4], "--eval-episodes", "5", "--no-progress", "--run-dir", str(run)])
+    assert "holds another config (eval_episodes: 4 there, 5 here)" in str(e.value)
+    for spec in (str(run), f"{run}:last"):
+        out = tmp_path / "m.json"
+        main(["evaluate", "--policy", spec, "--episodes", "8", "--out", str(out)])
+        assert json.loads(out.read_text())["episodes"] == 8
+    # a 3-searcher policy flies S4's four searchers (searcher 4 uses actor 1, observing 2 teammates)
+    main(["evaluate", "--policy", str(run), "--scenario", "S4", "--episodes", "4"])
+    main(["render", "--policy", str(run), "--out", str(tmp_path / "e.gif"), "--every", "30"])
+    assert (tmp_path / "e.gif").exists()
+    with pytest.raises(SystemExit, match="no last checkpoint|neither a policy name"):
+        main(["evaluate", "--policy", str(tmp_path / "nothing"), "--episodes", "2"])
