@@ -111,3 +111,10 @@ def test_unknown_target_is_ignored(s0):
     moved = graph._replace(target=graph.target.at[:, :2].add(0.4))
     dq = np.abs(np.asarray(critic.apply(p, obs, act, moved) - q))
     assert dq[0] < 1e-6 and dq[2] < 1e-6 and dq[1] > 1e-6  # only the batch entry whose target is known moves
+
+
+def test_query_rows_equal_the_full_layers_first_rows():
+    h, adj = _inputs(3)
+    gat = GAT(heads=2, features=3)
+    p = gat.init(jax.random.PRNGKey(4), h, adj)
+    np.testing.assert_allclose(gat.apply(p, h, adj, queries=3), gat.apply(p, h, adj)[:, :3], rtol=1e-6, atol=1e-6)

@@ -64,8 +64,8 @@ class GraphCritic(nn.Module):
         """obs [B, N*O], act [B, N*2], graph (batched GraphObs) -> q [B]."""
         o_u = MLP((self.hidden, self.hidden))(jnp.concatenate([obs, act], -1))  # eq. 38
         n = graph.searchers.shape[-2]
-        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(*obstacle_graph(graph))[..., :n, :]
-        h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(*target_graph(graph))[..., :n, :]
+        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(*obstacle_graph(graph), queries=n)
+        h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(*target_graph(graph), queries=n)
         # the searcher nodes' outputs, in searcher order: they hold what attention drew from the obstacles
         # and the target, and do not depend on the order in which a searcher's obstacles are listed
         h = jnp.concatenate([h_o, h_t], -1).reshape(h_o.shape[:-2] + (-1,))

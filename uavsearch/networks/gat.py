@@ -25,16 +25,21 @@ class GAT(nn.Module):
     features: int = 16
 
     @nn.compact
-    def __call__(self, h: jax.Array, adjacency: jax.Array, return_attention: bool = False):
-        """h [..., J, Fi], adjacency [..., J, J] bool (i attends to j) -> [..., J, H * Fo]."""
+    def __call__(self, h: jax.Array, adjacency: jax.Array, queries: int | None = None, return_attention: bool = False):
+        """h [..., J, Fi], adjacency [..., J, J] bool (i attends to j) -> [..., Q, H * Fo].
+
+        `queries` = Q computes the outputs of the first Q nodes only (all J nodes are still
+        attended to); the default is every node.
+        """
+        q = h.shape[-2] if queries is None else queries
         wh = nn.DenseGeneral((self.heads, self.features), use_bias=False, name="W")(h)  # [..., J, H, Fo]
         a_src = self.param("a_src", nn.initializers.lecun_normal(), (self.heads, self.features))
         a_dst = self.param("a_dst", nn.initializers.lecun_normal(), (self.heads, self.features))
         # a . [Wh_i || Wh_j] splits into a_src . Wh_i + a_dst . Wh_j (eq. 35)
-        e_src = jnp.einsum("...jhf,hf->...hj", wh, a_src)
+        e_src = jnp.einsum("...jhf,hf->...hj", wh[..., :q, :, :], a_src)
         e_dst = jnp.einsum("...jhf,hf->...hj", wh, a_dst)
-        logits = nn.leaky_relu(e_src[..., :, None] + e_dst[..., None, :], 0.2)  # [..., H, J, J]
-        attn = masked_softmax(logits, adjacency[..., None, :, :])  # eq. 36
+        logits = nn.leaky_relu(e_src[..., :, None] + e_dst[..., None, :], 0.2)  # [..., H, Q, J]
+        attn = masked_softmax(logits, adjacency[..., None, :q, :])  # eq. 36
         out = jnp.einsum("...hij,...jhf->...ihf", attn, wh)  # eq. 37
         out = out.reshape(out.shape[:-2] + (self.heads * self.features,))
         return (out, attn) if return_attention else out
