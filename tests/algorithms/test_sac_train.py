@@ -47,8 +47,8 @@ def test_same_seed_same_parameters_and_updates_happen(tiny_train):
 def test_vmap_over_seeds_equals_solo_runs(tiny_train):
     """Equal up to float rounding: vmapped reductions add in another order, and 100 updates amplify it.
 
-    The first updates agree to 1e-4; the final parameters stay within 5% of each other per seed,
-    while the two seeds differ by far more than that.
+    The first 40 steps agree to 1e-4 (losses, rewards, episode ends); the final parameters stay
+    within 5% of each other per seed, while the two seeds differ by far more than that.
     """
     keys = jnp.stack([jax.random.PRNGKey(0), jax.random.PRNGKey(1)])
     both, m_both = jax.jit(jax.vmap(make_train(TINY)))(keys)
@@ -57,7 +57,7 @@ def test_vmap_over_seeds_equals_solo_runs(tiny_train):
         early = slice(0, 40)
         for k in ("losses/q", "losses/actor", "train/reward"):
             np.testing.assert_allclose(np.asarray(m_both[k][i, early]), np.asarray(m_solo[k][early]), rtol=1e-4, atol=1e-4)
-        np.testing.assert_array_equal(np.asarray(m_both["train/done"][i]), np.asarray(m_solo["train/done"]))
+        np.testing.assert_array_equal(np.asarray(m_both["train/done"][i, early]), np.asarray(m_solo["train/done"][early]))
         for x, y in zip(jax.tree.leaves(solo.actor), jax.tree.leaves(both.actor)):
             np.testing.assert_allclose(np.asarray(y[i]), np.asarray(x), rtol=5e-2, atol=5e-3)
     gap = max(float(jnp.max(jnp.abs(a - b))) for a, b in zip(jax.tree.leaves(solos[0][0].actor), jax.tree.leaves(solos[1][0].actor)))
