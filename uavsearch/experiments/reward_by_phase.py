@@ -1,0 +1,55 @@
+"""Where a policy's return comes from: the mean per-episode reward earned in each phase, and success.
+
+    python -m uavsearch.experiments.reward_by_phase --policy runs/x --scenario S0 --evader evasive --episodes 200
+
+A step's reward is attributed to the phase at the end of the step (as the reward itself is).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+
+from uavsearch.algorithms.registry import resolve
+from uavsearch.env.scenarios import make
+from uavsearch.env.state import PHASE_NAMES
+from uavsearch.evaluation.rollout import _episode
+
+
+@partial(jax.jit, static_argnums=(1, 2, 3))
+def _split(key, policy, params, n):
+    """Per-episode (reward per phase [E, 3], steps per phase [E, 3], success [E])."""
+
+    def one(k):
+        rec, (_, traj) = _episode(k, policy, params, True)
+        onehot = jax.nn.one_hot(traj.state.phase, 3) * (traj.reward != 0)[:, None]
+        alive = jnp.arange(params.max_steps) < rec.length
+        return jnp.sum(onehot * traj.reward[:, None], 0), jnp.sum(jax.nn.one_hot(traj.state.phase, 3) * alive[:, None], 0), rec.success
+
+    return jax.vmap(one)(jax.random.split(key, n))
+
+
+def main(argv=None) -> dict:
+    """Print (and return) the split."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--policy", required=True)
+    ap.add_argument("--scenario", default="S0")
+    ap.add_argument("--evader", default="evasive")
+    ap.add_argument("--episodes", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args(argv)
+    params, policy = resolve(a.policy, make(a.scenario, a.evader))
+    reward, steps, success = _split(jax.random.PRNGKey(a.seed), policy, params, a.episodes)
+    out = {"policy": a.policy, "episodes": a.episodes, "success_rate": float(success.mean()),
+           "reward_per_episode": {PHASE_NAMES[i]: round(float(reward[:, i].mean()), 2) for i in range(3)},
+           "steps_per_episode": {PHASE_NAMES[i]: round(float(steps[:, i].mean()), 1) for i in range(3)}}  # fmt: skip
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main()
