@@ -15,7 +15,6 @@ if "jax" not in sys.modules:  # one CPU device per core; must precede the first 
     os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count() or 1}")
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
@@ -26,7 +25,7 @@ import numpy as np  # noqa: E402
 
 from uavsearch.env.batched import random_rollout  # noqa: E402
 from uavsearch.env.scenarios import make  # noqa: E402
-from uavsearch.provenance import git_commit  # noqa: E402
+from uavsearch.bench.report import emit  # noqa: E402
 
 
 def _rollout(params, n_envs: int, n_steps: int):
@@ -121,18 +120,7 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     res = run(a.scenario, a.num_envs, a.steps, repeats=a.repeats)
-    if argv is None:  # the command line as typed, interpreter shown as `python`
-        res["command"] = " ".join(["python", *sys.orig_argv[1:]])
-    else:
-        res["command"] = " ".join(["python -m uavsearch.bench.env_throughput", *argv])
-    res["commit"] = git_commit()
-    res["wall_clock_s"] = round(time.perf_counter() - t0, 1)
-    text = json.dumps(res, indent=None if a.json else 2)
-    print(text)
-    if a.out:
-        with open(a.out, "w") as f:
-            f.write(json.dumps(res, indent=2) + "\n")
-
+    emit(res, "uavsearch.bench.env_throughput", argv, t0, a.json, a.out)
 
 if __name__ == "__main__":
     main()

@@ -9,7 +9,6 @@ all variants measured in the same process, interleaved.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import time
@@ -18,7 +17,7 @@ import jax
 
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_trainer
-from uavsearch.provenance import git_commit
+from uavsearch.bench.report import emit
 
 WARMUP_STEPS = 300  # > batch 256: every measured step updates
 
@@ -59,8 +58,7 @@ def run(repeats: int = 7, updates: int = 200, steps: int = 200) -> dict:
     out["est_minutes_5e5_steps"] = round(out["ngasac_train_step_ms"] * 5e5 / 1e3 / 60, 1)
     out["ngasac_over_masac"] = round(out["ngasac_update_ms"] / out["masac_update_ms"], 2)
     out["repeats"] = {k: [round(x, 3) for x in v] for k, v in samples.items()}
-    out["meta"] = {"command": f"python benchmarks/update_latency.py --repeats {repeats} --updates {updates} --steps {steps}",
-                   "commit": git_commit(), "machine": f"{platform.machine()}, {platform.system()}, "
+    out["meta"] = {"machine": f"{platform.machine()}, {platform.system()}, "
                    f"{jax.device_count()} {jax.default_backend()} device(s)", "jax": jax.__version__,
                    "batch_size": 256, "agents": 3, "hidden": 64}  # fmt: skip
     return out
@@ -75,13 +73,8 @@ def main(argv=None) -> None:
     ap.add_argument("--json", action="store_true", help="print only the JSON object")
     ap.add_argument("--out", default=None, help="also write the JSON here")
     a = ap.parse_args(argv)
-    result = run(a.repeats, a.updates, a.steps)
-    text = json.dumps(result, indent=None if a.json else 2)
-    print(text)
-    if a.out:
-        with open(a.out, "w") as f:
-            f.write(json.dumps(result, indent=2) + "\n")
-
+    t0 = time.perf_counter()
+    emit(run(a.repeats, a.updates, a.steps), "uavsearch.bench.update_latency", argv, t0, a.json, a.out)
 
 if __name__ == "__main__":
     main()

@@ -1,0 +1,23 @@
+"""How every benchmark reports: provenance added to its JSON, printed, optionally written to a file."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from uavsearch.provenance import git_commit
+
+
+def emit(result: dict, module: str, argv: list[str] | None, t0: float, as_json: bool, out: str | None) -> None:
+    """Add command, commit and wall-clock to `result`, print it, and write it to `out` if given."""
+    if argv is None:  # the command line as typed, interpreter shown as `python`
+        result["command"] = " ".join(["python", *sys.orig_argv[1:]])
+    else:
+        result["command"] = " ".join([f"python -m {module}", *argv])
+    result["commit"] = git_commit()
+    result["wall_clock_s"] = round(time.perf_counter() - t0, 1)
+    print(json.dumps(result, indent=None if as_json else 2))
+    if out:
+        with open(out, "w") as f:
+            f.write(json.dumps(result, indent=2) + "\n")
