@@ -14,7 +14,7 @@ import platform
 import time
 
 from uavsearch.algorithms.common.logger import read
-from uavsearch.algorithms.common.runner import RunDirError, check_run_dir, run_config, train_run
+from uavsearch.algorithms.common.runner import RunDirError, check_run_dir, config_defaults, run_config, train_run
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_trainer
 from uavsearch.cli import EvaluateArgs, RenderArgs, cmd_evaluate, cmd_render
@@ -36,7 +36,7 @@ def _train(run_dir: pathlib.Path, steps: int, seed: int) -> None:
                     eval_every=max(steps // 4, 1), eval_episodes=50)  # fmt: skip
     trainer = make_trainer(cfg)
     try:
-        check_run_dir(run_dir, run_config(trainer, seed))
+        check_run_dir(run_dir, run_config(trainer, seed), config_defaults(trainer))
     except RunDirError as e:
         if "finished" not in str(e):
             raise SystemExit(f"error: {e}") from None

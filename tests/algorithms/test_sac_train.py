@@ -117,3 +117,24 @@ def test_run_dir_guards(tmp_path):
 def test_bad_config_names_the_field(field, value):
     with pytest.raises(ValueError, match=f"{field}={value!r}"):
         SACConfig(**{field: value}).validate()
+
+
+def test_a_config_field_added_later_resumes_at_its_default(tmp_path):
+    trainer = make_trainer(TINY)
+    run = tmp_path / "run"
+    train_run(trainer, run, seed=0, progress=False, tensorboard=False, stop_after=60)
+    saved = json.loads((run / "config.json").read_text())
+    del saved["env_set"]  # as written before the field existed
+    (run / "config.json").write_text(json.dumps(saved))
+    assert train_run(trainer, run, seed=0, progress=False, tensorboard=False)["finished"]
+    other = make_trainer(SACConfig(**{**TINY.__dict__, "env_set": ("approach_reward=difference",)}))
+    assert other.env_params.approach_reward == "difference"
+    with pytest.raises(RunDirError, match="env_set"):
+        train_run(other, run, seed=0, progress=False, tensorboard=False)
+
+
+def test_env_set_errors_name_the_item():
+    with pytest.raises(ValueError, match="'nokey' is not an EnvParams field"):
+        make_trainer(SACConfig(env_set=("nokey=3",)))
+    with pytest.raises(ValueError, match="must look like KEY=VALUE"):
+        SACConfig(env_set=("approach_reward",)).validate()

@@ -56,6 +56,22 @@ def test_focused_reward_eq_22_24():
     assert math.isclose(r, 1.0 - 1.2 * 5000 / (math.pi * 3600), rel_tol=1e-5)
 
 
+def test_in_and_out_of_beta_nets_reward_as_written_and_nothing_as_a_difference():
+    """A searcher steps from 10 m off beta to 2 m off and back: a closed loop."""
+    beta = jnp.array([500.0, 500.0])
+    far, near = jnp.array([[510.0, 500.0]]), jnp.array([[500.0, 502.0]])
+
+    def loop(p):
+        return sum(float(focused_reward(b, a, beta, 5.0, 0.0, 0.0, 0.0, p)) for a, b in ((far, near), (near, far)))
+
+    # as written the reward is taken at the new distance: +100/2 on the way in, -100/10 on the way out
+    assert math.isclose(loop(P), 100 / 2 - 100 / 10, rel_tol=1e-5)
+    # as a potential difference it telescopes: (100/2 - 100/10) + (100/10 - 100/2) = 0
+    assert math.isclose(loop(P.replace(approach_reward="difference")), 0.0, abs_tol=1e-4)
+    r = float(focused_reward(near, far, beta, 5.0, 0.0, 0.0, 0.0, P.replace(approach_reward="difference")))
+    assert math.isclose(r, 100 / 2 - 100 / 10, rel_tol=1e-5)
+
+
 def test_distances_and_lost_time_are_clamped():
     beta = jnp.array([500.0, 500.0])
     r = float(focused_reward(jnp.array([[500.0, 500.2]]), jnp.array([[500.0, 510.0]]), beta, 0.0, 0.0, 0.0, 0.0, P))

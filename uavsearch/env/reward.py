@@ -19,8 +19,13 @@ def search_reward(new_area, union_area, prev_union_area, params) -> jax.Array:
 
 
 def _approach(dist, prev_dist, params) -> jax.Array:
-    """eq. 19/22: sum_i +-C3 / d_i, + where the distance decreased (per agent or as a team)."""
+    """eq. 19/22: sum_i +-C3 / d_i, + where the distance decreased (per agent or as a team).
+
+    With approach_reward="difference": sum_i C3 / d_i - C3 / d_i(prev), zero around any closed loop.
+    """
     d = jnp.maximum(dist, 1.0)
+    if params.approach_reward == "difference":
+        return jnp.sum(params.c3 / d - params.c3 / jnp.maximum(prev_dist, 1.0))
     if params.tracking_sign == "team":
         sign = jnp.where(jnp.sum(dist) < jnp.sum(prev_dist), 1.0, -1.0)
     else:

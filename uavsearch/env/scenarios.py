@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from typing import Callable
 
 import numpy as np
@@ -85,6 +87,10 @@ def make(scenario: str = "S0", evader: str = "evasive", **overrides) -> EnvParam
     """
     if evader not in EVADERS:
         raise ValueError(f"evader={evader!r} is unknown; valid: {', '.join(EVADERS)}")
+    fields = {f.name for f in dataclasses.fields(EnvParams)}
+    for key, value in overrides.items():
+        if key not in fields:
+            raise ValueError(f"{key}={value!r}: {key!r} is not an EnvParams field")
     if scenario in SCENARIOS:
         params = SCENARIOS[scenario](evader)
     elif scenario.endswith((".yaml", ".yml", ".json")):

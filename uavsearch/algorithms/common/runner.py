@@ -30,18 +30,27 @@ class RunDirError(RuntimeError):
 
 
 def run_config(trainer, seed: int) -> dict:
-    """The JSON identity of a run: the trainer config and the seed."""
-    return {**dataclasses.asdict(trainer.config), "seed": seed}
+    """The JSON identity of a run: the trainer config and the seed (as JSON would read it back)."""
+    return json.loads(json.dumps({**dataclasses.asdict(trainer.config), "seed": seed}))
 
 
-def check_run_dir(run_dir: pathlib.Path, config: dict) -> str:
-    """'new', 'resume' or raise RunDirError, without writing anything."""
+def config_defaults(trainer) -> dict:
+    """The JSON form of the config class's defaults (a field added later reads as its default)."""
+    fields = dataclasses.fields(trainer.config)
+    return json.loads(json.dumps({f.name: f.default for f in fields if f.default is not dataclasses.MISSING}))
+
+
+def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = None) -> str:
+    """'new', 'resume' or raise RunDirError, without writing anything.
+
+    A key missing from the saved config (a field added since) matches when `config` holds its default.
+    """
     cfg_path = run_dir / "config.json"
     if not cfg_path.exists():
         if run_dir.exists() and any(run_dir.iterdir()):
             raise RunDirError(f"run_dir={str(run_dir)!r} is not empty and holds no config.json; choose another")
         return "new"
-    saved = json.loads(cfg_path.read_text())
+    saved = {**(defaults or {}), **json.loads(cfg_path.read_text())}
     diff = {k: (saved.get(k), v) for k, v in config.items() if saved.get(k) != v}
     diff.update({k: (v, None) for k, v in saved.items() if k not in config})
     if diff:
@@ -89,7 +98,7 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     """Train (or resume) a run to config.steps; returns the final meta. `stop_after` ends early (tests)."""
     run_dir = pathlib.Path(run_dir)
     cfg, config = trainer.config, run_config(trainer, seed)
-    mode = check_run_dir(run_dir, config)
+    mode = check_run_dir(run_dir, config, config_defaults(trainer))
     run_dir.mkdir(parents=True, exist_ok=True)
     if mode == "new":
         (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")

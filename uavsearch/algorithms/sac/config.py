@@ -15,6 +15,19 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
 }
 
 
+def parse_env_set(items) -> dict:
+    """['key=value', ...] -> {key: value}; a ValueError names an item without '='."""
+    import yaml
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"env_set item {item!r} must look like KEY=VALUE")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
 @dataclasses.dataclass(frozen=True)
 class SACConfig:
     """NGASAC and its variants; the algorithm name sets the two switches."""
@@ -25,6 +38,8 @@ class SACConfig:
     """scenario name S0-S5 or a .yaml/.json map file"""
     evader: str = "evasive"
     """evader strategy: random or evasive"""
+    env_set: tuple[str, ...] = ()
+    """KEY=VALUE changes to the scenario's EnvParams, e.g. approach_reward=difference"""
     steps: int = 500_000
     """environment steps (one gradient update per step once a batch is stored)"""
     buffer_size: int = 500_000
@@ -64,6 +79,10 @@ class SACConfig:
         """Whether the critic is the MHGAT critic."""
         return VARIANTS[self.algo][1]
 
+    def env_overrides(self) -> dict:
+        """env_set as EnvParams keyword arguments (values parsed as YAML scalars)."""
+        return parse_env_set(self.env_set)
+
     def validate(self) -> "SACConfig":
         """Raise a ValueError naming the first bad field."""
         if self.algo not in VARIANTS:
@@ -71,6 +90,7 @@ class SACConfig:
         for name in ("steps", "buffer_size", "batch_size", "hidden", "heads", "gat_features", "eval_every", "eval_episodes"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}={getattr(self, name)!r} must be > 0")
+        self.env_overrides()
         if self.flows < 0:
             raise ValueError(f"flows={self.flows!r} must be >= 0")
         if self.batch_size > self.buffer_size:

@@ -70,7 +70,7 @@ def _optimizer(lr: float, config: SACConfig, updates: int):
 def make_trainer(config: SACConfig, env_params=None) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
     config = config.validate()
-    env_params = env_params or make(config.scenario, config.evader)
+    env_params = env_params or make(config.scenario, config.evader, **config.env_overrides())
     nets = make_networks(config)
     replay = make_replay(config.buffer_size, config.batch_size)
     updates = config.steps - config.batch_size + 1
