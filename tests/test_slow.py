@@ -56,3 +56,12 @@ def test_ngasac_learns_clearly_above_random_on_a_reduced_budget():
     rand = aggregate(evaluate(jax.random.PRNGKey(7), random_policy(p), p, 500), p)
     assert learned["success_ci95"][0] > rand["success_ci95"][1] + 0.05, (learned, rand)
     assert learned["collision_departure_rate"] < rand["collision_departure_rate"] - 0.5
+
+
+def test_update_latency_benchmark_keys():
+    from uavsearch.bench.update_latency import run
+
+    res = run(repeats=1, updates=2, steps=2)
+    for k in ("ngasac_update_ms", "masac_update_ms", "ngasac_train_step_ms", "est_minutes_5e5_steps"):
+        assert res[k] > 0, k
+    assert abs(res["est_minutes_5e5_steps"] - res["ngasac_train_step_ms"] * 5e5 / 6e4) < 0.1
