@@ -54,7 +54,9 @@ def test_ngasac_learns_clearly_above_random_on_a_reduced_budget():
     p = trainer.env_params
     learned = aggregate(evaluate_weights(jax.random.PRNGKey(7), trainer.policy, trainer.weights(state), p, 500), p)
     rand = aggregate(evaluate(jax.random.PRNGKey(7), random_policy(p), p, 500), p)
-    assert learned["success_ci95"][0] > rand["success_ci95"][1] + 0.05, (learned, rand)
+    # clearly above: the 95% intervals do not overlap, and the rate is at least five times random's
+    assert learned["success_ci95"][0] > rand["success_ci95"][1], (learned, rand)
+    assert learned["success_rate"] > 5 * rand["success_rate"] + 0.02
     assert learned["collision_departure_rate"] < rand["collision_departure_rate"] - 0.5
 
 
