@@ -77,11 +77,11 @@ def main(argv=None) -> None:
     (out / "metrics.json").write_text(json.dumps({"results": results, "meta": meta}, indent=2) + "\n")
     lines = ["| policy / evader | " + " | ".join(KEYS) + " |", "|---" * (len(KEYS) + 1) + "|"]
     lines += [f"| {name} | " + " | ".join(_fmt(m[k]) for k in KEYS) + " |" for name, m in results.items()]
-    lines += ["", f"S0, {a.episodes} episodes each, seed {a.seed}; NGASAC trained {a.train_steps} steps on the evasive "
-              f"evader; commit {meta['commit']}; {meta['wall_clock_s']} s."]  # fmt: skip
+    trained = f"NGASAC trained {a.train_steps} steps on the evasive evader; " if a.train_steps > 0 else ""
+    lines += ["", f"S0, {a.episodes} episodes each, seed {a.seed}; {trained}commit {meta['commit']}; {meta['wall_clock_s']} s."]
     (out / "metrics.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    print(f"wrote {out}/metrics.json, metrics.md, curves.png, episode.gif, heuristic.gif")
+    print(f"wrote {out}/metrics.json, metrics.md, heuristic.gif" + (", curves.png, episode.gif" if a.train_steps > 0 else ""))
 
 
 if __name__ == "__main__":
