@@ -39,7 +39,8 @@ def load_run(spec: str):
         raise ValueError(f"policy={spec!r} is neither a policy name nor a run directory with a config.json")
     fields = json.loads((run_dir / "config.json").read_text())
     seed = fields.pop("seed")
-    trainer = TRAINERS[fields["algo"]][1](make_config(**fields))
+    config = make_config(**fields)
+    trainer = TRAINERS[config.algo][1](config)
     ckpt = run_dir / "checkpoints" / which
     if not (ckpt / "state.npz").exists():
         raise ValueError(f"policy={spec!r}: no {which} checkpoint in {run_dir} yet")

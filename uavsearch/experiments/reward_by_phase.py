@@ -27,9 +27,9 @@ def _split(key, policy, params, n):
 
     def one(k):
         rec, (_, traj) = _episode(k, policy, params, True)
-        onehot = jax.nn.one_hot(traj.state.phase, 3) * (traj.reward != 0)[:, None]
+        phase = jax.nn.one_hot(traj.state.phase, 3)  # [T, 3]; rewards after the episode's end are 0
         alive = jnp.arange(params.max_steps) < rec.length
-        return jnp.sum(onehot * traj.reward[:, None], 0), jnp.sum(jax.nn.one_hot(traj.state.phase, 3) * alive[:, None], 0), rec.success
+        return jnp.sum(phase * traj.reward[:, None], 0), jnp.sum(phase * alive[:, None], 0), rec.success
 
     return jax.vmap(one)(jax.random.split(key, n))
 

@@ -112,8 +112,8 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     key_eval = jax.random.fold_in(jax.random.PRNGKey(seed), 0x5EED)
     step, wall, best = meta["step"], meta["wall_clock_s"], meta["best_success"]
     # the code that runs is the code at start: one entry per (re)start whose commit differs
-    commits = meta.get("commits", [])
-    commits = commits + [git_commit()] if not commits or commits[-1] != git_commit() else commits
+    commits, now = meta.get("commits", []), git_commit()
+    commits = commits if commits[-1:] == [now] else commits + [now]
     end = cfg.steps if stop_after is None else min(cfg.steps, stop_after)
     bar = _progress(progress, cfg.steps, step)
     while step < end:
