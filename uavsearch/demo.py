@@ -14,7 +14,14 @@ import platform
 import time
 
 from uavsearch.algorithms.common.logger import read
-from uavsearch.algorithms.common.runner import RunDirError, check_run_dir, config_defaults, run_config, train_run
+from uavsearch.algorithms.common.runner import (
+    FinishedRunError,
+    RunDirError,
+    check_run_dir,
+    config_defaults,
+    run_config,
+    train_run,
+)
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_trainer
 from uavsearch.cli import EvaluateArgs, RenderArgs, cmd_evaluate, cmd_render
@@ -37,11 +44,11 @@ def _train(run_dir: pathlib.Path, steps: int, seed: int) -> None:
     trainer = make_trainer(cfg)
     try:
         check_run_dir(run_dir, run_config(trainer, seed), config_defaults(trainer))
-    except RunDirError as e:
-        if "finished" not in str(e):
-            raise SystemExit(f"error: {e}") from None
+    except FinishedRunError:
         print(f"{run_dir} holds a finished demo run; reusing it")
         return
+    except RunDirError as e:
+        raise SystemExit(f"error: {e}") from None
     train_run(trainer, run_dir, seed)
 
 

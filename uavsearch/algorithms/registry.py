@@ -71,7 +71,3 @@ def resolve(name: str, params) -> tuple[object, Policy]:
     builder = type(trainer.policy)(trainer.config, params, trained)
     return params, builder(weights)
 
-
-def load_policy(name: str, params) -> Policy:
-    """A policy by name (or run directory) for a scenario's parameters."""
-    return resolve(name, params)[1]

@@ -29,6 +29,10 @@ class RunDirError(RuntimeError):
     """The run directory cannot be used for this config (another config, or already finished)."""
 
 
+class FinishedRunError(RunDirError):
+    """The run directory holds this config's run, already finished."""
+
+
 def run_config(trainer, seed: int) -> dict:
     """The JSON identity of a run: the trainer config and the seed (as JSON would read it back)."""
     return json.loads(json.dumps({**dataclasses.asdict(trainer.config), "seed": seed}))
@@ -58,7 +62,7 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
         raise RunDirError(f"run_dir={str(run_dir)!r} holds another config ({shown}); choose another run dir")
     meta_path = run_dir / "checkpoints" / "last" / "meta.json"
     if meta_path.exists() and json.loads(meta_path.read_text()).get("finished"):
-        raise RunDirError(f"run_dir={str(run_dir)!r} holds a finished run; it is left as it is")
+        raise FinishedRunError(f"run_dir={str(run_dir)!r} holds a finished run; it is left as it is")
     return "resume" if meta_path.exists() else "new"
 
 
