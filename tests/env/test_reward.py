@@ -70,6 +70,11 @@ def test_in_and_out_of_beta_nets_reward_as_written_and_nothing_as_a_difference()
     assert math.isclose(loop(P.replace(approach_reward="difference")), 0.0, abs_tol=1e-4)
     r = float(focused_reward(near, far, beta, 5.0, 0.0, 0.0, 0.0, P.replace(approach_reward="difference")))
     assert math.isclose(r, 100 / 2 - 100 / 10, rel_tol=1e-5)
+    # linear: C3/R per metre closed over v_max dt = 100 / (200 * 11) per metre; the loop nets 0
+    linear = P.replace(approach_reward="linear")
+    assert math.isclose(loop(linear), 0.0, abs_tol=1e-4)
+    r = float(focused_reward(near, far, beta, 5.0, 0.0, 0.0, 0.0, linear))
+    assert math.isclose(r, 100 / (200 * 11) * (10 - 2), rel_tol=1e-5)
 
 
 def test_distances_and_lost_time_are_clamped():

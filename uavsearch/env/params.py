@@ -78,8 +78,9 @@ class EnvParams:
     r_fall: float = -10.0
     tracking_sign: Literal["per_agent", "team"] = "per_agent"  # choice for eq. 19 and 22
     # eq. 19/22 as written ("paper": +-C3/d at the new distance), or as a potential difference
-    # ("difference": C3/d_new - C3/d_prev), which a loop through beta cannot farm (see the README)
-    approach_reward: Literal["paper", "difference"] = "paper"
+    # ("difference": C3/d_new - C3/d_prev; "linear": C3/R (d_prev - d_new)/(v_max dt)); neither can be
+    # farmed by a loop through beta (see the README)
+    approach_reward: Literal["paper", "difference", "linear"] = "paper"
     # --- observation and critic ---
     observed_teammates: int | None = None  # None = N - 1
     obstacle_neighbours: int = 3  # K nearest obstacles per searcher for MHGAT-O
@@ -165,8 +166,8 @@ def validate(p: EnvParams) -> EnvParams:
         raise ValueError(f"task={p.task!r} must be 'pursuit' or 'static_targets'")
     if p.task == "pursuit" and p.n_targets != 1:
         raise ValueError(f"n_targets={p.n_targets!r} must be 1 for task 'pursuit'")
-    if p.approach_reward not in ("paper", "difference"):
-        raise ValueError(f"approach_reward={p.approach_reward!r} must be 'paper' or 'difference'")
+    if p.approach_reward not in ("paper", "difference", "linear"):
+        raise ValueError(f"approach_reward={p.approach_reward!r} must be 'paper', 'difference' or 'linear'")
     if p.area_unit not in ("cell", "m2"):
         raise ValueError(f"area_unit={p.area_unit!r} must be 'cell' or 'm2'")
     if abs(p.grid_cells * p.cell_size - p.size) > 1e-6:

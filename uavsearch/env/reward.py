@@ -22,10 +22,15 @@ def _approach(dist, prev_dist, params) -> jax.Array:
     """eq. 19/22: sum_i +-C3 / d_i, + where the distance decreased (per agent or as a team).
 
     With approach_reward="difference": sum_i C3 / d_i - C3 / d_i(prev), zero around any closed loop.
+    With approach_reward="linear": sum_i C3 / R * (d_i(prev) - d_i) / (v_max dt), also a potential
+    difference (of -d), worth C3 / R per searcher closing at full speed -- the paper's term at d = R.
     """
     d = jnp.maximum(dist, 1.0)
     if params.approach_reward == "difference":
         return jnp.sum(params.c3 / d - params.c3 / jnp.maximum(prev_dist, 1.0))
+    if params.approach_reward == "linear":
+        scale = params.c3 / (params.sensing_radius * params.speed_max * params.dt)
+        return scale * jnp.sum(prev_dist - dist)
     if params.tracking_sign == "team":
         sign = jnp.where(jnp.sum(dist) < jnp.sum(prev_dist), 1.0, -1.0)
     else:
