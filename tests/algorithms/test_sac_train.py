@@ -15,12 +15,16 @@ from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_train, make_trainer
 from uavsearch.env.scenarios import make
 
-TINY = SACConfig(steps=120, buffer_size=400, batch_size=16, hidden=16, gat_features=4, eval_every=60, eval_episodes=2)
+TINY = SACConfig(
+    steps=120, buffer_size=400, batch_size=16, hidden=16, gat_features=4, eval_every=60, eval_episodes=2
+)
 
 
 def _leaves_equal(a, b) -> bool:
     """Bitwise equality of two pytrees."""
-    return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+    return all(
+        np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b))
+    )
 
 
 @pytest.fixture(scope="module")
@@ -32,15 +36,17 @@ def tiny_train():
 def test_same_seed_same_parameters_and_updates_happen(tiny_train):
     s1, m1 = tiny_train(jax.random.PRNGKey(0))
     s2, _ = tiny_train(jax.random.PRNGKey(0))
-    assert _leaves_equal((s1.actor, s1.critic, s1.log_alpha), (s2.actor, s2.critic, s2.log_alpha))
+    assert _leaves_equal(s1.learner, s2.learner)
     s3, _ = tiny_train(jax.random.PRNGKey(1))
-    assert not _leaves_equal(s1.actor, s3.actor)
+    assert not _leaves_equal(s1.learner.actor, s3.learner.actor)
     init = make_trainer(TINY).init(jax.random.PRNGKey(0))
-    assert not _leaves_equal(init.critic, s1.critic) and not _leaves_equal(init.critic, s1.target)
+    assert not _leaves_equal(init.learner.critic, s1.learner.critic) and not _leaves_equal(
+        init.learner.critic, s1.learner.target
+    )
     # updates start once one batch is stored: step 16 of 120
     q = np.asarray(m1["losses/q"])
     assert np.all(q[: TINY.batch_size - 1] == 0) and np.all(q[TINY.batch_size :] > 0)
-    assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves((s1.actor, s1.critic, m1)))
+    assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves((s1.learner, m1)))
     assert tiny_train._cache_size() == 1  # two seeds, one compilation
 
 
@@ -56,11 +62,20 @@ def test_vmap_over_seeds_equals_solo_runs(tiny_train):
     for i, (solo, m_solo) in enumerate(solos):
         early = slice(0, 40)
         for k in ("losses/q", "losses/actor", "train/reward"):
-            np.testing.assert_allclose(np.asarray(m_both[k][i, early]), np.asarray(m_solo[k][early]), rtol=1e-4, atol=1e-4)
-        np.testing.assert_array_equal(np.asarray(m_both["train/done"][i, early]), np.asarray(m_solo["train/done"][early]))
-        for x, y in zip(jax.tree.leaves(solo.actor), jax.tree.leaves(both.actor)):
+            np.testing.assert_allclose(
+                np.asarray(m_both[k][i, early]), np.asarray(m_solo[k][early]), rtol=1e-4, atol=1e-4
+            )
+        np.testing.assert_array_equal(
+            np.asarray(m_both["train/done"][i, early]), np.asarray(m_solo["train/done"][early])
+        )
+        for x, y in zip(jax.tree.leaves(solo.learner.actor), jax.tree.leaves(both.learner.actor)):
             np.testing.assert_allclose(np.asarray(y[i]), np.asarray(x), rtol=5e-2, atol=5e-3)
-    gap = max(float(jnp.max(jnp.abs(a - b))) for a, b in zip(jax.tree.leaves(solos[0][0].actor), jax.tree.leaves(solos[1][0].actor)))
+    gap = max(
+        float(jnp.max(jnp.abs(a - b)))
+        for a, b in zip(
+            jax.tree.leaves(solos[0][0].learner.actor), jax.tree.leaves(solos[1][0].learner.actor)
+        )
+    )
     assert gap > 0.1
 
 

@@ -12,7 +12,8 @@ from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.algorithms.policy import Policy, random_policy
 from uavsearch.algorithms.sac.config import VARIANTS, SACConfig
-from uavsearch.algorithms.sac.policy import for_scenario
+from uavsearch.algorithms.common.runner import without_replay
+from uavsearch.algorithms.common.team import for_scenario
 from uavsearch.algorithms.sac.train import make_trainer as make_sac_trainer
 
 POLICIES: dict[str, Callable[..., Policy]] = {"random": random_policy, "heuristic": make_heuristic}
@@ -48,7 +49,7 @@ def load_run(spec: str):
     if which == "best":
         weights, _, _ = checkpoint.load(ckpt, trainer.weights(state))
     else:
-        tree, _, _ = checkpoint.load(ckpt, state._replace(replay=None))
+        tree, _, _ = checkpoint.load(ckpt, without_replay(state))
         weights = trainer.weights(tree)
     return trainer, weights
 
@@ -57,7 +58,7 @@ def resolve(name: str, params) -> tuple[object, Policy]:
     """(env params, policy) for a policy name or a run directory, in a scenario's parameters.
 
     A trained policy may adjust the parameters: with another number of searchers than it was
-    trained with, each searcher observes as many teammates as in training (see sac/policy.py).
+    trained with, each searcher observes as many teammates as in training (see common/team.py).
     """
     if name in POLICIES:
         return params, POLICIES[name](params)
@@ -68,6 +69,4 @@ def resolve(name: str, params) -> tuple[object, Policy]:
     trainer, weights = load_run(name)
     trained = trainer.env_params.n_agents
     params = for_scenario(params, trained)
-    builder = type(trainer.policy)(trainer.config, params, trained)
-    return params, builder(weights)
-
+    return params, trainer.policy.for_params(params)(weights)

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 
 from uavsearch.algorithms.registry import resolve
-from uavsearch.algorithms.sac.config import parse_env_set
+from uavsearch.algorithms.common.config import parse_env_set
 from uavsearch.env.scenarios import make
 from uavsearch.env.state import PHASE_NAMES
 from uavsearch.evaluation.rollout import _episode
@@ -43,8 +43,13 @@ def main(argv=None) -> dict:
     ap.add_argument("--evader", default="evasive")
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--env-set", nargs="*", default=None, metavar="KEY=VALUE",
-                    help="EnvParams changes, e.g. approach_reward=linear (rewards are counted under them)")
+    ap.add_argument(
+        "--env-set",
+        nargs="*",
+        default=None,
+        metavar="KEY=VALUE",
+        help="EnvParams changes, e.g. approach_reward=linear (rewards are counted under them)",
+    )
     ap.add_argument("--out", default=None, help="append the JSON line to this file")
     a = ap.parse_args(argv)
     params, policy = resolve(a.policy, make(a.scenario, a.evader, **parse_env_set(a.env_set or ())))
@@ -54,7 +59,9 @@ def main(argv=None) -> dict:
            "steps_per_episode": {PHASE_NAMES[i]: round(float(steps[:, i].mean()), 1) for i in range(3)}}  # fmt: skip
     out["command"] = "python -m uavsearch.experiments.reward_by_phase " + " ".join(
         f"--{k.replace('_', '-')} {' '.join(v) if isinstance(v, list) else v}"
-        for k, v in vars(a).items() if v is not None and k != "out")
+        for k, v in vars(a).items()
+        if v is not None and k != "out"
+    )
     out["commit"] = git_commit()
     print(json.dumps(out))
     if a.out:

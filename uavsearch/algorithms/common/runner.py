@@ -52,7 +52,9 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
     cfg_path = run_dir / "config.json"
     if not cfg_path.exists():
         if run_dir.exists() and any(run_dir.iterdir()):
-            raise RunDirError(f"run_dir={str(run_dir)!r} is not empty and holds no config.json; choose another")
+            raise RunDirError(
+                f"run_dir={str(run_dir)!r} is not empty and holds no config.json; choose another"
+            )
         return "new"
     saved = {**(defaults or {}), **json.loads(cfg_path.read_text())}
     diff = {k: (saved.get(k), v) for k, v in config.items() if saved.get(k) != v}
@@ -67,8 +69,12 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
 
 
 def _summary(m: dict) -> dict:
-    """Chunk metrics [n] -> the logged means: episodes that ended in the chunk and losses of updated steps."""
-    m = {k: np.asarray(v) for k, v in m.items()}
+    """Chunk metrics -> the logged means: episodes that ended in the chunk, losses of real updates.
+
+    train/ metrics are per environment step; losses/ metrics are per update entry, with the bool
+    "updated" saying which entries were real updates (not the zeros before the first batch).
+    """
+    m = {k: np.asarray(v).reshape(-1) for k, v in m.items()}
     done = m["train/done"].astype(bool)
     out = {"train/episodes": float(done.sum()), "train/reward_per_step": float(m["train/reward"].mean())}
     if done.any():
@@ -76,25 +82,33 @@ def _summary(m: dict) -> dict:
         out["train/success_rate"] = float(m["train/success"][done].mean())
         out["train/collision_departure_rate"] = float(m["train/collision_departure"][done].mean())
         out["train/length"] = float(m["train/length"][done].mean())
-    updated = m["losses/q"] != 0
+    updated = m["updated"].astype(bool)
     for k, v in m.items():
         if k.startswith("losses/") and updated.any():
             out[k] = float(v[updated].mean())
     return out
 
 
+def without_replay(state):
+    """The state as checkpoints/last holds its tree: the replay (if any) is saved apart, compacted."""
+    return state._replace(replay=None) if hasattr(state, "replay") else state
+
+
 def _save_last(run_dir, state, step, wall, best, commits, finished=False):
     """checkpoints/last: the full state with the replay compacted."""
     meta = {"step": step, "wall_clock_s": wall, "best_success": best, "finished": finished, "commits": commits,
             "machine": f"{platform.machine()}, {platform.system()}, {jax.device_count()} {jax.default_backend()} device(s)"}  # fmt: skip
-    checkpoint.save(run_dir / "checkpoints" / "last", state._replace(replay=None), replay.compact(state.replay), meta)
+    extra = replay.compact(state.replay) if hasattr(state, "replay") else None
+    checkpoint.save(run_dir / "checkpoints" / "last", without_replay(state), extra, meta)
 
 
 def load_state(run_dir: pathlib.Path, trainer, seed: int):
     """(state, meta) of checkpoints/last, restored onto a fresh template."""
     template = trainer.init(jax.random.PRNGKey(seed))
-    tree, extra, meta = checkpoint.load(run_dir / "checkpoints" / "last", template._replace(replay=None))
-    return tree._replace(replay=replay.expand(extra, template.replay)), meta
+    tree, extra, meta = checkpoint.load(run_dir / "checkpoints" / "last", without_replay(template))
+    if hasattr(template, "replay"):
+        tree = tree._replace(replay=replay.expand(extra, template.replay))
+    return tree, meta
 
 
 def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: bool = True,
@@ -106,7 +120,10 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     run_dir.mkdir(parents=True, exist_ok=True)
     if mode == "new":
         (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
-        state, meta = trainer.init(jax.random.PRNGKey(seed)), {"step": 0, "wall_clock_s": 0.0, "best_success": -1.0}
+        state, meta = (
+            trainer.init(jax.random.PRNGKey(seed)),
+            {"step": 0, "wall_clock_s": 0.0, "best_success": -1.0},
+        )
     else:
         state, meta = load_state(run_dir, trainer, seed)
     state = jax.tree.map(jnp.copy, state)  # one buffer per leaf: the loop donates the state

@@ -1,0 +1,95 @@
+"""The off-policy loop shared by the SAC family and MADDPG: act, step, store, update once per step.
+
+An algorithm supplies its learner (networks, targets, optimiser states; a pytree with an `actor`
+field) through three pure functions, and this module does the rest: uniform random actions until
+the replay holds one batch, one environment, running input normalisation, the Flashbax replay of
+true final observations with `terminated` (not `truncated`) stored, and the per-step metrics.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+from uavsearch.algorithms.common.normalizer import RunningNorm
+from uavsearch.algorithms.common.replay import Transition, make_replay
+from uavsearch.algorithms.common.team import ActorWeights
+from uavsearch.algorithms.common.trainer import episode_metrics
+from uavsearch.env.core import critic_inputs, reset, step
+from uavsearch.env.dynamics import scale_actions
+
+
+class OffPolicyState(NamedTuple):
+    """Everything a run needs to continue exactly: learner, replay, env, key, step."""
+
+    learner: Any
+    replay: Any
+    norm: RunningNorm
+    env: Any
+    obs: jax.Array  # [N, O]
+    graph: Any
+    key: jax.Array
+    step: jax.Array  # int32 environment steps taken
+
+
+def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable, learn: Callable):
+    """(init, run, update) of an off-policy algorithm.
+
+    init_learner(key, obs [N, O], graph) -> learner;
+    explore(key, learner, obs [N, O] normalised) -> actions [N, 2] in [-1, 1];
+    learn(learner, batch: Transition with normalised obs, key) -> (learner, metrics dict).
+    """
+    replay = make_replay(config.buffer_size, config.batch_size)
+    normalize = (lambda norm, x: norm(x)) if config.normalize_obs else (lambda norm, x: x)
+
+    def init(key: jax.Array) -> OffPolicyState:
+        """A fresh run: learner, an empty replay and the first episode."""
+        k_env, k_learner, k_run = jax.random.split(key, 3)
+        obs, env_state = reset(k_env, env_params)
+        _, graph = critic_inputs(env_state, env_params)
+        example = Transition(
+            obs, jnp.zeros((env_params.n_agents, 2)), jnp.zeros(()), jnp.zeros((), bool), obs, graph, graph
+        )
+        return OffPolicyState(init_learner(k_learner, obs, graph), replay.init(example), RunningNorm.create(obs.shape[-1]),
+                              env_state, obs, graph, k_run, jnp.zeros((), jnp.int32))  # fmt: skip
+
+    def update(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
+        """One gradient step on a uniformly sampled batch."""
+        k_sample, k_learn = jax.random.split(key)
+        batch: Transition = replay.sample(ts.replay, k_sample).experience
+        batch = batch._replace(obs=normalize(ts.norm, batch.obs), next_obs=normalize(ts.norm, batch.next_obs))
+        learner, metrics = learn(ts.learner, batch, k_learn)
+        return ts._replace(learner=learner), {**metrics, "updated": jnp.ones((), bool)}
+
+    def skip(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
+        """No update yet (fewer than one batch stored): zero metrics of the same shapes."""
+        shapes = jax.eval_shape(update, ts, key)[1]
+        return ts, jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
+
+    def env_step(ts: OffPolicyState, _) -> tuple[OffPolicyState, dict]:
+        """Act, step the environment, store the transition, then update once if a batch is stored."""
+        key, k_act, k_rand, k_env, k_upd = jax.random.split(ts.key, 5)
+        warm = ~replay.can_sample(ts.replay)
+        policy_act = explore(k_act, ts.learner, normalize(ts.norm, ts.obs))
+        random_act = jax.random.uniform(k_rand, policy_act.shape, minval=-1.0, maxval=1.0)
+        action = jnp.where(warm, random_act, policy_act)
+        obs, env_state, reward, term, trunc, info = step(
+            k_env, ts.env, scale_actions(action, env_params), env_params
+        )
+        tr = Transition(ts.obs, action, reward, term, info["final_obs"], ts.graph, info["final_graph"])
+        ts = ts._replace(replay=replay.add(ts.replay, tr), norm=ts.norm.update(ts.obs) if config.normalize_obs else ts.norm,
+                         env=env_state, obs=obs, graph=info["graph"], key=key, step=ts.step + 1)  # fmt: skip
+        ts, metrics = jax.lax.cond(replay.can_sample(ts.replay), update, skip, ts, k_upd)
+        return ts, {**metrics, **episode_metrics(reward, term | trunc, info)}
+
+    def run(ts: OffPolicyState, n: int) -> tuple[OffPolicyState, dict]:
+        """n environment steps (each with its update) in one scan; metrics are [n]."""
+        return jax.lax.scan(env_step, ts, None, length=n)
+
+    return init, run, update
+
+
+def actor_weights(ts) -> ActorWeights:
+    """The acting part of a state whose learner has an `actor` field."""
+    return ActorWeights(ts.learner.actor, ts.norm)

@@ -1,0 +1,79 @@
+"""One actor per searcher (or one shared), applied to the whole team with a single vmap, and its Policy.
+
+Per-searcher parameters are stacked on a leading [N] axis. An actor module maps one searcher's
+observation [..., O] to an object with `mode()` (the deterministic action in [-1, 1]^2) and
+`sample(key) -> (action, log-density)`. A policy trained with N searchers runs with another number
+M: searcher i uses actor i mod N and observes N - 1 teammates (`for_scenario`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from uavsearch.algorithms.common.normalizer import RunningNorm
+from uavsearch.algorithms.policy import Policy, stateless
+from uavsearch.env.dynamics import scale_actions
+
+
+class ActorWeights(NamedTuple):
+    """What acting needs: actor parameters ([N]-stacked unless shared) and the input statistics."""
+
+    actor: Any
+    norm: RunningNorm
+
+
+def init_actors(module, key: jax.Array, obs: jax.Array, shared: bool):
+    """Actor parameters for a team observation obs [N, O]: one set, or N stacked."""
+    if shared:
+        return module.init(key, obs[0])
+    return jax.vmap(module.init)(jax.random.split(key, obs.shape[0]), obs)
+
+
+def apply_actors(module, params, obs: jax.Array, shared: bool):
+    """Every searcher's actor output for obs [..., N, O] (fields [..., N, ...])."""
+    axis = obs.ndim - 2
+    return jax.vmap(module.apply, in_axes=(None if shared else 0, axis), out_axes=axis)(params, obs)
+
+
+@dataclasses.dataclass(frozen=True)
+class TeamPolicy:
+    """Hashable builder weights -> Policy: normalised inputs, the actors' mode, physical outputs.
+
+    `make_actor(config)` builds the actor module; config needs `share_actor` and `normalize_obs`.
+    """
+
+    make_actor: Callable
+    config: Any
+    env_params: Any
+    trained_agents: int
+
+    def __call__(self, weights: ActorWeights) -> Policy:
+        """The team policy of these weights."""
+        module, shared = self.make_actor(self.config), self.config.share_actor
+        n = self.env_params.n_agents
+        actor = weights.actor
+        if not shared and n != self.trained_agents:
+            idx = jnp.asarray(np.arange(n) % self.trained_agents)
+            actor = jax.tree.map(lambda p: p[idx], actor)
+
+        def act(key, obs):
+            x = weights.norm(obs) if self.config.normalize_obs else obs
+            return scale_actions(apply_actors(module, actor, x, shared).mode(), self.env_params)
+
+        return stateless(act)
+
+    def for_params(self, env_params) -> "TeamPolicy":
+        """The same builder acting in other (compatible) env parameters."""
+        return dataclasses.replace(self, env_params=env_params)
+
+
+def for_scenario(env_params, trained_agents: int):
+    """Env parameters adjusted so a policy trained with `trained_agents` searchers can observe them."""
+    if env_params.n_agents == trained_agents:
+        return env_params
+    return env_params.replace(observed_teammates=trained_agents - 1)

@@ -1,0 +1,50 @@
+"""The contract between an algorithm and the run loop, and the small pieces every trainer uses."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import optax
+
+
+class Trainer(NamedTuple):
+    """What the run loop needs from an algorithm.
+
+    init(key) -> state; run(state, n) -> (state, per-step metrics [n]) with n static;
+    weights(state) -> what `policy` (a hashable weights -> Policy builder) acts with;
+    update(state, key) -> (state, losses): one gradient step alone (for benchmarks).
+    Metrics hold "updated" (bool per loss entry) so that the logs average real updates only.
+    """
+
+    init: Any
+    run: Any
+    update: Any
+    weights: Any
+    policy: Any
+    config: Any
+    env_params: Any
+
+
+def adam(lr: float, config, updates: int):
+    """Adam with the optional linear decay to config.lr_final_fraction over `updates` steps."""
+    if not config.lr_decay:
+        return optax.adam(lr)
+    return optax.adam(optax.linear_schedule(lr, lr * config.lr_final_fraction, max(updates, 1)))
+
+
+def episode_metrics(reward, done, info) -> dict:
+    """The per-step `train/` metrics the run loop summarises (returns etc. count where done)."""
+    final = info["final_state"]
+    return {"train/reward": reward, "train/done": done, "train/return": final.ret, "train/success": info["success"],
+            "train/collision_departure": info["collision"] | info["departure"], "train/length": final.t}  # fmt: skip
+
+
+def pure_train(trainer: Trainer, steps: int):
+    """PureJaxRL's `train(key) -> (state, metrics)`: `steps` environment steps from a seed, no files."""
+
+    def train(key: jax.Array):
+        """Train from a seed key."""
+        return trainer.run(trainer.init(key), steps)
+
+    return train
