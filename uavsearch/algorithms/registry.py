@@ -11,6 +11,10 @@ import jax
 from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.algorithms.policy import Policy, random_policy
+from uavsearch.algorithms.maddpg.config import MADDPGConfig
+from uavsearch.algorithms.maddpg.train import make_trainer as make_maddpg_trainer
+from uavsearch.algorithms.mappo.config import MAPPOConfig
+from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.algorithms.sac.config import VARIANTS, SACConfig
 from uavsearch.algorithms.common.runner import without_replay
 from uavsearch.algorithms.common.team import for_scenario
@@ -18,7 +22,11 @@ from uavsearch.algorithms.sac.train import make_trainer as make_sac_trainer
 
 POLICIES: dict[str, Callable[..., Policy]] = {"random": random_policy, "heuristic": make_heuristic}
 # algorithm name -> (config dataclass, make_trainer(config, env_params=None))
-TRAINERS: dict[str, tuple[type, Callable]] = {name: (SACConfig, make_sac_trainer) for name in VARIANTS}
+TRAINERS: dict[str, tuple[type, Callable]] = {
+    **{name: (SACConfig, make_sac_trainer) for name in VARIANTS},
+    "mappo": (MAPPOConfig, make_mappo_trainer),
+    "maddpg": (MADDPGConfig, make_maddpg_trainer),
+}
 ALGORITHMS: tuple[str, ...] = tuple(TRAINERS)
 
 

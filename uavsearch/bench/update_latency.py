@@ -22,9 +22,8 @@ from uavsearch.bench.report import emit
 WARMUP_STEPS = 300  # > batch 256: every measured step updates
 
 
-def _timers(algo: str, updates: int, steps: int):
-    """(update timer, train-step timer) for one variant; each returns ms per update / per step."""
-    trainer = make_trainer(SACConfig(algo=algo, buffer_size=10_000))
+def _timers(trainer, updates: int, steps: int):
+    """(update timer, train-step timer) of an off-policy trainer; each returns ms per update / per step."""
     run = jax.jit(trainer.run, static_argnums=1)
     state, _ = run(trainer.init(jax.random.PRNGKey(0)), WARMUP_STEPS)
 
@@ -48,7 +47,8 @@ def _timers(algo: str, updates: int, steps: int):
 
 def run(repeats: int = 7, updates: int = 200, steps: int = 200) -> dict:
     """Medians (ms) and the per-repeat values for ngasac, masac and ngasac's train step."""
-    timers = {algo: _timers(algo, updates, steps) for algo in ("ngasac", "masac")}
+    timers = {algo: _timers(make_trainer(SACConfig(algo=algo, buffer_size=10_000)), updates, steps)
+              for algo in ("ngasac", "masac")}  # fmt: skip
     samples: dict[str, list[float]] = {"ngasac_update_ms": [], "masac_update_ms": [], "ngasac_train_step_ms": []}
     for _ in range(repeats):
         samples["ngasac_update_ms"].append(timers["ngasac"][0]())

@@ -1,4 +1,4 @@
-"""The planar-flow actor of §4.3.1 (eq. 26-30) and, with zero flows, the Gaussian actor.
+"""The planar-flow actor of §4.3.1 (eq. 26-30), with zero flows the Gaussian actor, and MADDPG's tanh actor.
 
 Shape legend: B batch, O observation size, D = 2 action dimensions, F flow layers.
 """
@@ -55,3 +55,32 @@ class Actor(nn.Module):
         ws = nn.Dense(f * d, name="fc_w")(h).reshape(lead + (f, d))
         bs = nn.Dense(f, name="fc_b")(h)
         return ActionDist(mean, log_std, zs, ws, bs)
+
+
+class Deterministic(NamedTuple):
+    """A deterministic action, with the same interface as ActionDist (its log-density is 0 by convention)."""
+
+    action: jax.Array  # [..., D] in [-1, 1]
+
+    def sample(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """(the action, zeros): there is nothing to draw."""
+        del key
+        return self.action, jnp.zeros(self.action.shape[:-1])
+
+    def mode(self) -> jax.Array:
+        """The action."""
+        return self.action
+
+
+class TanhActor(nn.Module):
+    """MLP (ReLU) -> FC -> tanh: the deterministic actor of MADDPG."""
+
+    hidden: int = 64
+    layers: int = 2
+    action_dim: int = 2
+
+    @nn.compact
+    def __call__(self, obs: jax.Array) -> Deterministic:
+        """obs [..., O] -> Deterministic action in [-1, 1]^D."""
+        h = MLP((self.hidden,) * self.layers)(obs)
+        return Deterministic(jnp.tanh(nn.Dense(self.action_dim, name="fc_a")(h)))

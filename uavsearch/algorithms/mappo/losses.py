@@ -1,0 +1,49 @@
+"""MAPPO's pieces of maths: GAE, the clipped surrogate, the clipped value loss, the Gaussian entropy.
+
+Shape legend: T steps, B samples, N searchers. The team reward gives one advantage per team step,
+shared by the searchers' surrogates.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from uavsearch.networks.flows import LOG_STD_MAX, LOG_STD_MIN
+
+
+def gae(reward, value, next_value, done, gamma: float, lam: float) -> tuple[jax.Array, jax.Array]:
+    """(advantages, returns) [T, ...] by a reverse scan.
+
+    next_value[t] is what step t bootstraps from: V(s_{t+1}) normally, V(true final state) after a
+    truncation, 0 after a termination; `done` (terminated or truncated) cuts the recursion.
+    """
+
+    def back(carry, x):
+        r, v, nv, d = x
+        delta = r + gamma * nv - v
+        adv = delta + gamma * lam * (1.0 - d) * carry
+        return adv, adv
+
+    _, adv = jax.lax.scan(back, jnp.zeros_like(reward[0]), (reward, value, next_value, done.astype(jnp.float32)),
+                          reverse=True)  # fmt: skip
+    return adv, adv + value
+
+
+def surrogate_loss(logp_new, logp_old, advantage, clip: float) -> jax.Array:
+    """-E[min(rho A, clip(rho, 1 - eps, 1 + eps) A)], rho = exp(logp_new - logp_old): logp [B, N], advantage [B]."""
+    ratio = jnp.exp(logp_new - logp_old)
+    adv = advantage[:, None]
+    return -jnp.mean(jnp.minimum(ratio * adv, jnp.clip(ratio, 1.0 - clip, 1.0 + clip) * adv))
+
+
+def value_loss(value, value_old, returns, clip: float) -> jax.Array:
+    """0.5 E[max((V - R)^2, (V_old + clip(V - V_old, -eps, eps) - R)^2)]: all [B]."""
+    clipped = value_old + jnp.clip(value - value_old, -clip, clip)
+    return 0.5 * jnp.mean(jnp.maximum((value - returns) ** 2, (clipped - returns) ** 2))
+
+
+def gaussian_entropy(log_std) -> jax.Array:
+    """Entropy of the pre-squash Gaussian, summed over action dimensions (log_std clamped as when sampling)."""
+    log_std = jnp.clip(log_std, LOG_STD_MIN, LOG_STD_MAX)
+    return jnp.sum(log_std + 0.5 * jnp.log(2.0 * jnp.pi * jnp.e), -1)

@@ -1,0 +1,182 @@
+"""MAPPO: vectorised collection in one scan, GAE, minibatch epochs of the clipped surrogate and value loss.
+
+The actor is NGASAC's Gaussian actor without flows (`networks/actors.py`, tanh-squashed): a stored
+pre-squash sample u keeps its exact log-density, and the squash's Jacobian cancels in the PPO ratio.
+The value V(s) reads the normalised global state (eq. 14). Shape legend: E envs, T rollout steps,
+N searchers, O observation size, S global-state size.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+
+from uavsearch.algorithms.common.normalizer import RunningNorm
+from uavsearch.algorithms.common.team import ActorWeights, TeamPolicy, apply_actors, init_actors
+from uavsearch.algorithms.common.trainer import Trainer, episode_metrics, pure_train
+from uavsearch.algorithms.mappo import losses
+from uavsearch.algorithms.mappo.config import MAPPOConfig
+from uavsearch.env.core import critic_inputs, reset, step
+from uavsearch.env.dynamics import scale_actions
+from uavsearch.env.scenarios import make
+from uavsearch.networks.actors import Actor
+from uavsearch.networks.flows import LOG_STD_MAX, LOG_STD_MIN, gaussian_log_prob
+from uavsearch.networks.mlp import MLP
+
+
+class MAPPOState(NamedTuple):
+    """Networks, optimisers, input statistics, the E environments, key and step counter."""
+
+    actor: Any
+    critic: Any
+    opt_actor: Any
+    opt_critic: Any
+    norm: RunningNorm  # observations
+    gnorm: RunningNorm  # global states
+    env: Any  # [E]
+    obs: jax.Array  # [E, N, O]
+    gstate: jax.Array  # [E, S]
+    key: jax.Array
+    step: jax.Array
+
+
+class Rollout(NamedTuple):
+    """One iteration's samples, [T, E, ...] (inputs as normalised at collection)."""
+
+    obs: jax.Array  # [T, E, N, O]
+    gstate: jax.Array  # [T, E, S]
+    u: jax.Array  # [T, E, N, 2] pre-squash samples
+    logp: jax.Array  # [T, E, N]
+    value: jax.Array  # [T, E]
+    advantage: jax.Array  # [T, E]
+    returns: jax.Array  # [T, E]
+
+
+def make_actor(config) -> Actor:
+    """One searcher's Gaussian (tanh-squashed) actor."""
+    return Actor(hidden=config.hidden, flows=0)
+
+
+def _pre_squash(dist, eps):
+    """u = mean + std eps and its Gaussian log-density per searcher."""
+    log_std = jnp.clip(dist.log_std, LOG_STD_MIN, LOG_STD_MAX)
+    u = dist.mean + jnp.exp(log_std) * eps
+    return u, gaussian_log_prob(u, dist.mean, log_std)
+
+
+def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
+    """Build the trainer of a config (env parameters from its scenario unless given)."""
+    config = config.validate()
+    env_params = env_params or make(config.scenario, config.evader, **config.env_overrides())
+    actor_mod, critic_mod, shared = make_actor(config), MLP((config.hidden, config.hidden), out=1), config.share_actor
+    e, t_len = config.num_envs, config.rollout_steps
+    n_updates = config.steps // config.batch_steps * config.epochs * config.minibatches
+
+    def opt(lr):
+        rate = optax.linear_schedule(lr, lr * config.lr_final_fraction, n_updates) if config.lr_decay else lr
+        return optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(rate))
+
+    opt_actor, opt_critic = opt(config.lr_actor), opt(config.lr_critic)
+    norm_obs = (lambda n, x: n(x)) if config.normalize_obs else (lambda n, x: x)
+    env_reset = jax.vmap(lambda k: reset(k, env_params))
+    env_step = jax.vmap(lambda k, s, a: step(k, s, a, env_params))
+
+    def value(params, gstate):
+        return critic_mod.apply(params, gstate)[..., 0]
+
+    def init(key: jax.Array) -> MAPPOState:
+        k_env, k_actor, k_critic, k_run = jax.random.split(key, 4)
+        obs, env_state = env_reset(jax.random.split(k_env, e))
+        gstate = jax.vmap(lambda s: critic_inputs(s, env_params)[0])(env_state)
+        actor = init_actors(actor_mod, k_actor, obs[0], shared)
+        critic = critic_mod.init(k_critic, gstate[0])
+        return MAPPOState(actor, critic, opt_actor.init(actor), opt_critic.init(critic), RunningNorm.create(obs.shape[-1]),
+                          RunningNorm.create(gstate.shape[-1]), env_state, obs, gstate, k_run, jnp.zeros((), jnp.int32))  # fmt: skip
+
+    def collect(ts: MAPPOState, _):
+        """One step of the E environments."""
+        key, k_act, k_env = jax.random.split(ts.key, 3)
+        obs_n, g_n = norm_obs(ts.norm, ts.obs), norm_obs(ts.gnorm, ts.gstate)
+        dist = apply_actors(actor_mod, ts.actor, obs_n, shared)
+        u, logp = _pre_squash(dist, jax.random.normal(k_act, dist.mean.shape))
+        v = value(ts.critic, g_n)
+        obs, env_state, reward, term, trunc, info = env_step(jax.random.split(k_env, e), ts.env,
+                                                             scale_actions(jnp.tanh(u), env_params))  # fmt: skip
+        final_v = value(ts.critic, norm_obs(ts.gnorm, info["final_global_state"]))
+        norm = ts.norm.update(ts.obs) if config.normalize_obs else ts.norm
+        gnorm = ts.gnorm.update(ts.gstate) if config.normalize_obs else ts.gnorm
+        ts = ts._replace(norm=norm, gnorm=gnorm, env=env_state, obs=obs, gstate=info["global_state"], key=key,
+                         step=ts.step + e)  # fmt: skip
+        sample = (obs_n, g_n, u, logp, v, reward, term, trunc, final_v)
+        return ts, (sample, episode_metrics(reward, term | trunc, info))
+
+    def learn(ts: MAPPOState, ro: Rollout, key) -> tuple[MAPPOState, dict]:
+        """Epochs of shuffled minibatches over the flattened [T E] samples."""
+        flat = jax.tree.map(lambda x: x.reshape((t_len * e,) + x.shape[2:]), ro)
+        size = t_len * e // config.minibatches
+
+        def loss_fn(params, mb: Rollout):
+            actor, critic = params
+            dist = apply_actors(actor_mod, actor, mb.obs, shared)
+            log_std = jnp.clip(dist.log_std, LOG_STD_MIN, LOG_STD_MAX)
+            logp = gaussian_log_prob(mb.u, dist.mean, log_std)
+            adv = (mb.advantage - mb.advantage.mean()) / (mb.advantage.std() + 1e-8)
+            pi = losses.surrogate_loss(logp, mb.logp, adv, config.clip)
+            ent = jnp.mean(losses.gaussian_entropy(dist.log_std))
+            v = losses.value_loss(value(critic, mb.gstate), mb.value, mb.returns, config.value_clip)
+            return pi - config.entropy_coef * ent + v, (pi, v, ent, jnp.mean(jnp.abs(logp - mb.logp)))
+
+        def minibatch(carry, idx):
+            actor, critic, oa, oc = carry
+            mb = jax.tree.map(lambda x: x[idx], flat)
+            (_, aux), (ga, gc) = jax.value_and_grad(loss_fn, has_aux=True)((actor, critic), mb)
+            ua, oa = opt_actor.update(ga, oa, actor)
+            uc, oc = opt_critic.update(gc, oc, critic)
+            return (optax.apply_updates(actor, ua), optax.apply_updates(critic, uc), oa, oc), aux
+
+        def epoch(carry, k):
+            perm = jax.random.permutation(k, t_len * e).reshape(config.minibatches, size)
+            return jax.lax.scan(minibatch, carry, perm)
+
+        carry = (ts.actor, ts.critic, ts.opt_actor, ts.opt_critic)
+        (actor, critic, oa, oc), aux = jax.lax.scan(epoch, carry, jax.random.split(key, config.epochs))
+        pi, v, ent, kl = (jnp.mean(x) for x in aux)
+        ts = ts._replace(actor=actor, critic=critic, opt_actor=oa, opt_critic=oc)
+        return ts, {"losses/actor": pi, "losses/value": v, "losses/entropy": ent, "losses/logp_change": kl}
+
+    def iteration(ts: MAPPOState, _):
+        """Collect T steps of E environments, compute GAE, learn."""
+        ts, (samples, metrics) = jax.lax.scan(collect, ts, None, length=t_len)
+        obs_n, g_n, u, logp, v, reward, term, trunc, final_v = samples
+        last_v = value(ts.critic, norm_obs(ts.gnorm, ts.gstate))
+        next_v = jnp.concatenate([v[1:], last_v[None]], 0)
+        next_v = jnp.where(term, 0.0, jnp.where(trunc, final_v, next_v))
+        adv, ret = losses.gae(reward, v, next_v, term | trunc, config.gamma, config.gae_lambda)
+        key, k_learn = jax.random.split(ts.key)
+        ts, loss_metrics = learn(ts._replace(key=key), Rollout(obs_n, g_n, u, logp, v, adv, ret), k_learn)
+        return ts, {**metrics, **loss_metrics, "updated": jnp.ones((), bool)}
+
+    def run(ts: MAPPOState, n: int) -> tuple[MAPPOState, dict]:
+        """n environment steps (n a multiple of num_envs * rollout_steps) as n / that iterations."""
+        if n % config.batch_steps:
+            raise ValueError(f"n={n} environment steps must be a multiple of {config.batch_steps}")
+        return jax.lax.scan(iteration, ts, None, length=n // config.batch_steps)
+
+    def update(ts: MAPPOState, key: jax.Array) -> tuple[MAPPOState, dict]:
+        """One iteration (collection and learning): PPO has no update without its rollout."""
+        del key
+        return iteration(ts, None)
+
+    def weights(ts: MAPPOState) -> ActorWeights:
+        return ActorWeights(ts.actor, ts.norm)
+
+    policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
+    return Trainer(init, run, update, weights, policy, config, env_params)
+
+
+def make_train(config: MAPPOConfig, env_params=None):
+    """The pure `train(key) -> (state, metrics)` of a config."""
+    return pure_train(make_trainer(config, env_params), config.steps)
