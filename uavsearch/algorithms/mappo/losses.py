@@ -9,7 +9,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from uavsearch.networks.flows import LOG_STD_MAX, LOG_STD_MIN
+from uavsearch.networks.flows import squashed_sample
 
 
 def gae(reward, value, next_value, done, gamma: float, lam: float) -> tuple[jax.Array, jax.Array]:
@@ -43,7 +43,10 @@ def value_loss(value, value_old, returns, clip: float) -> jax.Array:
     return 0.5 * jnp.mean(jnp.maximum((value - returns) ** 2, (clipped - returns) ** 2))
 
 
-def gaussian_entropy(log_std) -> jax.Array:
-    """Entropy of the pre-squash Gaussian, summed over action dimensions (log_std clamped as when sampling)."""
-    log_std = jnp.clip(log_std, LOG_STD_MIN, LOG_STD_MAX)
-    return jnp.sum(log_std + 0.5 * jnp.log(2.0 * jnp.pi * jnp.e), -1)
+def squashed_entropy(key: jax.Array, dist) -> jax.Array:
+    """One-draw estimate of the entropy of the actions themselves (after tanh), per searcher [..., N].
+
+    Unlike the pre-squash Gaussian's entropy, which grows without bound as the std grows while
+    the squashed actions pile up at the bounds, this is bounded by the uniform's log 4 per searcher.
+    """
+    return -squashed_sample(jax.random.normal(key, dist.mean.shape), *dist)[1]

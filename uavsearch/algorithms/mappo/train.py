@@ -118,28 +118,30 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         flat = jax.tree.map(lambda x: x.reshape((t_len * e,) + x.shape[2:]), ro)
         size = t_len * e // config.minibatches
 
-        def loss_fn(params, mb: Rollout):
+        def loss_fn(params, mb: Rollout, key):
             actor, critic = params
             dist = apply_actors(actor_mod, actor, mb.obs, shared)
             log_std = jnp.clip(dist.log_std, LOG_STD_MIN, LOG_STD_MAX)
             logp = gaussian_log_prob(mb.u, dist.mean, log_std)
             adv = (mb.advantage - mb.advantage.mean()) / (mb.advantage.std() + 1e-8)
             pi = losses.surrogate_loss(logp, mb.logp, adv, config.clip)
-            ent = jnp.mean(losses.gaussian_entropy(dist.log_std))
+            ent = jnp.mean(losses.squashed_entropy(key, dist))
             v = losses.value_loss(value(critic, mb.gstate), mb.value, mb.returns, config.value_clip)
             return pi - config.entropy_coef * ent + v, (pi, v, ent, jnp.mean(jnp.abs(logp - mb.logp)))
 
-        def minibatch(carry, idx):
+        def minibatch(carry, xs):
             actor, critic, oa, oc = carry
+            idx, key = xs
             mb = jax.tree.map(lambda x: x[idx], flat)
-            (_, aux), (ga, gc) = jax.value_and_grad(loss_fn, has_aux=True)((actor, critic), mb)
+            (_, aux), (ga, gc) = jax.value_and_grad(loss_fn, has_aux=True)((actor, critic), mb, key)
             ua, oa = opt_actor.update(ga, oa, actor)
             uc, oc = opt_critic.update(gc, oc, critic)
             return (optax.apply_updates(actor, ua), optax.apply_updates(critic, uc), oa, oc), aux
 
         def epoch(carry, k):
-            perm = jax.random.permutation(k, t_len * e).reshape(config.minibatches, size)
-            return jax.lax.scan(minibatch, carry, perm)
+            k_perm, k_ent = jax.random.split(k)
+            perm = jax.random.permutation(k_perm, t_len * e).reshape(config.minibatches, size)
+            return jax.lax.scan(minibatch, carry, (perm, jax.random.split(k_ent, config.minibatches)))
 
         carry = (ts.actor, ts.critic, ts.opt_actor, ts.opt_critic)
         (actor, critic, oa, oc), aux = jax.lax.scan(epoch, carry, jax.random.split(key, config.epochs))

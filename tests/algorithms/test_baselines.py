@@ -1,0 +1,144 @@
+"""MAPPO and MADDPG: their maths by hand, and the trainer contract (seeds, one compilation, resume)."""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from uavsearch.algorithms.common import checkpoint
+from uavsearch.algorithms.common.runner import train_run, without_replay
+from uavsearch.algorithms.maddpg import losses as ddpg
+from uavsearch.algorithms.maddpg.config import MADDPGConfig
+from uavsearch.algorithms.maddpg.train import make_train as make_maddpg_train
+from uavsearch.algorithms.maddpg.train import make_trainer as make_maddpg_trainer
+from uavsearch.algorithms.mappo import losses as ppo
+from uavsearch.algorithms.mappo.config import MAPPOConfig
+from uavsearch.algorithms.mappo.train import make_train as make_mappo_train
+from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
+from uavsearch.networks.actors import ActionDist
+
+TINY_PPO = MAPPOConfig(steps=240, num_envs=4, rollout_steps=20, epochs=2, minibatches=2, hidden=16,
+                       eval_every=80, eval_episodes=2)  # fmt: skip
+TINY_DDPG = MADDPGConfig(steps=120, buffer_size=400, batch_size=16, hidden=16, eval_every=60, eval_episodes=2)
+CASES = {"mappo": (TINY_PPO, make_mappo_trainer, make_mappo_train),
+         "maddpg": (TINY_DDPG, make_maddpg_trainer, make_maddpg_train)}  # fmt: skip
+
+
+def _leaves_equal(a, b) -> bool:
+    return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+
+
+def test_gae_equals_a_python_loop_with_terminations_and_truncations():
+    rng = np.random.default_rng(0)
+    t_len, envs, gamma, lam = 30, 3, 0.95, 0.9
+    reward, value = rng.normal(size=(t_len, envs)), rng.normal(size=(t_len, envs))
+    term, trunc = rng.random((t_len, envs)) < 0.1, rng.random((t_len, envs)) < 0.1
+    trunc &= ~term
+    final_v, last_v = rng.normal(size=(t_len, envs)), rng.normal(size=envs)
+    # what each step bootstraps from: 0 after a termination, the true final state's value after a truncation
+    next_v = np.where(term, 0.0, np.where(trunc, final_v, np.concatenate([value[1:], last_v[None]])))
+    adv, ret = ppo.gae(jnp.asarray(reward), jnp.asarray(value), jnp.asarray(next_v), jnp.asarray(term | trunc), gamma, lam)
+    expect = np.zeros((t_len, envs))
+    for e in range(envs):
+        running = 0.0
+        for t in reversed(range(t_len)):
+            if term[t, e]:
+                delta, running = reward[t, e] - value[t, e], 0.0
+            elif trunc[t, e]:
+                delta, running = reward[t, e] + gamma * final_v[t, e] - value[t, e], 0.0
+            else:
+                nv = value[t + 1, e] if t + 1 < t_len else last_v[e]
+                delta = reward[t, e] + gamma * nv - value[t, e]
+            running = delta + gamma * lam * running
+            expect[t, e] = running
+    np.testing.assert_allclose(np.asarray(adv), expect, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(ret), expect + value, rtol=1e-5, atol=1e-5)
+
+
+def test_ppo_clipped_surrogate_value_loss_and_entropy_by_hand():
+    # ratios 1.5 and 0.5; advantages 2 and -1; eps 0.2: min(3, 2.4) = 2.4 and min(-0.5, -0.8) = -0.8
+    logp_old = jnp.zeros((2, 1))
+    logp_new = jnp.log(jnp.array([[1.5], [0.5]]))
+    assert float(ppo.surrogate_loss(logp_new, logp_old, jnp.array([2.0, -1.0]), 0.2)) == pytest.approx(-(2.4 - 0.8) / 2)
+    # inside the clip range the surrogate is plain rho A
+    assert float(ppo.surrogate_loss(jnp.log(jnp.array([[1.1]])), jnp.zeros((1, 1)), jnp.array([3.0]), 0.2)) == pytest.approx(-3.3)
+    # V 1.5 (old 1.0, R 2): max(0.25, (1.2 - 2)^2 = 0.64); V 0.5 (old 1.0, R 0): max(0.25, 0.8^2 = 0.64)
+    v = ppo.value_loss(jnp.array([1.5, 0.5]), jnp.array([1.0, 1.0]), jnp.array([2.0, 0.0]), 0.2)
+    assert float(v) == pytest.approx(0.5 * 0.64)
+    # the squashed entropy: with std 0.01 at 0, tanh is the identity and it is the Gaussian's,
+    # 0.5 ln(2 pi e 1e-4) per dimension; with std e^2 it stays below the uniform's ln 2 per dimension
+    n = 20_000
+    small = ActionDist(jnp.zeros((n, 2)), jnp.full((n, 2), math.log(0.01)), *_no_flows(n))
+    h = float(jnp.mean(ppo.squashed_entropy(jax.random.PRNGKey(0), small)))
+    assert h == pytest.approx(2 * 0.5 * math.log(2 * math.pi * math.e * 1e-4), abs=0.02)
+    wide = ActionDist(jnp.zeros((n, 2)), jnp.full((n, 2), 2.0), *_no_flows(n))
+    assert float(jnp.mean(ppo.squashed_entropy(jax.random.PRNGKey(0), wide))) < 2 * math.log(2.0)
+
+
+def _no_flows(n):
+    return jnp.zeros((n, 0, 2)), jnp.zeros((n, 0, 2)), jnp.zeros((n, 0))
+
+
+def test_maddpg_target_and_actor_loss_by_hand():
+    y = ddpg.td_target(jnp.array([1.0, 2.0, 0.5]), jnp.array([False, True, False]), jnp.array([3.0, 5.0, -1.0]), 0.9)
+    np.testing.assert_allclose(np.asarray(y), [1.0 + 0.9 * 3.0, 2.0, 0.5 - 0.9])  # termination stops bootstrapping
+    pol, rep = jnp.full((1, 3, 2), 7.0), jnp.arange(6.0).reshape(1, 3, 2)
+    mixes = np.asarray(ddpg.own_action_mixes(pol, rep))  # [3, 1, 3, 2]
+    for i in range(3):
+        for j in range(3):
+            np.testing.assert_array_equal(mixes[i, 0, j], [7.0, 7.0] if i == j else np.asarray(rep[0, j]))
+    assert float(ddpg.actor_loss(jnp.array([[1.0, 3.0], [2.0, 4.0]]))) == pytest.approx(-(2.0 + 3.0))
+
+
+def test_maddpg_actor_gradient_reaches_only_its_own_actions():
+    """d loss / d mu_j through mix i is zero for i != j: searcher j's actor learns from its own term."""
+    rep = jnp.zeros((1, 3, 2))
+
+    def loss(pol):  # a critic that sums every searcher's first action dimension
+        mixes = ddpg.own_action_mixes(pol, rep)
+        return ddpg.actor_loss(jnp.sum(mixes[..., 0], -1) * jnp.array([1.0, 10.0, 100.0])[:, None])
+
+    g = np.asarray(jax.grad(loss)(jnp.ones((1, 3, 2))))
+    np.testing.assert_allclose(g[0, :, 0], [-1.0, -10.0, -100.0])
+    assert not g[0, :, 1].any()
+
+
+@pytest.mark.parametrize("algo", list(CASES))
+def test_same_seed_same_parameters_one_compilation_finite(algo):
+    cfg, _, make_train = CASES[algo]
+    train = jax.jit(make_train(cfg))
+    s1, m1 = train(jax.random.PRNGKey(0))
+    s2, _ = train(jax.random.PRNGKey(0))
+    s3, _ = train(jax.random.PRNGKey(1))
+    assert _leaves_equal(s1, s2) and not _leaves_equal(s1, s3)
+    assert train._cache_size() == 1
+    assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves((s1, m1)) if jnp.issubdtype(x.dtype, jnp.floating))
+    assert int(s1.step) == cfg.steps and np.asarray(m1["updated"]).any()
+
+
+@pytest.mark.parametrize("algo", list(CASES))
+def test_resume_continues_exactly(tmp_path, algo):
+    cfg, make_trainer, _ = CASES[algo]
+    trainer = make_trainer(cfg)
+    half = cfg.eval_every  # a whole number of MAPPO iterations
+    train_run(trainer, tmp_path / "straight", seed=0, progress=False, tensorboard=False)
+    assert not train_run(trainer, tmp_path / "split", seed=0, progress=False, tensorboard=False, stop_after=half)["finished"]
+    assert train_run(trainer, tmp_path / "split", seed=0, progress=False, tensorboard=False)["finished"]
+    template = without_replay(jax.eval_shape(trainer.init, jax.random.PRNGKey(0)))
+    a, extra_a, _ = checkpoint.load(tmp_path / "straight" / "checkpoints" / "last", template)
+    b, extra_b, _ = checkpoint.load(tmp_path / "split" / "checkpoints" / "last", template)
+    assert _leaves_equal(a, b) and extra_a.keys() == extra_b.keys()
+    assert all(np.array_equal(extra_a[k], extra_b[k]) for k in extra_a)
+
+
+def test_mappo_budget_must_split_into_iterations():
+    with pytest.raises(ValueError, match="steps=1234 must be a multiple of num_envs"):
+        MAPPOConfig(steps=1234).validate()
+    with pytest.raises(ValueError, match="minibatches=3"):
+        MAPPOConfig(minibatches=3).validate()
+    with pytest.raises(ValueError, match="noise_std=-0.1"):
+        MADDPGConfig(noise_std=-0.1).validate()
