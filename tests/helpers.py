@@ -27,3 +27,25 @@ def jitted():
 
 
 RESET, STEP_ENV, STEP = jitted()
+
+
+def assert_learns_clearly_above_random(trainer, episodes: int = 500):
+    """Train `trainer` for its config's steps from seed 0, then compare 500 evaluation episodes with random's.
+
+    Clearly above: the 95% intervals of success do not overlap, the rate is at least five times
+    random's plus 2 points, and collisions/departures are at least 50 points rarer.
+    """
+    import jax
+
+    from uavsearch.algorithms.common.trainer import pure_train
+    from uavsearch.algorithms.policy import random_policy
+    from uavsearch.evaluation.metrics import aggregate
+    from uavsearch.evaluation.rollout import evaluate, evaluate_weights
+
+    state, _ = jax.jit(pure_train(trainer, trainer.config.steps))(jax.random.PRNGKey(0))
+    p = trainer.env_params
+    learned = aggregate(evaluate_weights(jax.random.PRNGKey(7), trainer.policy, trainer.weights(state), p, episodes), p)
+    rand = aggregate(evaluate(jax.random.PRNGKey(7), random_policy(p), p, episodes), p)
+    assert learned["success_ci95"][0] > rand["success_ci95"][1], (learned, rand)
+    assert learned["success_rate"] > 5 * rand["success_rate"] + 0.02, (learned, rand)
+    assert learned["collision_departure_rate"] < rand["collision_departure_rate"] - 0.5, (learned, rand)

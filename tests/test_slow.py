@@ -10,6 +10,7 @@ from uavsearch.env import SCENARIOS, make
 from uavsearch.evaluation.metrics import aggregate
 from uavsearch.evaluation.rollout import evaluate
 from tests.env.test_evader import _random_run
+from tests.helpers import assert_learns_clearly_above_random
 
 pytestmark = pytest.mark.slow
 
@@ -45,25 +46,24 @@ def test_evader_invariants_over_a_million_steps_in_the_dense_scenario():
 def test_ngasac_learns_clearly_above_random_on_a_reduced_budget():
     """10,000 steps of NGASAC on S0 against the evasive evader, then 500 evaluation episodes each."""
     from uavsearch.algorithms.sac.config import SACConfig
-    from uavsearch.algorithms.sac.train import make_train, make_trainer
-    from uavsearch.evaluation.rollout import evaluate_weights
+    from uavsearch.algorithms.sac.train import make_trainer
 
-    cfg = SACConfig(steps=10_000, buffer_size=10_000)
-    trainer = make_trainer(cfg)
-    state, _ = jax.jit(make_train(cfg))(jax.random.PRNGKey(0))
-    p = trainer.env_params
-    learned = aggregate(evaluate_weights(jax.random.PRNGKey(7), trainer.policy, trainer.weights(state), p, 500), p)
-    rand = aggregate(evaluate(jax.random.PRNGKey(7), random_policy(p), p, 500), p)
-    # clearly above: the 95% intervals do not overlap, and the rate is at least five times random's
-    assert learned["success_ci95"][0] > rand["success_ci95"][1], (learned, rand)
-    assert learned["success_rate"] > 5 * rand["success_rate"] + 0.02
-    assert learned["collision_departure_rate"] < rand["collision_departure_rate"] - 0.5
+    assert_learns_clearly_above_random(make_trainer(SACConfig(steps=10_000, buffer_size=10_000)))
+
+
+def test_maddpg_learns_clearly_above_random_on_a_reduced_budget():
+    """60,000 steps of MADDPG on S0 against the evasive evader, then 500 evaluation episodes each."""
+    from uavsearch.algorithms.maddpg.config import MADDPGConfig
+    from uavsearch.algorithms.maddpg.train import make_trainer
+
+    assert_learns_clearly_above_random(make_trainer(MADDPGConfig(steps=60_000, buffer_size=60_000)))
 
 
 def test_update_latency_benchmark_keys():
     from uavsearch.bench.update_latency import run
 
-    res = run(repeats=1, updates=2, steps=2)
-    for k in ("ngasac_update_ms", "masac_update_ms", "ngasac_train_step_ms", "est_minutes_5e5_steps"):
+    res = run(repeats=1, updates=2, steps=2, mappo_iterations=1)
+    for k in ("ngasac_update_ms", "masac_update_ms", "maddpg_update_ms", "ngasac_train_step_ms",
+              "est_minutes_5e5_steps", "mappo_env_steps_per_s"):
         assert res[k] > 0, k
     assert abs(res["est_minutes_5e5_steps"] - res["ngasac_train_step_ms"] * 5e5 / 6e4) < 0.1

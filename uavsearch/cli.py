@@ -69,7 +69,7 @@ class BenchArgs:
     """Run a benchmark and print its JSON."""
 
     which: tyro.conf.Positional[Literal["env", "update"]] = "env"
-    """benchmark to run: env (environment throughput) or update (SAC update latency)"""
+    """benchmark to run: env (environment throughput) or update (update latency of every trainer)"""
     json: bool = False
     """print only the JSON object"""
     out: str | None = None

@@ -20,6 +20,7 @@ from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.algorithms.mappo.train import make_train as make_mappo_train
 from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.networks.actors import ActionDist
+from tests.helpers import assert_learns_clearly_above_random
 
 TINY_PPO = MAPPOConfig(steps=240, num_envs=4, rollout_steps=20, epochs=2, minibatches=2, hidden=16,
                        eval_every=80, eval_episodes=2)  # fmt: skip
@@ -142,3 +143,8 @@ def test_mappo_budget_must_split_into_iterations():
         MAPPOConfig(minibatches=3).validate()
     with pytest.raises(ValueError, match="noise_std=-0.1"):
         MADDPGConfig(noise_std=-0.1).validate()
+
+
+def test_mappo_learns_clearly_above_random_on_a_reduced_budget():
+    """100,000 environment steps of MAPPO on S0 against the evasive evader (a few seconds of training)."""
+    assert_learns_clearly_above_random(make_mappo_trainer(MAPPOConfig(steps=100_000)))

@@ -1,9 +1,11 @@
-"""Gradient-update latency of the SAC family and the cost of a full training step (collect + update).
+"""Gradient-update latency of the SAC family and MADDPG, the cost of a full NGASAC training step
+(collect + update), and MAPPO's whole training throughput (collection and updates).
 
 Batch 256, 3 searchers (S0), hidden 64, Table 2 otherwise. The update figures time a scan of
 `--updates` updates on a replay filled by warm-up steps; the train-step figure times a scan of
-environment steps each followed by its update. Medians over `--repeats`, every repeat kept,
-all variants measured in the same process, interleaved.
+environment steps each followed by its update; MAPPO's figure times `--mappo-iterations` of its
+iterations (each 1000 environment steps and its epochs). Medians over `--repeats`, every repeat
+kept, all measured in the same process, interleaved.
 """
 
 from __future__ import annotations
@@ -15,6 +17,10 @@ import time
 
 import jax
 
+from uavsearch.algorithms.maddpg.config import MADDPGConfig
+from uavsearch.algorithms.maddpg.train import make_trainer as make_maddpg_trainer
+from uavsearch.algorithms.mappo.config import MAPPOConfig
+from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_trainer
 from uavsearch.bench.report import emit
@@ -45,15 +51,37 @@ def _timers(trainer, updates: int, steps: int):
     return time_updates, time_steps
 
 
-def run(repeats: int = 7, updates: int = 200, steps: int = 200) -> dict:
-    """Medians (ms) and the per-repeat values for ngasac, masac and ngasac's train step."""
+def _mappo_timer(iterations: int):
+    """A timer of MAPPO's full training throughput in environment steps per second."""
+    trainer = make_mappo_trainer(MAPPOConfig())
+    n = iterations * trainer.config.batch_steps
+    run_mappo = jax.jit(trainer.run, static_argnums=1)
+    state = trainer.init(jax.random.PRNGKey(0))
+
+    def steps_per_s():
+        t = time.perf_counter()
+        jax.block_until_ready(run_mappo(state, n))
+        return n / (time.perf_counter() - t)
+
+    steps_per_s()  # compile
+    return steps_per_s
+
+
+def run(repeats: int = 7, updates: int = 200, steps: int = 200, mappo_iterations: int = 5) -> dict:
+    """Medians and the per-repeat values: ngasac, masac and maddpg updates (ms), ngasac's train step
+    (ms), MAPPO's training throughput (environment steps per second)."""
     timers = {algo: _timers(make_trainer(SACConfig(algo=algo, buffer_size=10_000)), updates, steps)
               for algo in ("ngasac", "masac")}  # fmt: skip
-    samples: dict[str, list[float]] = {"ngasac_update_ms": [], "masac_update_ms": [], "ngasac_train_step_ms": []}
+    timers["maddpg"] = _timers(make_maddpg_trainer(MADDPGConfig(buffer_size=10_000)), updates, steps)
+    mappo = _mappo_timer(mappo_iterations)
+    names = ("ngasac_update_ms", "masac_update_ms", "maddpg_update_ms", "ngasac_train_step_ms", "mappo_env_steps_per_s")
+    samples: dict[str, list[float]] = {k: [] for k in names}
     for _ in range(repeats):
         samples["ngasac_update_ms"].append(timers["ngasac"][0]())
         samples["masac_update_ms"].append(timers["masac"][0]())
+        samples["maddpg_update_ms"].append(timers["maddpg"][0]())
         samples["ngasac_train_step_ms"].append(timers["ngasac"][1]())
+        samples["mappo_env_steps_per_s"].append(mappo())
     out = {k: round(statistics.median(v), 3) for k, v in samples.items()}
     out["est_minutes_5e5_steps"] = round(out["ngasac_train_step_ms"] * 5e5 / 1e3 / 60, 1)
     out["ngasac_over_masac"] = round(out["ngasac_update_ms"] / out["masac_update_ms"], 2)
@@ -70,11 +98,13 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--updates", type=int, default=200)
     ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--mappo-iterations", type=int, default=5)
     ap.add_argument("--json", action="store_true", help="print only the JSON object")
     ap.add_argument("--out", default=None, help="also write the JSON here")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
-    emit(run(a.repeats, a.updates, a.steps), "uavsearch.bench.update_latency", argv, t0, a.json, a.out)
+    emit(run(a.repeats, a.updates, a.steps, a.mappo_iterations), "uavsearch.bench.update_latency", argv, t0, a.json, a.out)
+
 
 if __name__ == "__main__":
     main()
