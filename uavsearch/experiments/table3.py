@@ -1,0 +1,57 @@
+"""Table 3 from committed run reports: each algorithm's 1000-episode evaluation beside the paper's, and the heuristic.
+
+    python -m uavsearch.experiments.table3 --reports results/ngasac_s0_evasive results/mappo_s0_evasive \\
+        results/maddpg_s0_evasive --out results/table3_s0_evasive.md
+
+Reads each report's metrics.json (written by `report_run`; nothing is re-evaluated) and writes one
+markdown table: for every algorithm "ours" and "paper" columns, then the heuristic (from the first report).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+
+from uavsearch.experiments.report_run import ROWS, _cell, _paper_cell
+from uavsearch.provenance import git_commit
+
+
+def table(reports: list[pathlib.Path]) -> str:
+    """The markdown table and its provenance lines."""
+    loaded = [json.loads((r / "metrics.json").read_text()) for r in reports]
+    algos = [next(k for k in d["results"] if k != "heuristic") for d in loaded]
+    head = " | ".join(f"{a} (ours) | {a} (paper)" for a in algos)
+    lines = [f"| metric | {head} | heuristic (ours) |", "|---|" + "---|" * (2 * len(algos) + 1)]
+    for name, mk, sk, scale in ROWS:
+        label = name.replace("_", " ") + (" %" if scale == 100.0 else (" s" if "time" in name else ""))
+        cells = [f"{_cell(d['results'][a], mk, sk, scale)} | {_paper_cell(d['paper'], name)}" for a, d in zip(algos, loaded)]
+        lines.append(f"| {label} | {' | '.join(cells)} | {_cell(loaded[0]['results']['heuristic'], mk, sk, scale)} |")
+    lines.append("")
+    for a, d, r in zip(algos, loaded, reports):
+        m = d["meta"]
+        lines.append(f"- {a}: `{r}`, best checkpoint step {m['best_checkpoint_step']} of {m['train_steps']}, "
+                     f"{m['eval_episodes']} episodes (seed {m['eval_seed']}), trained at {', '.join(m['train_commits'] or [])}, "
+                     f"{m['train_wall_clock_s'] / 60:.0f} min on {m['train_machine']}; train: `{m['train_command']}`")  # fmt: skip
+    lines.append(f"\nWritten by `python -m uavsearch.experiments.table3 --reports {' '.join(map(str, reports))}` at {git_commit()}.")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> str:
+    """Write (and print) the table."""
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--reports", nargs="+", required=True)
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args(argv)
+    reports = [pathlib.Path(r) for r in a.reports]
+    for r in reports:
+        if not (r / "metrics.json").exists():
+            raise SystemExit(f"error: reports item {str(r)!r} holds no metrics.json (write it with report_run)")
+    text = table(reports)
+    pathlib.Path(a.out).write_text(text)
+    print(text)
+    return text
+
+
+if __name__ == "__main__":
+    main()
