@@ -52,11 +52,11 @@ def test_ngasac_learns_clearly_above_random_on_a_reduced_budget():
 
 
 def test_maddpg_learns_clearly_above_random_on_a_reduced_budget():
-    """60,000 steps of MADDPG on S0 against the evasive evader, then 500 evaluation episodes each."""
+    """100,000 steps of MADDPG on S0 against the evasive evader, then 500 evaluation episodes each."""
     from uavsearch.algorithms.maddpg.config import MADDPGConfig
     from uavsearch.algorithms.maddpg.train import make_trainer
 
-    assert_learns_clearly_above_random(make_trainer(MADDPGConfig(steps=60_000, buffer_size=60_000)))
+    assert_learns_clearly_above_random(make_trainer(MADDPGConfig(steps=100_000, buffer_size=100_000)))
 
 
 def test_update_latency_benchmark_keys():

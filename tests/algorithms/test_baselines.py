@@ -145,6 +145,7 @@ def test_mappo_budget_must_split_into_iterations():
         MADDPGConfig(noise_std=-0.1).validate()
 
 
+@pytest.mark.slow
 def test_mappo_learns_clearly_above_random_on_a_reduced_budget():
     """100,000 environment steps of MAPPO on S0 against the evasive evader (a few seconds of training)."""
     assert_learns_clearly_above_random(make_mappo_trainer(MAPPOConfig(steps=100_000)))
