@@ -49,3 +49,10 @@ def assert_learns_clearly_above_random(trainer, episodes: int = 500):
     assert learned["success_ci95"][0] > rand["success_ci95"][1], (learned, rand)
     assert learned["success_rate"] > 5 * rand["success_rate"] + 0.02, (learned, rand)
     assert learned["collision_departure_rate"] < rand["collision_departure_rate"] - 0.5, (learned, rand)
+
+
+def leaves_equal(a, b) -> bool:
+    """Bitwise equality of two pytrees."""
+    import numpy as np
+
+    return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))

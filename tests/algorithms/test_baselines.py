@@ -20,17 +20,13 @@ from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.algorithms.mappo.train import make_train as make_mappo_train
 from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.networks.actors import ActionDist
-from tests.helpers import assert_learns_clearly_above_random
+from tests.helpers import assert_learns_clearly_above_random, leaves_equal
 
 TINY_PPO = MAPPOConfig(steps=240, num_envs=4, rollout_steps=20, epochs=2, minibatches=2, hidden=16,
                        eval_every=80, eval_episodes=2)  # fmt: skip
 TINY_DDPG = MADDPGConfig(steps=120, buffer_size=400, batch_size=16, hidden=16, eval_every=60, eval_episodes=2)
 CASES = {"mappo": (TINY_PPO, make_mappo_trainer, make_mappo_train),
          "maddpg": (TINY_DDPG, make_maddpg_trainer, make_maddpg_train)}  # fmt: skip
-
-
-def _leaves_equal(a, b) -> bool:
-    return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
 
 
 def test_gae_equals_a_python_loop_with_terminations_and_truncations():
@@ -115,7 +111,7 @@ def test_same_seed_same_parameters_one_compilation_finite(algo):
     s1, m1 = train(jax.random.PRNGKey(0))
     s2, _ = train(jax.random.PRNGKey(0))
     s3, _ = train(jax.random.PRNGKey(1))
-    assert _leaves_equal(s1, s2) and not _leaves_equal(s1, s3)
+    assert leaves_equal(s1, s2) and not leaves_equal(s1, s3)
     assert train._cache_size() == 1
     assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves((s1, m1)) if jnp.issubdtype(x.dtype, jnp.floating))
     assert int(s1.step) == cfg.steps and np.asarray(m1["updated"]).any()
@@ -132,7 +128,7 @@ def test_resume_continues_exactly(tmp_path, algo):
     template = without_replay(jax.eval_shape(trainer.init, jax.random.PRNGKey(0)))
     a, extra_a, _ = checkpoint.load(tmp_path / "straight" / "checkpoints" / "last", template)
     b, extra_b, _ = checkpoint.load(tmp_path / "split" / "checkpoints" / "last", template)
-    assert _leaves_equal(a, b) and extra_a.keys() == extra_b.keys()
+    assert leaves_equal(a, b) and extra_a.keys() == extra_b.keys()
     assert all(np.array_equal(extra_a[k], extra_b[k]) for k in extra_a)
 
 

@@ -14,17 +14,11 @@ from uavsearch.algorithms.common.runner import RunDirError, train_run
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_train, make_trainer
 from uavsearch.env.scenarios import make
+from tests.helpers import leaves_equal
 
 TINY = SACConfig(
     steps=120, buffer_size=400, batch_size=16, hidden=16, gat_features=4, eval_every=60, eval_episodes=2
 )
-
-
-def _leaves_equal(a, b) -> bool:
-    """Bitwise equality of two pytrees."""
-    return all(
-        np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b))
-    )
 
 
 @pytest.fixture(scope="module")
@@ -36,11 +30,11 @@ def tiny_train():
 def test_same_seed_same_parameters_and_updates_happen(tiny_train):
     s1, m1 = tiny_train(jax.random.PRNGKey(0))
     s2, _ = tiny_train(jax.random.PRNGKey(0))
-    assert _leaves_equal(s1.learner, s2.learner)
+    assert leaves_equal(s1.learner, s2.learner)
     s3, _ = tiny_train(jax.random.PRNGKey(1))
-    assert not _leaves_equal(s1.learner.actor, s3.learner.actor)
+    assert not leaves_equal(s1.learner.actor, s3.learner.actor)
     init = make_trainer(TINY).init(jax.random.PRNGKey(0))
-    assert not _leaves_equal(init.learner.critic, s1.learner.critic) and not _leaves_equal(
+    assert not leaves_equal(init.learner.critic, s1.learner.critic) and not leaves_equal(
         init.learner.critic, s1.learner.target
     )
     # updates start once one batch is stored: step 16 of 120
@@ -107,7 +101,7 @@ def test_resume_continues_exactly(tmp_path):
     template = jax.eval_shape(trainer.init, jax.random.PRNGKey(0))._replace(replay=None)
     a, extra_a, _ = checkpoint.load(straight / "checkpoints" / "last", template)
     b, extra_b, _ = checkpoint.load(split / "checkpoints" / "last", template)
-    assert _leaves_equal(a, b) and all(np.array_equal(extra_a[k], extra_b[k]) for k in extra_a)
+    assert leaves_equal(a, b) and all(np.array_equal(extra_a[k], extra_b[k]) for k in extra_a)
     lines = [json.loads(x) for x in (split / "metrics.jsonl").read_text().splitlines()]
     assert [r["step"] for r in lines] == [60, 120] and "eval/success_rate" in lines[-1]
 

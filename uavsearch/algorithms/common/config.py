@@ -1,6 +1,6 @@
 """What every algorithm's config shares: the task, the budget, the evaluation, and the checks.
 
-Each algorithm's frozen dataclass extends `RunConfig`; tyro turns the fields (with these
+Each algorithm's frozen dataclass extends `RunConfig` (or `OffPolicyConfig`); tyro turns the fields (with these
 docstrings) into `uavsearch train` options.
 """
 
@@ -65,4 +65,22 @@ class RunConfig:
         for name in rates:
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}={getattr(self, name)!r} must be > 0")
+        return self
+
+
+@dataclasses.dataclass(frozen=True)
+class OffPolicyConfig(RunConfig):
+    """Fields of the trainers on the shared off-policy loop (the SAC family, MADDPG): Table 2's values."""
+
+    buffer_size: int = 500_000
+    batch_size: int = 256
+    tau: float = 0.01
+    lr_actor: float = 1e-4
+    lr_critic: float = 1e-3
+
+    def check(self, algos, positive=(), unit=(), rates=()):
+        """RunConfig's checks with the replay, target and rate fields, and a batch that fits the buffer."""
+        super().check(algos, ("buffer_size", "batch_size", *positive), ("tau", *unit), ("lr_actor", "lr_critic", *rates))
+        if self.batch_size > self.buffer_size:
+            raise ValueError(f"batch_size={self.batch_size} must not exceed buffer_size={self.buffer_size}")
         return self

@@ -52,9 +52,7 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
     cfg_path = run_dir / "config.json"
     if not cfg_path.exists():
         if run_dir.exists() and any(run_dir.iterdir()):
-            raise RunDirError(
-                f"run_dir={str(run_dir)!r} is not empty and holds no config.json; choose another"
-            )
+            raise RunDirError(f"run_dir={str(run_dir)!r} is not empty and holds no config.json; choose another")
         return "new"
     saved = {**(defaults or {}), **json.loads(cfg_path.read_text())}
     diff = {k: (saved.get(k), v) for k, v in config.items() if saved.get(k) != v}
@@ -120,10 +118,7 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     run_dir.mkdir(parents=True, exist_ok=True)
     if mode == "new":
         (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
-        state, meta = (
-            trainer.init(jax.random.PRNGKey(seed)),
-            {"step": 0, "wall_clock_s": 0.0, "best_success": -1.0},
-        )
+        state, meta = trainer.init(jax.random.PRNGKey(seed)), {"step": 0, "wall_clock_s": 0.0, "best_success": -1.0}
     else:
         state, meta = load_state(run_dir, trainer, seed)
     state = jax.tree.map(jnp.copy, state)  # one buffer per leaf: the loop donates the state

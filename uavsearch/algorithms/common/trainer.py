@@ -26,11 +26,13 @@ class Trainer(NamedTuple):
     env_params: Any
 
 
-def adam(lr: float, config, updates: int):
-    """Adam with the optional linear decay to config.lr_final_fraction over `updates` steps."""
-    if not config.lr_decay:
-        return optax.adam(lr)
-    return optax.adam(optax.linear_schedule(lr, lr * config.lr_final_fraction, max(updates, 1)))
+def adam(lr: float, config, updates: int, max_grad_norm: float | None = None):
+    """Adam with the optional linear decay to config.lr_final_fraction over `updates` steps,
+    after clipping the gradient's global norm to `max_grad_norm` if one is given."""
+    rate = optax.linear_schedule(lr, lr * config.lr_final_fraction, max(updates, 1)) if config.lr_decay else lr
+    if max_grad_norm is None:
+        return optax.adam(rate)
+    return optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.adam(rate))
 
 
 def episode_metrics(reward, done, info) -> dict:

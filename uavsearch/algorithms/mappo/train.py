@@ -16,7 +16,7 @@ import optax
 
 from uavsearch.algorithms.common.normalizer import RunningNorm
 from uavsearch.algorithms.common.team import ActorWeights, TeamPolicy, apply_actors, init_actors
-from uavsearch.algorithms.common.trainer import Trainer, episode_metrics, pure_train
+from uavsearch.algorithms.common.trainer import Trainer, adam, episode_metrics, pure_train
 from uavsearch.algorithms.mappo import losses
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.env.core import critic_inputs, reset, step
@@ -60,11 +60,15 @@ def make_actor(config) -> Actor:
     return Actor(hidden=config.hidden, flows=0)
 
 
+def _log_prob(dist, u):
+    """The Gaussian log-density per searcher of pre-squash actions u (log-std clamped as when sampling)."""
+    return gaussian_log_prob(u, dist.mean, jnp.clip(dist.log_std, LOG_STD_MIN, LOG_STD_MAX))
+
+
 def _pre_squash(dist, eps):
     """u = mean + std eps and its Gaussian log-density per searcher."""
-    log_std = jnp.clip(dist.log_std, LOG_STD_MIN, LOG_STD_MAX)
-    u = dist.mean + jnp.exp(log_std) * eps
-    return u, gaussian_log_prob(u, dist.mean, log_std)
+    u = dist.mean + jnp.exp(jnp.clip(dist.log_std, LOG_STD_MIN, LOG_STD_MAX)) * eps
+    return u, _log_prob(dist, u)
 
 
 def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
@@ -75,11 +79,8 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
     e, t_len = config.num_envs, config.rollout_steps
     n_updates = config.steps // config.batch_steps * config.epochs * config.minibatches
 
-    def opt(lr):
-        rate = optax.linear_schedule(lr, lr * config.lr_final_fraction, n_updates) if config.lr_decay else lr
-        return optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(rate))
-
-    opt_actor, opt_critic = opt(config.lr_actor), opt(config.lr_critic)
+    opt_actor = adam(config.lr_actor, config, n_updates, config.max_grad_norm)
+    opt_critic = adam(config.lr_critic, config, n_updates, config.max_grad_norm)
     norm_obs = (lambda n, x: n(x)) if config.normalize_obs else (lambda n, x: x)
     env_reset = jax.vmap(lambda k: reset(k, env_params))
     env_step = jax.vmap(lambda k, s, a: step(k, s, a, env_params))
@@ -121,8 +122,7 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         def loss_fn(params, mb: Rollout, key):
             actor, critic = params
             dist = apply_actors(actor_mod, actor, mb.obs, shared)
-            log_std = jnp.clip(dist.log_std, LOG_STD_MIN, LOG_STD_MAX)
-            logp = gaussian_log_prob(mb.u, dist.mean, log_std)
+            logp = _log_prob(dist, mb.u)
             adv = (mb.advantage - mb.advantage.mean()) / (mb.advantage.std() + 1e-8)
             pi = losses.surrogate_loss(logp, mb.logp, adv, config.clip)
             ent = jnp.mean(losses.squashed_entropy(key, dist))

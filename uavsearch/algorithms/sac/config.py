@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
-from uavsearch.algorithms.common.config import RunConfig
+from uavsearch.algorithms.common.config import OffPolicyConfig
 
 Algo = Literal["ngasac", "ablation1", "ablation2", "masac"]
 # the two switches behind the four names (§5.5, Table 5): planar flows in the actor, MHGAT in the critic
@@ -18,16 +18,11 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
 
 
 @dataclasses.dataclass(frozen=True)
-class SACConfig(RunConfig):
+class SACConfig(OffPolicyConfig):
     """NGASAC and its variants (one gradient update per environment step once a batch is stored)."""
 
     algo: Algo = "ngasac"
     """ngasac | ablation1 (no flows) | ablation2 (no MHGAT) | masac (neither)"""
-    buffer_size: int = 500_000
-    batch_size: int = 256
-    tau: float = 0.01
-    lr_actor: float = 1e-4
-    lr_critic: float = 1e-3
     lr_alpha: float = 1e-3
     flows: int = 4
     """planar flow layers F when the variant has flows"""
@@ -51,10 +46,7 @@ class SACConfig(RunConfig):
 
     def validate(self) -> "SACConfig":
         """Raise a ValueError naming the first bad field."""
-        self.check(VARIANTS, positive=("buffer_size", "batch_size", "heads", "gat_features"), unit=("tau", "dropout"),
-                   rates=("lr_actor", "lr_critic", "lr_alpha", "init_alpha"))  # fmt: skip
+        self.check(VARIANTS, positive=("heads", "gat_features"), unit=("dropout",), rates=("lr_alpha", "init_alpha"))
         if self.flows < 0:
             raise ValueError(f"flows={self.flows!r} must be >= 0")
-        if self.batch_size > self.buffer_size:
-            raise ValueError(f"batch_size={self.batch_size} must not exceed buffer_size={self.buffer_size}")
         return self
