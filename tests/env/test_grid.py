@@ -71,8 +71,8 @@ def test_obstacle_cells_are_excluded():
 
 
 def test_visit_counters_count_and_saturate():
-    planes = (jnp.zeros((G, 4), jnp.uint32),) * 3
     masks = [grid.disc_bits(jnp.array([100.0 * k, 500.0]), 250.0, G, CELL) for k in range(10)]
+    planes = (jnp.zeros_like(masks[0]),) * 3
     want = np.zeros((G, G), int)
     for m in masks:
         planes = grid.add_visits(planes, m)

@@ -3,7 +3,9 @@
 The vmapped figure splits the environments evenly over one XLA CPU device per core
 (`--xla_force_host_platform_device_count`, set before JAX starts) and runs them with `pmap`;
 the same number on a single device is reported too. All figures are medians over repeats,
-measured in the same process.
+measured in the same process. On both sides the random actions are drawn before the clock
+starts (MPE2's with numpy, ours with `jax.random` onto the devices that use them), so that the
+figures time the environments, not the action sampler.
 """
 
 from __future__ import annotations
@@ -23,13 +25,13 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from uavsearch.env.batched import random_rollout  # noqa: E402
+from uavsearch.env.batched import random_actions, rollout  # noqa: E402
 from uavsearch.env.scenarios import make  # noqa: E402
 from uavsearch.bench.report import emit  # noqa: E402
 
 
-def _rollout(params, n_envs: int, n_steps: int):
-    """A function key -> checksum of n_envs auto-resetting envs over n_steps random steps.
+def _rollout(params):
+    """A function (key, actions [T, E, N, 2]) -> checksum of E auto-resetting envs over T steps.
 
     The checksum uses every step's rewards and observations, so nothing the step computes for
     a learner can be optimised away.
@@ -39,7 +41,12 @@ def _rollout(params, n_envs: int, n_steps: int):
         obs, _, reward, *_ = out
         return jnp.sum(reward) + jnp.sum(obs)
 
-    return lambda key: jnp.sum(random_rollout(key, params, n_envs, n_steps, checksum))
+    return lambda key, actions: jnp.sum(rollout(key, params, actions, checksum))
+
+
+def _actions(params, n_envs: int, n_steps: int):
+    """A function key -> [T, E, N, 2] uniform random physical actions."""
+    return lambda key: jax.vmap(lambda k: random_actions(k, n_envs, params))(jax.random.split(key, n_steps))
 
 
 def _rates(fn, args, steps: int, repeats: int) -> list[float]:
@@ -83,13 +90,21 @@ def run(
     """All throughput figures as one JSON-ready dict."""
     params = make(scenario, "evasive")
     key = jax.random.PRNGKey(0)
-    single = _rates(jax.jit(_rollout(params, 1, single_steps)), (key,), single_steps, repeats)
-    one_device = _rates(jax.jit(_rollout(params, num_envs, steps)), (key,), num_envs * steps, repeats)
+    k_act, k_env = jax.random.split(key)
+    run_envs = _rollout(params)
+    single_args = (k_env, jax.jit(_actions(params, 1, single_steps))(k_act))
+    single = _rates(jax.jit(run_envs), single_args, single_steps, repeats)
+    one_args = (k_env, jax.jit(_actions(params, num_envs, steps))(k_act))
+    one_device = _rates(jax.jit(run_envs), one_args, num_envs * steps, repeats)
+    del one_args
     n_dev = jax.local_device_count()
     if num_envs % n_dev:
         raise ValueError(f"num_envs={num_envs} must be a multiple of the device count {n_dev}")
-    sharded = jax.pmap(_rollout(params, num_envs // n_dev, steps))
-    vmapped = _rates(sharded, (jax.random.split(key, n_dev),), num_envs * steps, repeats)
+    sharded_args = (
+        jax.random.split(k_env, n_dev),
+        jax.pmap(_actions(params, num_envs // n_dev, steps))(jax.random.split(k_act, n_dev)),
+    )
+    vmapped = _rates(jax.pmap(run_envs), sharded_args, num_envs * steps, repeats)
     mpe = mpe2_rate(mpe_steps, repeats)
     med = statistics.median
     return {

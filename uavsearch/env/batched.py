@@ -1,4 +1,4 @@
-"""Many auto-resetting environments stepped together with uniform random actions.
+"""Many auto-resetting environments stepped together, with random or given actions.
 
 Used by the throughput benchmark and by the invariant tests. Shape legend: E environments,
 N searchers, T steps.
@@ -11,6 +11,7 @@ from typing import Callable
 import jax
 import jax.numpy as jnp
 
+from uavsearch.env import rng
 from uavsearch.env.core import reset, step
 
 
@@ -20,18 +21,34 @@ def random_actions(key: jax.Array, n_envs: int, params, scale: float = 1.0) -> j
     return jax.random.uniform(key, (n_envs, params.n_agents, 2), minval=-1.0, maxval=1.0) * bound
 
 
-def random_rollout(key: jax.Array, params, n_envs: int, n_steps: int, collect: Callable, scale: float = 1.0):
-    """Step E auto-resetting envs T times; returns `collect(prev_state, step_outputs)` stacked over T.
-
-    `step_outputs` is the vmapped `step`'s (obs, state, reward, terminated, truncated, info).
-    """
+def _scan(key: jax.Array, params, n_envs: int, n_steps: int, xs, actions_of: Callable, collect: Callable):
+    """Reset E envs, then step them T times; `actions_of(step_key, x) -> (env_key, actions [E, N, 2])`."""
     k_reset, k_run = jax.random.split(key)
     _, state = jax.vmap(reset, in_axes=(0, None))(jax.random.split(k_reset, n_envs), params)
     batched_step = jax.vmap(step, in_axes=(0, 0, 0, None))
 
-    def body(s, k):
-        k_act, k_env = jax.random.split(k)
-        out = batched_step(jax.random.split(k_env, n_envs), s, random_actions(k_act, n_envs, params, scale), params)
+    def body(s, k_x):
+        k_env, actions = actions_of(*k_x)
+        out = batched_step(rng.split(k_env, n_envs), s, actions, params)
         return out[1], collect(s, out)
 
-    return jax.lax.scan(body, state, jax.random.split(k_run, n_steps))[1]
+    return jax.lax.scan(body, state, (jax.random.split(k_run, n_steps), xs))[1]
+
+
+def random_rollout(key: jax.Array, params, n_envs: int, n_steps: int, collect: Callable, scale: float = 1.0):
+    """Step E auto-resetting envs T times with fresh uniform random actions each step.
+
+    Returns `collect(prev_state, step_outputs)` stacked over T, where `step_outputs` is the
+    vmapped `step`'s (obs, state, reward, terminated, truncated, info).
+    """
+
+    def actions_of(k, _):
+        k_act, k_env = rng.split(k)
+        return k_env, random_actions(k_act, n_envs, params, scale)
+
+    return _scan(key, params, n_envs, n_steps, None, actions_of, collect)
+
+
+def rollout(key: jax.Array, params, actions: jax.Array, collect: Callable):
+    """Step E auto-resetting envs through the given actions [T, E, N, 2]; like `random_rollout`."""
+    return _scan(key, params, actions.shape[1], actions.shape[0], actions, lambda k, a: (k, a), collect)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env import grid
+from uavsearch.env import grid, rng
 from uavsearch.env.dynamics import move_searchers
 from uavsearch.env.evader import move_evader, spawn
 from uavsearch.env.geometry import inside_area, inside_rects, length, radar
@@ -24,13 +24,8 @@ from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
 
 
 def _coverage(pos: jax.Array, free: jax.Array, params) -> jax.Array:
-    """Free cells inside the union of all sensing discs ([G, W]).
-
-    Keep the vmap over discs and the reduction: an explicit OR chain let XLA fuse the searchers'
-    kinematics into every grid cell (measured 2.5x slower steps; see `_failures`).
-    """
-    discs = jax.vmap(lambda c: grid.disc_bits(c, params.sensing_radius, params.grid_cells, params.cell_size))(pos)
-    return grid.union(discs) & free
+    """Free cells inside the union of all sensing discs ([W, G])."""
+    return grid.discs_union(pos, params.sensing_radius, params.grid_cells, params.cell_size) & free
 
 
 def _start_pose(params):
@@ -53,7 +48,7 @@ def _layout_and_start(key: jax.Array, params):
 
 def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
     """Start an episode: fixed searcher starts, a fresh evader (and obstacles for S3)."""
-    k_obstacles, k_targets = jax.random.split(key)
+    k_obstacles, k_targets = rng.split(key)
     t = params.n_targets
     if params.random_obstacles is None:  # fixed layout: evaluate once, while tracing
         with jax.ensure_compile_time_eval():
@@ -206,7 +201,7 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
 
 def step(key: jax.Array, state: EnvState, actions: jax.Array, params):
     """Advance one step and auto-reset a finished episode, keeping its true last observation in info."""
-    k_step, k_reset = jax.random.split(key)
+    k_step, k_reset = rng.split(key)
     obs, new_state, reward, terminated, truncated, info = step_env(k_step, state, actions, params)
     done = terminated | truncated
     _, state_reset = reset(k_reset, params)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from uavsearch.env import rng
 from uavsearch.env.geometry import inside_area, inside_rects, length2, rect_offsets, rotated, wrap_angle
 
 N_CANDIDATES = 16  # fallback headings, pi/8 apart, tried nearest to the desired one first
@@ -43,7 +44,7 @@ def spawn(key: jax.Array, obstacles: jax.Array, params, batch: int = 8) -> tuple
     n = params.n_targets
 
     def draw(k):
-        u = jax.random.uniform(k, (n, 2 * batch + 1))
+        u = rng.uniform(k, (n, 2 * batch + 1))
         pts = u[:, : 2 * batch].reshape(n, batch, 2) * params.size
         ok = jax.vmap(jax.vmap(lambda q: spawn_ok(q, obstacles, params)))(pts)  # [T, batch]
         first = jnp.argmax(ok, axis=-1)
@@ -76,9 +77,7 @@ def _repulsion(p: jax.Array, obstacles: jax.Array, params) -> jax.Array:
 
 def desired_heading(key, p, heading, searchers, seen, obstacles, params) -> jax.Array:
     """The heading the evader wants before the turn limit: wander, flee, then avoid."""
-    wander = heading + jax.random.uniform(
-        key, (), minval=-params.evader_random_turn, maxval=params.evader_random_turn
-    )
+    wander = heading + rng.uniform(key, (), -params.evader_random_turn, params.evader_random_turn)
     want = wander
     if params.evader == "evasive":
         gaps = p - searchers  # [N, 2]

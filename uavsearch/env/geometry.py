@@ -99,7 +99,9 @@ def ray_cast(
 ) -> jax.Array:
     """Length of each ray until it meets a rectangle or (if size is given) the area boundary.
 
-    The slab test, written per axis (no trailing axis of 2) so that XLA vectorises it well.
+    The slab test, written per axis (no trailing axis of 2) so that XLA vectorises it well, and
+    one rectangle at a time with a running minimum: the [..., R, M] form with a min over M left
+    XLA:CPU a separate reduction kernel (measured 9% slower vmapped steps).
 
     Args:
       origin: [..., 2] ray origins.
@@ -113,13 +115,13 @@ def ray_cast(
     ox, oy = origin[..., None, 0], origin[..., None, 1]  # [..., 1]
     ix, iy = _safe_inverse(dirs[..., 0]), _safe_inverse(dirs[..., 1])  # [..., R]
     hit = jnp.full(dirs.shape[:-1], max_range)
-    if rects.shape[0] > 0:
-        ox3, oy3, ix3, iy3 = ox[..., None], oy[..., None], ix[..., None], iy[..., None]
-        tx1, tx2 = (rects[:, 0] - ox3) * ix3, (rects[:, 2] - ox3) * ix3  # [..., R, M]
-        ty1, ty2 = (rects[:, 1] - oy3) * iy3, (rects[:, 3] - oy3) * iy3
+    for m in range(rects.shape[0]):  # M is static and small (<= a few dozen)
+        xmin, ymin, xmax, ymax = rects[m, 0], rects[m, 1], rects[m, 2], rects[m, 3]
+        tx1, tx2 = (xmin - ox) * ix, (xmax - ox) * ix  # [..., R]
+        ty1, ty2 = (ymin - oy) * iy, (ymax - oy) * iy
         t_near = jnp.maximum(jnp.maximum(jnp.minimum(tx1, tx2), jnp.minimum(ty1, ty2)), 0.0)
         t_far = jnp.minimum(jnp.maximum(tx1, tx2), jnp.maximum(ty1, ty2))
-        hit = jnp.minimum(hit, jnp.min(jnp.where(t_far >= t_near, t_near, BIG), axis=-1))
+        hit = jnp.minimum(hit, jnp.where(t_far >= t_near, t_near, BIG))
     if size is not None:
         wx = jnp.where(ix > 0, (size - ox) * ix, -ox * ix)  # rays nearly parallel give huge values
         wy = jnp.where(iy > 0, (size - oy) * iy, -oy * iy)

@@ -25,11 +25,11 @@ class EnvState(NamedTuple):
     target_heading: jax.Array  # [T] rad
     found: jax.Array  # [T] bool, S5: seen at least once
     obstacles: jax.Array  # [M, 4]
-    free: jax.Array  # [G, W] uint32, cells not inside obstacles
-    explored: jax.Array  # [G, W] uint32, cells ever inside a sensing disc
-    in_view: jax.Array  # [G, W] uint32, free cells inside some sensing disc now
-    visits: tuple  # B arrays [G, W] uint32: bit-sliced saturating counts of entries into view
-    covered_since_loss: jax.Array  # [G, W] uint32, cells seen since the last loss
+    free: jax.Array  # [W, G] uint32, cells not inside obstacles
+    explored: jax.Array  # [W, G] uint32, cells ever inside a sensing disc
+    in_view: jax.Array  # [W, G] uint32, free cells inside some sensing disc now
+    visits: tuple  # B arrays [W, G] uint32: bit-sliced saturating counts of entries into view
+    covered_since_loss: jax.Array  # [W, G] uint32, cells seen since the last loss
     union_area: jax.Array  # [] S_c of this step, in area units
     suspected_area: jax.Array  # [] S_s of this step, in area units
     phase: jax.Array  # [] int32, SEARCH / TRACK / FOCUSED

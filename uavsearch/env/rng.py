@@ -1,0 +1,76 @@
+"""The environment's own random draws: `split` and `uniform` with an unrolled Threefry-2x32 hash.
+
+jax.random lowers Threefry on the CPU as a rolled loop (five iterations of four rounds), which
+XLA cannot fuse with the arithmetic around it; a vmapped step then spends a large share of its
+time in those loops. The same hash written out round by round (ten lines, hand-written for that
+reason) fuses, and made vmapped steps 17% faster (benchmarks/env_throughput.py).
+
+Both functions return exactly the bits jax.random returns for the default key implementation
+with `jax_threefry_partitionable` on (tested bitwise), so a seed gives the same episodes either
+way. Any other key implementation or setting falls back to jax.random itself.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+_ROTATIONS = ((13, 15, 26, 6), (17, 29, 16, 24))
+_PARITY = np.uint32(0x1BD11BDA)
+_ONE_BITS = np.uint32(np.array(1.0, np.float32).view(np.uint32))
+
+
+def threefry2x32(k1, k2, x1, x2):
+    """Threefry-2x32 with 20 rounds (Salmon et al. 2011), elementwise over uint32 arrays."""
+    ks = (k1, k2, k1 ^ k2 ^ _PARITY)
+    x1, x2 = x1 + ks[0], x2 + ks[1]
+    for i in range(5):
+        for r in _ROTATIONS[i % 2]:
+            x1 = x1 + x2
+            x2 = ((x2 << np.uint32(r)) | (x2 >> np.uint32(32 - r))) ^ x1
+        x1 = x1 + ks[(i + 1) % 3]
+        x2 = x2 + ks[(i + 2) % 3] + np.uint32(i + 1)
+    return x1, x2
+
+
+def _words(key: jax.Array):
+    """(k1, k2, wrap) of a raw uint32[2] or typed threefry key; None where jax.random must draw."""
+    if not jax.config.jax_threefry_partitionable:
+        return None
+    if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+        if str(jax.random.key_impl(key)) != "threefry2x32":
+            return None
+        data = jax.random.key_data(key)
+        return data[..., 0], data[..., 1], lambda d: jax.random.wrap_key_data(d, impl="threefry2x32")
+    if key.dtype != jnp.uint32 or key.shape[-1:] != (2,):
+        return None
+    return key[..., 0], key[..., 1], lambda d: d
+
+
+def _hash(k1, k2, shape: tuple[int, ...]):
+    """The two hash words for counters 0..prod(shape)-1 laid out in `shape` (as jax.random)."""
+    count = jnp.arange(int(np.prod(shape)), dtype=jnp.uint32).reshape(shape)
+    return threefry2x32(k1, k2, jnp.zeros_like(count), count)
+
+
+def split(key: jax.Array, num: int = 2) -> jax.Array:
+    """Same as `jax.random.split(key, num)` for one key."""
+    words = _words(key)
+    if words is None or key.ndim != (0 if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else 1):
+        return jax.random.split(key, num)
+    k1, k2, wrap = words
+    b1, b2 = _hash(k1, k2, (num,))
+    return wrap(jnp.stack([b1, b2], axis=-1))
+
+
+def uniform(key: jax.Array, shape: tuple[int, ...] = (), minval=0.0, maxval=1.0) -> jax.Array:
+    """Same as `jax.random.uniform(key, shape, jnp.float32, minval, maxval)` for one key."""
+    words = _words(key)
+    if words is None or key.ndim != (0 if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else 1):
+        return jax.random.uniform(key, shape, jnp.float32, minval, maxval)
+    k1, k2, _ = words
+    b1, b2 = _hash(k1, k2, tuple(shape))
+    floats = jax.lax.bitcast_convert_type((b1 ^ b2) >> np.uint32(9) | _ONE_BITS, jnp.float32) - 1.0
+    lo, hi = jnp.float32(minval), jnp.float32(maxval)
+    return jnp.maximum(lo, floats * (hi - lo) + lo)
