@@ -2,7 +2,10 @@
 
 The vmapped figure splits the environments evenly over one XLA CPU device per core
 (`--xla_force_host_platform_device_count`, set before JAX starts) and runs them with `pmap`;
-the same number on a single device is reported too. All figures are medians over repeats,
+the same number on a single device is reported too. Where the CPU has AVX-512, XLA is asked
+for 512-bit vectors (`--xla_cpu_prefer_vector_width=512`, measured about 20% faster vmapped
+steps on this project's 2-core machine), and the vmapped figure with XLA's default width,
+measured in a child process, is reported beside it. All figures are medians over repeats,
 measured in the same process. On both sides the random actions are drawn before the clock
 starts (MPE2's with numpy, ours with `jax.random` onto the devices that use them), so that the
 figures time the environments, not the action sampler.
@@ -13,12 +16,27 @@ from __future__ import annotations
 import os
 import sys
 
+DEVICES_FLAG = f"--xla_force_host_platform_device_count={os.cpu_count() or 1}"
+WIDE_FLAG = "--xla_cpu_prefer_vector_width=512"
+
+
+def _has_avx512() -> bool:
+    """Whether /proc/cpuinfo lists AVX-512 (False where there is no such file)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            return " avx512f" in f.read()
+    except OSError:
+        return False
+
+
 if "jax" not in sys.modules:  # one CPU device per core; must precede the first JAX import
-    os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count() or 1}")
+    os.environ.setdefault("XLA_FLAGS", DEVICES_FLAG + (" " + WIDE_FLAG if _has_avx512() else ""))
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
 import time  # noqa: E402
 
 import jax  # noqa: E402
@@ -79,6 +97,30 @@ def mpe2_rate(n_steps: int, repeats: int) -> float | None:
     return statistics.median(rates)
 
 
+def vmapped_rates(params, num_envs: int, steps: int, repeats: int) -> list[float]:
+    """Env-steps/s of each repeat of num_envs envs split evenly over the local devices with pmap."""
+    n_dev = jax.local_device_count()
+    if num_envs % n_dev:
+        raise ValueError(f"num_envs={num_envs} must be a multiple of the device count {n_dev}")
+    k_act, k_env = jax.random.split(jax.random.PRNGKey(0))
+    sharded_args = (
+        jax.random.split(k_env, n_dev),
+        jax.pmap(_actions(params, num_envs // n_dev, steps))(jax.random.split(k_act, n_dev)),
+    )
+    return _rates(jax.pmap(_rollout(params)), sharded_args, num_envs * steps, repeats)
+
+
+def _default_width_rate(scenario: str, num_envs: int, steps: int, repeats: int) -> float | None:
+    """The median vmapped figure with XLA's default vector width, from a child process."""
+    if WIDE_FLAG not in os.environ.get("XLA_FLAGS", ""):
+        return None
+    cmd = [sys.executable, "-m", "uavsearch.bench.env_throughput", "--vmapped-only", "--json",
+           "--scenario", scenario, "--num-envs", str(num_envs), "--steps", str(steps), "--repeats", str(repeats)]  # fmt: skip
+    env = dict(os.environ, XLA_FLAGS=os.environ["XLA_FLAGS"].replace(WIDE_FLAG, "").strip())
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])["vmapped_env_steps_per_s"]
+
+
 def run(
     scenario: str = "S0",
     num_envs: int = 1024,
@@ -97,29 +139,25 @@ def run(
     one_args = (k_env, jax.jit(_actions(params, num_envs, steps))(k_act))
     one_device = _rates(jax.jit(run_envs), one_args, num_envs * steps, repeats)
     del one_args
-    n_dev = jax.local_device_count()
-    if num_envs % n_dev:
-        raise ValueError(f"num_envs={num_envs} must be a multiple of the device count {n_dev}")
-    sharded_args = (
-        jax.random.split(k_env, n_dev),
-        jax.pmap(_actions(params, num_envs // n_dev, steps))(jax.random.split(k_act, n_dev)),
-    )
-    vmapped = _rates(jax.pmap(run_envs), sharded_args, num_envs * steps, repeats)
+    vmapped = vmapped_rates(params, num_envs, steps, repeats)
     mpe = mpe2_rate(mpe_steps, repeats)
+    default_width = _default_width_rate(scenario, num_envs, steps, repeats)
     med = statistics.median
     return {
         "scenario": scenario,
         "single_env_steps_per_s": med(single),
         "vmapped_env_steps_per_s": med(vmapped),
         "vmapped_env_steps_per_s_one_device": med(one_device),
+        "vmapped_env_steps_per_s_default_vector_width": default_width,
         "num_envs": num_envs,
-        "devices": n_dev,
+        "devices": jax.local_device_count(),
         "mpe2_env_steps_per_s": mpe,
         "ratio_vs_mpe2": None if mpe is None else med(vmapped) / mpe,
         "vmapped_repeats_env_steps_per_s": vmapped,
         "repeats": repeats,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "jax": jax.__version__,
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
     }
 
 
@@ -132,8 +170,13 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", action="store_true", help="print only the JSON object")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--vmapped-only", action="store_true", help="measure only the vmapped figure")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
+    if a.vmapped_only:
+        rates = vmapped_rates(make(a.scenario, "evasive"), a.num_envs, a.steps, a.repeats)
+        print(json.dumps({"vmapped_env_steps_per_s": statistics.median(rates), "xla_flags": os.environ.get("XLA_FLAGS", "")}))
+        return
     res = run(a.scenario, a.num_envs, a.steps, repeats=a.repeats)
     emit(res, "uavsearch.bench.env_throughput", argv, t0, a.json, a.out)
 
