@@ -53,13 +53,12 @@ def disc_bits(centre: jax.Array, radius: jax.Array, n_cells: int, cell: float) -
 def discs_union(centres: jax.Array, radius: jax.Array, n_cells: int, cell: float) -> jax.Array:
     """Cells inside any of K discs of one radius ([K, 2] centres); returns [W, G].
 
-    The rows' runs are computed once and kept apart from the word masks by an optimisation
-    barrier; otherwise XLA recomputes each row's square root and rounding for every word
-    (measured 8% slower vmapped steps). The union stays a reduction: an explicit chain of ORs
-    was fused into each of its consumers and made steps 3x slower.
+    All discs' row runs first ([K, G]), then all word masks at once ([K, W, G]) and one
+    reduction: measured 8% faster vmapped steps than a vmap of `disc_bits`. Keep the reduction:
+    an explicit chain of ORs, like any elementwise rewrite of the searchers' distance check in
+    `core._failures`, let XLA fuse work into every grid word and made steps 3-4x slower.
     """
     lo, hi = jax.vmap(lambda c: disc_runs(c, radius, n_cells, cell))(centres)
-    lo, hi = jax.lax.optimization_barrier((lo, hi))
     return union(runs_to_bits(lo, hi, (n_cells + 31) // 32))
 
 
