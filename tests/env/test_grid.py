@@ -78,3 +78,14 @@ def test_visit_counters_count_and_saturate():
         planes = grid.add_visits(planes, m)
         want += bits_to_bool(m)
     np.testing.assert_array_equal(np.asarray(grid.visit_counts(planes, G)), np.minimum(want, 7))
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.tuples(st.floats(-50, 1050), st.floats(-50, 1050)), min_size=1, max_size=4))
+def test_discs_union_equals_the_brute_force_union(centres):
+    got = bits_to_bool(grid.discs_union(jnp.array(centres, jnp.float32), jnp.float32(200.0), G, CELL))
+    cs = np.array(centres, np.float32)
+    want = np.any([brute_disc(c, 200.0) for c in cs], axis=0)
+    x_, y_ = np.meshgrid(CENTRES, CENTRES)
+    rim = np.any([np.abs(np.hypot(x_ - c[0], y_ - c[1]) - 200.0) < 1e-3 for c in cs], axis=0)
+    assert np.array_equal(got[~rim], want[~rim])
