@@ -4,7 +4,7 @@ The vmapped figure splits the environments evenly over one XLA CPU device per co
 (`--xla_force_host_platform_device_count`, set before JAX starts) and runs them with `pmap`;
 the same number on a single device is reported too. Where the CPU has AVX-512, XLA is asked
 for 512-bit vectors (`--xla_cpu_prefer_vector_width=512`: faster or equal in every paired
-measurement on this project's 2-core machine, by 0-45%), and the vmapped figure with XLA's
+measurement on this project's 2-core machine, by 0-47%), and the vmapped figure with XLA's
 default width, measured in a child process, is reported beside it. All figures are medians over repeats,
 measured in the same process. On both sides the random actions are drawn before the clock
 starts (MPE2's with numpy, ours with `jax.random` onto the devices that use them), so that the

@@ -19,6 +19,11 @@ import jax.numpy as jnp
 FULL = jnp.uint32(0xFFFFFFFF)
 
 
+def words_per_row(n_cells: int) -> int:
+    """W, the uint32 words that hold one row of n_cells cells."""
+    return (n_cells + 31) // 32
+
+
 def runs_to_bits(lo: jax.Array, hi: jax.Array, n_words: int) -> jax.Array:
     """Mask of the cells lo..hi (inclusive) of each row; empty where hi < lo.
 
@@ -47,7 +52,7 @@ def disc_runs(centre: jax.Array, radius: jax.Array, n_cells: int, cell: float) -
 
 def disc_bits(centre: jax.Array, radius: jax.Array, n_cells: int, cell: float) -> jax.Array:
     """Cells whose centres lie within `radius` of `centre` ([2]); returns [W, G]."""
-    return runs_to_bits(*disc_runs(centre, radius, n_cells, cell), (n_cells + 31) // 32)
+    return runs_to_bits(*disc_runs(centre, radius, n_cells, cell), words_per_row(n_cells))
 
 
 def discs_union(centres: jax.Array, radius: jax.Array, n_cells: int, cell: float) -> jax.Array:
@@ -59,7 +64,7 @@ def discs_union(centres: jax.Array, radius: jax.Array, n_cells: int, cell: float
     `core._failures`, let XLA fuse work into every grid word and made steps 3-4x slower.
     """
     lo, hi = jax.vmap(lambda c: disc_runs(c, radius, n_cells, cell))(centres)
-    return union(runs_to_bits(lo, hi, (n_cells + 31) // 32))
+    return union(runs_to_bits(lo, hi, words_per_row(n_cells)))
 
 
 def rect_bits(rect: jax.Array, n_cells: int, cell: float) -> jax.Array:
@@ -68,7 +73,7 @@ def rect_bits(rect: jax.Array, n_cells: int, cell: float) -> jax.Array:
     inside = (yc >= rect[1]) & (yc <= rect[3])
     lo = jnp.maximum(jnp.ceil(rect[0] / cell - 0.5).astype(jnp.int32), 0)
     hi = jnp.minimum(jnp.floor(rect[2] / cell - 0.5).astype(jnp.int32), n_cells - 1)
-    return runs_to_bits(jnp.full((n_cells,), lo), jnp.where(inside, hi, -1), (n_cells + 31) // 32)
+    return runs_to_bits(jnp.full((n_cells,), lo), jnp.where(inside, hi, -1), words_per_row(n_cells))
 
 
 def union(masks: jax.Array) -> jax.Array:
@@ -91,7 +96,7 @@ def count(bits: jax.Array) -> jax.Array:
 
 def free_bits(obstacles: jax.Array, n_cells: int, cell: float) -> jax.Array:
     """Cells not inside any obstacle ([M, 4] rectangles); [W, G], padding bits cleared."""
-    n_words = (n_cells + 31) // 32
+    n_words = words_per_row(n_cells)
     full_rows = runs_to_bits(jnp.zeros((n_cells,), jnp.int32), jnp.full((n_cells,), n_cells - 1), n_words)
     if obstacles.shape[0] == 0:
         return full_rows

@@ -35,17 +35,17 @@ def threefry2x32(k1, k2, x1, x2):
 
 
 def _words(key: jax.Array):
-    """(k1, k2, wrap) of a raw uint32[2] or typed threefry key; None where jax.random must draw."""
+    """(k1, k2, wrap) of one raw uint32[2] or typed threefry key; None where jax.random must draw."""
     if not jax.config.jax_threefry_partitionable:
         return None
     if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
-        if str(jax.random.key_impl(key)) != "threefry2x32":
+        if key.ndim != 0 or str(jax.random.key_impl(key)) != "threefry2x32":
             return None
         data = jax.random.key_data(key)
-        return data[..., 0], data[..., 1], lambda d: jax.random.wrap_key_data(d, impl="threefry2x32")
-    if key.dtype != jnp.uint32 or key.shape[-1:] != (2,):
+        return data[0], data[1], lambda d: jax.random.wrap_key_data(d, impl="threefry2x32")
+    if key.dtype != jnp.uint32 or key.shape != (2,):
         return None
-    return key[..., 0], key[..., 1], lambda d: d
+    return key[0], key[1], lambda d: d
 
 
 def _hash(k1, k2, shape: tuple[int, ...]):
@@ -57,7 +57,7 @@ def _hash(k1, k2, shape: tuple[int, ...]):
 def split(key: jax.Array, num: int = 2) -> jax.Array:
     """Same as `jax.random.split(key, num)` for one key."""
     words = _words(key)
-    if words is None or key.ndim != (0 if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else 1):
+    if words is None:
         return jax.random.split(key, num)
     k1, k2, wrap = words
     b1, b2 = _hash(k1, k2, (num,))
@@ -67,7 +67,7 @@ def split(key: jax.Array, num: int = 2) -> jax.Array:
 def uniform(key: jax.Array, shape: tuple[int, ...] = (), minval=0.0, maxval=1.0) -> jax.Array:
     """Same as `jax.random.uniform(key, shape, jnp.float32, minval, maxval)` for one key."""
     words = _words(key)
-    if words is None or key.ndim != (0 if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else 1):
+    if words is None:
         return jax.random.uniform(key, shape, jnp.float32, minval, maxval)
     k1, k2, _ = words
     b1, b2 = _hash(k1, k2, tuple(shape))
