@@ -11,6 +11,7 @@ import pytest
 
 from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.common.runner import RunDirError, train_run
+from uavsearch.algorithms.common.trainer import library_dots_only
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_train, make_trainer
 from uavsearch.env.scenarios import make
@@ -147,3 +148,15 @@ def test_env_set_errors_name_the_item():
         make_trainer(SACConfig(env_set=("nokey=3",)))
     with pytest.raises(ValueError, match="must look like KEY=VALUE"):
         SACConfig(env_set=("approach_reward",)).validate()
+
+
+def test_the_trainers_compiler_options_change_only_rounding(tiny_train):
+    """NGASAC's update jitted with its XLA options equals the update with XLA's defaults to 1e-5."""
+    trainer = make_trainer(TINY)
+    assert trainer.compiler_options == (library_dots_only() if jax.default_backend() == "cpu" else {})
+    state, _ = tiny_train(jax.random.PRNGKey(0))
+    key = jax.random.PRNGKey(3)
+    ours = jax.jit(trainer.update, compiler_options=trainer.compiler_options or None)(state, key)
+    default = jax.jit(trainer.update)(state, key)
+    for a, b in zip(jax.tree.leaves(ours), jax.tree.leaves(default)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-5)

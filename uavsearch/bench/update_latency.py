@@ -1,5 +1,7 @@
 """Gradient-update latency of the SAC family and MADDPG, the cost of a full NGASAC training step
 (collect + update), and MAPPO's whole training throughput (collection and updates).
+Each trainer is jitted with its own compiler options (`Trainer.compiler_options`); NGASAC's
+update is also timed with XLA's defaults (`ngasac_update_ms_xla_defaults`).
 
 Batch 256, 3 searchers (S0), hidden 64, Table 2 otherwise. The update figures time a scan of
 `--updates` updates on a replay filled by warm-up steps; the train-step figure times a scan of
@@ -14,6 +16,7 @@ import argparse
 import platform
 import statistics
 import time
+from functools import partial
 
 import jax
 
@@ -22,6 +25,7 @@ from uavsearch.algorithms.maddpg.train import make_trainer as make_maddpg_traine
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.algorithms.sac.config import SACConfig
+from uavsearch.algorithms.common.trainer import jit_run
 from uavsearch.algorithms.sac.train import make_trainer
 from uavsearch.bench.report import emit
 
@@ -29,11 +33,12 @@ WARMUP_STEPS = 300  # > batch 256: every measured step updates
 
 
 def _timers(trainer, updates: int, steps: int):
-    """(update timer, train-step timer) of an off-policy trainer; each returns ms per update / per step."""
-    run = jax.jit(trainer.run, static_argnums=1)
+    """(update timer, train-step timer) of an off-policy trainer, jitted with its compiler options;
+    each returns ms per update / per step."""
+    run = jit_run(trainer)
     state, _ = run(trainer.init(jax.random.PRNGKey(0)), WARMUP_STEPS)
 
-    @jax.jit
+    @partial(jax.jit, compiler_options=trainer.compiler_options or None)
     def many_updates(state, key):
         return jax.lax.scan(lambda s, k: trainer.update(s, k), state, jax.random.split(key, updates))
 
@@ -70,14 +75,18 @@ def _mappo_timer(iterations: int):
 def run(repeats: int = 7, updates: int = 200, steps: int = 200, mappo_iterations: int = 5) -> dict:
     """Medians and the per-repeat values: ngasac, masac and maddpg updates (ms), ngasac's train step
     (ms), MAPPO's training throughput (environment steps per second)."""
-    timers = {algo: _timers(make_trainer(SACConfig(algo=algo, buffer_size=10_000)), updates, steps)
-              for algo in ("ngasac", "masac")}  # fmt: skip
+    ngasac = make_trainer(SACConfig(buffer_size=10_000))
+    timers = {"ngasac": _timers(ngasac, updates, steps),
+              "ngasac_xla_defaults": _timers(ngasac._replace(compiler_options=None), updates, steps),
+              "masac": _timers(make_trainer(SACConfig(algo="masac", buffer_size=10_000)), updates, steps)}  # fmt: skip
     timers["maddpg"] = _timers(make_maddpg_trainer(MADDPGConfig(buffer_size=10_000)), updates, steps)
     mappo = _mappo_timer(mappo_iterations)
-    names = ("ngasac_update_ms", "masac_update_ms", "maddpg_update_ms", "ngasac_train_step_ms", "mappo_env_steps_per_s")
+    names = ("ngasac_update_ms", "ngasac_update_ms_xla_defaults", "masac_update_ms", "maddpg_update_ms",
+             "ngasac_train_step_ms", "mappo_env_steps_per_s")  # fmt: skip
     samples: dict[str, list[float]] = {k: [] for k in names}
     for _ in range(repeats):
         samples["ngasac_update_ms"].append(timers["ngasac"][0]())
+        samples["ngasac_update_ms_xla_defaults"].append(timers["ngasac_xla_defaults"][0]())
         samples["masac_update_ms"].append(timers["masac"][0]())
         samples["maddpg_update_ms"].append(timers["maddpg"][0]())
         samples["ngasac_train_step_ms"].append(timers["ngasac"][1]())
@@ -88,7 +97,8 @@ def run(repeats: int = 7, updates: int = 200, steps: int = 200, mappo_iterations
     out["repeats"] = {k: [round(x, 3) for x in v] for k, v in samples.items()}
     out["meta"] = {"machine": f"{platform.machine()}, {platform.system()}, "
                    f"{jax.device_count()} {jax.default_backend()} device(s)", "jax": jax.__version__,
-                   "batch_size": 256, "agents": 3, "hidden": 64}  # fmt: skip
+                   "batch_size": 256, "agents": 3, "hidden": 64,
+                   "ngasac_compiler_options": dict(ngasac.compiler_options or {})}  # fmt: skip
     return out
 
 

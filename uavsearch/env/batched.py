@@ -11,7 +11,7 @@ from typing import Callable
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env import rng
+from uavsearch import rng
 from uavsearch.env.core import reset, step
 
 

@@ -13,7 +13,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env import grid, rng
+from uavsearch import rng
+from uavsearch.env import grid
 from uavsearch.env.dynamics import move_searchers
 from uavsearch.env.evader import move_evader, spawn
 from uavsearch.env.geometry import inside_area, inside_rects, length, radar

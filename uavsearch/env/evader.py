@@ -10,7 +10,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env import rng
+from uavsearch import rng
 from uavsearch.env.geometry import inside_area, inside_rects, length2, rect_offsets, rotated, wrap_angle
 
 N_CANDIDATES = 16  # fallback headings, pi/8 apart, tried nearest to the desired one first

@@ -10,7 +10,9 @@ from typing import NamedTuple
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
+import numpy as np
 
+from uavsearch import rng
 from uavsearch.networks.flows import squashed_sample
 from uavsearch.networks.mlp import MLP
 
@@ -26,11 +28,35 @@ class ActionDist(NamedTuple):
 
     def sample(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
         """(action in [-1, 1]^D, exact log-density) of one reparameterised draw."""
-        return squashed_sample(jax.random.normal(key, self.mean.shape), *self)
+        return squashed_sample(rng.normal(key, self.mean.shape), *self)
 
     def mode(self) -> jax.Array:
         """The deterministic action: the mean pushed through the flows and the squash."""
         return squashed_sample(jnp.zeros_like(self.mean), *self)[0]
+
+
+class _Affine(nn.Module):
+    """The kernel and bias of an `nn.Dense` (same names, shapes and initial values), not applied."""
+
+    features: int
+
+    @nn.compact
+    def __call__(self, fan_in: int) -> tuple[jax.Array, jax.Array]:
+        """(kernel [fan_in, features], bias [features])."""
+        kernel = self.param("kernel", nn.initializers.lecun_normal(), (fan_in, self.features))
+        return kernel, self.param("bias", nn.initializers.zeros_init(), (self.features,))
+
+
+def dense_heads(h: jax.Array, widths: dict[str, int]) -> list[jax.Array]:
+    """Several dense heads on the same features h [..., H] as one matmul; one output per name.
+
+    Each head keeps the parameters an `nn.Dense` of that name would have. One [H, sum of widths]
+    product replaces five thin ones, whose backward passes cost more than the product itself.
+    Call it inside a compact method.
+    """
+    kernels, biases = zip(*(_Affine(w, name=name)(h.shape[-1]) for name, w in widths.items()))
+    out = h @ jnp.concatenate(kernels, -1) + jnp.concatenate(biases, -1)
+    return jnp.split(out, np.cumsum(list(widths.values()))[:-1].tolist(), -1)
 
 
 class Actor(nn.Module):
@@ -46,15 +72,14 @@ class Actor(nn.Module):
         """obs [..., O] -> ActionDist."""
         h = MLP((self.hidden,) * self.layers)(obs)
         d, f = self.action_dim, self.flows
-        mean, log_std = nn.Dense(d, name="fc_u")(h), nn.Dense(d, name="fc_sigma")(h)
+        widths = {"fc_u": d, "fc_sigma": d, "fc_z": f * d, "fc_w": f * d, "fc_b": f} if f else {"fc_u": d, "fc_sigma": d}
+        mean, log_std, *flow = dense_heads(h, widths)
         lead = obs.shape[:-1]
         if f == 0:
             zeros = jnp.zeros(lead + (0, d))
             return ActionDist(mean, log_std, zeros, zeros, jnp.zeros(lead + (0,)))
-        zs = nn.Dense(f * d, name="fc_z")(h).reshape(lead + (f, d))
-        ws = nn.Dense(f * d, name="fc_w")(h).reshape(lead + (f, d))
-        bs = nn.Dense(f, name="fc_b")(h)
-        return ActionDist(mean, log_std, zs, ws, bs)
+        zs, ws, bs = flow
+        return ActionDist(mean, log_std, zs.reshape(lead + (f, d)), ws.reshape(lead + (f, d)), bs)
 
 
 class Deterministic(NamedTuple):

@@ -19,36 +19,28 @@ from uavsearch.networks.mlp import MLP
 SEARCHER_O = np.array([0, 1, 3, 4])  # MHGAT-O searcher node: position and heading (sin, cos)
 
 
-def obstacle_graph(graph: GraphObs) -> tuple[jax.Array, jax.Array]:
-    """MHGAT-O nodes (N searchers, then each searcher's K obstacles) and adjacency.
+def obstacle_graph(graph: GraphObs) -> dict:
+    """MHGAT-O's inputs for the searcher queries (`GAT` keywords): each searcher attends to every
+    searcher and to its own K obstacles; padded obstacles (mask False) take part in nothing.
 
-    A searcher attends to every searcher and to its own K obstacles; an obstacle to itself and
-    its searcher; padded obstacles (mask False) take part in nothing.
-    Returns features [..., N + N*K, 4] and adjacency [..., J, J].
+    Searcher nodes are [..., N, 4] (position, heading sin and cos); obstacle nodes [..., N, K, 4] are (x, y, 0, 0).
     """
-    n, k = graph.obstacle_mask.shape[-2:]
     searchers = graph.searchers[..., SEARCHER_O]
     obstacles = jnp.concatenate([graph.obstacles, jnp.zeros_like(graph.obstacles)], -1)
-    feats = jnp.concatenate([searchers, obstacles.reshape(obstacles.shape[:-3] + (n * k, 4))], -2)
-    owner = np.concatenate([np.arange(n), np.repeat(np.arange(n), k)])  # searcher each node belongs to
-    is_searcher = np.arange(n + n * k) < n
-    structure = (is_searcher[:, None] & is_searcher[None, :]) | (owner[:, None] == owner[None, :])
-    structure &= is_searcher[:, None] | is_searcher[None, :] | np.eye(n + n * k, dtype=bool)
-    valid = jnp.concatenate([jnp.ones(graph.obstacle_mask.shape[:-2] + (n,), bool),
-                             graph.obstacle_mask.reshape(graph.obstacle_mask.shape[:-2] + (n * k,))], -1)  # fmt: skip
-    return feats, structure & valid[..., :, None] & valid[..., None, :]
+    every = jnp.ones(searchers.shape[:-1], bool)
+    return {"query": searchers, "shared": searchers, "shared_mask": every, "own": obstacles, "own_mask": graph.obstacle_mask}
 
 
-def target_graph(graph: GraphObs) -> tuple[jax.Array, jax.Array]:
-    """MHGAT-T nodes (N searchers, then the target) and adjacency: all-to-all among valid nodes.
+def target_graph(graph: GraphObs) -> dict:
+    """MHGAT-T's inputs for the searcher queries (`GAT` keywords): each searcher attends to every
+    searcher and to the target, which is valid only while its position (the evader's or beta) is known.
 
-    Returns features [..., N + 1, F] and adjacency [..., N + 1, N + 1]; the target is valid only
-    while its position (the evader's or beta) is known.
+    Nodes are [..., N + 1, F], the target last.
     """
     n = graph.searchers.shape[-2]
-    feats = jnp.concatenate([graph.searchers, graph.target[..., None, :]], -2)
+    nodes = jnp.concatenate([graph.searchers, graph.target[..., None, :]], -2)
     valid = jnp.concatenate([jnp.ones(graph.target_mask.shape + (n,), bool), graph.target_mask[..., None]], -1)
-    return feats, valid[..., :, None] & valid[..., None, :]
+    return {"query": graph.searchers, "shared": nodes, "shared_mask": valid}
 
 
 class GraphCritic(nn.Module):
@@ -63,9 +55,8 @@ class GraphCritic(nn.Module):
     def __call__(self, obs: jax.Array, act: jax.Array, graph: GraphObs, deterministic: bool = True) -> jax.Array:
         """obs [B, N*O], act [B, N*2], graph (batched GraphObs) -> q [B]."""
         o_u = MLP((self.hidden, self.hidden))(jnp.concatenate([obs, act], -1))  # eq. 38
-        n = graph.searchers.shape[-2]
-        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(*obstacle_graph(graph), queries=n)
-        h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(*target_graph(graph), queries=n)
+        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(**obstacle_graph(graph))
+        h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(**target_graph(graph))
         # the searcher nodes' outputs, in searcher order: they hold what attention drew from the obstacles
         # and the target, and do not depend on the order in which a searcher's obstacles are listed
         h = jnp.concatenate([h_o, h_t], -1).reshape(h_o.shape[:-2] + (-1,))

@@ -12,6 +12,7 @@ from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
+from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm
 from uavsearch.algorithms.common.replay import Transition, make_replay
 from uavsearch.algorithms.common.team import ActorWeights
@@ -56,7 +57,7 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
 
     def update(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
         """One gradient step on a uniformly sampled batch."""
-        k_sample, k_learn = jax.random.split(key)
+        k_sample, k_learn = rng.split(key)
         batch: Transition = replay.sample(ts.replay, k_sample).experience
         batch = batch._replace(obs=normalize(ts.norm, batch.obs), next_obs=normalize(ts.norm, batch.next_obs))
         learner, metrics = learn(ts.learner, batch, k_learn)
@@ -69,10 +70,10 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
 
     def env_step(ts: OffPolicyState, _) -> tuple[OffPolicyState, dict]:
         """Act, step the environment, store the transition, then update once if a batch is stored."""
-        key, k_act, k_rand, k_env, k_upd = jax.random.split(ts.key, 5)
+        key, k_act, k_rand, k_env, k_upd = rng.split(ts.key, 5)
         warm = ~replay.can_sample(ts.replay)
         policy_act = explore(k_act, ts.learner, normalize(ts.norm, ts.obs))
-        random_act = jax.random.uniform(k_rand, policy_act.shape, minval=-1.0, maxval=1.0)
+        random_act = rng.uniform(k_rand, policy_act.shape, -1.0, 1.0)
         action = jnp.where(warm, random_act, policy_act)
         obs, env_state, reward, term, trunc, info = step(
             k_env, ts.env, scale_actions(action, env_params), env_params

@@ -20,6 +20,7 @@ import numpy as np
 
 from uavsearch.algorithms.common import checkpoint, replay
 from uavsearch.algorithms.common.logger import MetricsLogger
+from uavsearch.algorithms.common.trainer import jit_run
 from uavsearch.evaluation.metrics import aggregate
 from uavsearch.evaluation.rollout import evaluate_weights
 from uavsearch.provenance import git_commit
@@ -124,7 +125,7 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     state = jax.tree.map(jnp.copy, state)  # one buffer per leaf: the loop donates the state
     logger = MetricsLogger(run_dir, tensorboard)
     logger.truncate_after(meta["step"])
-    run = jax.jit(trainer.run, static_argnums=1, donate_argnums=0)
+    run = jit_run(trainer, donate=True)
     key_eval = jax.random.fold_in(jax.random.PRNGKey(seed), 0x5EED)
     step, wall, best = meta["step"], meta["wall_clock_s"], meta["best_success"]
     # the code that runs is the code at start: one entry per (re)start whose commit differs

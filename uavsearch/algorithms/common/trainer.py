@@ -15,6 +15,7 @@ class Trainer(NamedTuple):
     weights(state) -> what `policy` (a hashable weights -> Policy builder) acts with;
     update(state, key) -> (state, losses): one gradient step alone (for benchmarks).
     Metrics hold "updated" (bool per loss entry) so that the logs average real updates only.
+    compiler_options: XLA options for jitting run and update ({}: XLA's defaults).
     """
 
     init: Any
@@ -24,6 +25,28 @@ class Trainer(NamedTuple):
     policy: Any
     config: Any
     env_params: Any
+    compiler_options: dict | None = None
+
+
+def library_dots_only() -> dict:
+    """XLA options that leave only dots to the CPU's library (YNNPACK) fusions; {} off the CPU.
+
+    By default XLA:CPU also hands reductions to YNNPACK. That is what makes the environment fast,
+    but on the SAC critics' tiny [batch, searchers, neighbours, heads] attention tensors those
+    library reductions are slower than XLA's own loops: NGASAC's update is about 20% faster
+    without them (benchmarks/update_latency.py measures both), while the environment alone is
+    several times slower, so only trainers whose update dominates ask for this. Results differ
+    from XLA's default only by floating-point rounding.
+    """
+    if jax.default_backend() != "cpu":
+        return {}
+    return {"xla_cpu_experimental_ynn_fusion_type": "LIBRARY_FUSION_TYPE_DOT"}
+
+
+def jit_run(trainer: Trainer, donate: bool = False):
+    """`trainer.run` jitted with the trainer's compiler options (n, the step count, static)."""
+    return jax.jit(trainer.run, static_argnums=1, donate_argnums=0 if donate else (),
+                   compiler_options=trainer.compiler_options or None)  # fmt: skip
 
 
 def adam(lr: float, config, updates: int, max_grad_norm: float | None = None):
@@ -43,7 +66,11 @@ def episode_metrics(reward, done, info) -> dict:
 
 
 def pure_train(trainer: Trainer, steps: int):
-    """PureJaxRL's `train(key) -> (state, metrics)`: `steps` environment steps from a seed, no files."""
+    """PureJaxRL's `train(key) -> (state, metrics)`: `steps` environment steps from a seed, no files.
+
+    For the fastest CPU code, jit it with the trainer's options:
+    `jax.jit(train, compiler_options=trainer.compiler_options)`.
+    """
 
     def train(key: jax.Array):
         """Train from a seed key."""

@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from uavsearch import rng
 from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy
 from uavsearch.algorithms.common.replay import Transition
 from uavsearch.algorithms.common.team import TeamPolicy, apply_actors, init_actors
@@ -63,7 +64,7 @@ def make_trainer(config: MADDPGConfig, env_params=None) -> Trainer:
 
     def explore(key, ln: MADDPGLearner, obs):
         a = mu(ln.actor, obs)
-        return jnp.clip(a + config.noise_std * jax.random.normal(key, a.shape), -1.0, 1.0)
+        return jnp.clip(a + config.noise_std * rng.normal(key, a.shape), -1.0, 1.0)
 
     def learn(ln: MADDPGLearner, batch: Transition, key) -> tuple[MADDPGLearner, dict]:
         """One step of the critic, the actors and the targets."""

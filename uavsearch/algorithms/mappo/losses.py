@@ -9,6 +9,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from uavsearch import rng
 from uavsearch.networks.flows import squashed_sample
 
 
@@ -49,4 +50,4 @@ def squashed_entropy(key: jax.Array, dist) -> jax.Array:
     Unlike the pre-squash Gaussian's entropy, which grows without bound as the std grows while
     the squashed actions pile up at the bounds, this is bounded by the uniform's log 4 per searcher.
     """
-    return -squashed_sample(jax.random.normal(key, dist.mean.shape), *dist)[1]
+    return -squashed_sample(rng.normal(key, dist.mean.shape), *dist)[1]

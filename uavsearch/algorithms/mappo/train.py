@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm
 from uavsearch.algorithms.common.team import ActorWeights, TeamPolicy, apply_actors, init_actors
 from uavsearch.algorithms.common.trainer import Trainer, adam, episode_metrics, pure_train
@@ -99,12 +100,12 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
 
     def collect(ts: MAPPOState, _):
         """One step of the E environments."""
-        key, k_act, k_env = jax.random.split(ts.key, 3)
+        key, k_act, k_env = rng.split(ts.key, 3)
         obs_n, g_n = norm_obs(ts.norm, ts.obs), norm_obs(ts.gnorm, ts.gstate)
         dist = apply_actors(actor_mod, ts.actor, obs_n, shared)
-        u, logp = _pre_squash(dist, jax.random.normal(k_act, dist.mean.shape))
+        u, logp = _pre_squash(dist, rng.normal(k_act, dist.mean.shape))
         v = value(ts.critic, g_n)
-        obs, env_state, reward, term, trunc, info = env_step(jax.random.split(k_env, e), ts.env,
+        obs, env_state, reward, term, trunc, info = env_step(rng.split(k_env, e), ts.env,
                                                              scale_actions(jnp.tanh(u), env_params))  # fmt: skip
         final_v = value(ts.critic, norm_obs(ts.gnorm, info["final_global_state"]))
         norm = ts.norm.update(ts.obs) if config.normalize_obs else ts.norm

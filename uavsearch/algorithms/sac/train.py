@@ -15,8 +15,9 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from uavsearch import rng
 from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy
-from uavsearch.algorithms.common.trainer import Trainer, adam, pure_train
+from uavsearch.algorithms.common.trainer import Trainer, adam, library_dots_only, pure_train
 from uavsearch.algorithms.common.replay import Transition
 from uavsearch.algorithms.common.team import TeamPolicy
 from uavsearch.algorithms.sac import losses
@@ -59,7 +60,7 @@ def make_trainer(config: SACConfig, env_params=None) -> Trainer:
 
     def learn(ln: SACLearner, batch: Transition, key) -> tuple[SACLearner, dict]:
         """One gradient step of the critics, the actors, the temperature and the targets."""
-        k_next, k_drop, k_new = jax.random.split(key, 3)
+        k_next, k_drop, k_new = rng.split(key, 3)
         alpha = jnp.exp(ln.log_alpha)
         next_act, next_logp = nets.sample(k_next, ln.actor, batch.next_obs)
         next_q = nets.q(ln.target, batch.next_obs, next_act, batch.next_graph)
@@ -93,7 +94,7 @@ def make_trainer(config: SACConfig, env_params=None) -> Trainer:
 
     init, run, update = make_offpolicy(config, env_params, init_learner, explore, learn)
     policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
-    return Trainer(init, run, update, actor_weights, policy, config, env_params)
+    return Trainer(init, run, update, actor_weights, policy, config, env_params, library_dots_only())
 
 
 def make_train(config: SACConfig, env_params=None):

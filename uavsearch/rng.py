@@ -1,11 +1,12 @@
-"""The environment's own random draws: `split` and `uniform` with an unrolled Threefry-2x32 hash.
+"""The package's own random draws: `split`, `uniform` and `normal` with an unrolled Threefry-2x32 hash.
 
 jax.random lowers Threefry on the CPU as a rolled loop (five iterations of four rounds), which
 XLA cannot fuse with the arithmetic around it; a vmapped step then spends a large share of its
 time in those loops. The same hash written out round by round (ten lines, hand-written for that
-reason) fuses, and made vmapped steps 17% faster (benchmarks/env_throughput.py).
+reason) fuses, and made vmapped steps 17% faster (benchmarks/env_throughput.py). The environment,
+the actors' noise and the off-policy loop draw with it.
 
-Both functions return exactly the bits jax.random returns for the default key implementation
+These functions return exactly the bits jax.random returns for the default key implementation
 with `jax_threefry_partitionable` on (tested bitwise), so a seed gives the same episodes either
 way. Any other key implementation or setting falls back to jax.random itself.
 """
@@ -74,3 +75,11 @@ def uniform(key: jax.Array, shape: tuple[int, ...] = (), minval=0.0, maxval=1.0)
     floats = jax.lax.bitcast_convert_type((b1 ^ b2) >> np.uint32(9) | _ONE_BITS, jnp.float32) - 1.0
     lo, hi = jnp.float32(minval), jnp.float32(maxval)
     return jnp.maximum(lo, floats * (hi - lo) + lo)
+
+
+def normal(key: jax.Array, shape: tuple[int, ...] = ()) -> jax.Array:
+    """Same as `jax.random.normal(key, shape, jnp.float32)` for one key: sqrt(2) erfinv(u), u ~ U(-1, 1)."""
+    if _words(key) is None:
+        return jax.random.normal(key, shape, jnp.float32)
+    lo = np.nextafter(np.float32(-1.0), np.float32(0.0))
+    return np.float32(np.sqrt(2.0)) * jax.lax.erf_inv(uniform(key, shape, lo, 1.0))

@@ -1,11 +1,11 @@
-"""The environment's unrolled Threefry draws give exactly jax.random's bits."""
+"""The unrolled Threefry draws give exactly jax.random's bits."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from uavsearch.env import rng
+from uavsearch import rng
 
 
 def _data(keys):
@@ -26,10 +26,18 @@ def test_uniform_equals_jax(make_key, shape, lo, hi):
     np.testing.assert_array_equal(rng.uniform(key, shape, lo, hi), jax.random.uniform(key, shape, jnp.float32, lo, hi))
 
 
+@pytest.mark.parametrize("make_key", [jax.random.PRNGKey, jax.random.key])
+@pytest.mark.parametrize("shape", [(), (2,), (256, 3, 2)])
+def test_normal_equals_jax(make_key, shape):
+    key = make_key(9)
+    np.testing.assert_array_equal(rng.normal(key, shape), jax.random.normal(key, shape, jnp.float32))
+
+
 def test_vmapped_and_jitted_draws_equal_jax():
     keys = jax.random.split(jax.random.PRNGKey(1), 64)
-    ours = jax.jit(jax.vmap(lambda k: (rng.uniform(k, (4,), -2.0, 2.0), rng.split(k, 3))))(keys)
-    ref = jax.vmap(lambda k: (jax.random.uniform(k, (4,), minval=-2.0, maxval=2.0), jax.random.split(k, 3)))(keys)
+    ours = jax.jit(jax.vmap(lambda k: (rng.uniform(k, (4,), -2.0, 2.0), rng.split(k, 3), rng.normal(k, (3,)))))(keys)
+    ref = jax.vmap(lambda k: (jax.random.uniform(k, (4,), minval=-2.0, maxval=2.0), jax.random.split(k, 3),
+                              jax.random.normal(k, (3,))))(keys)  # fmt: skip
     for a, b in zip(ours, ref):
         np.testing.assert_array_equal(a, b)
 
@@ -38,6 +46,7 @@ def test_other_key_implementations_fall_back_to_jax():
     key = jax.random.key(3, impl="rbg")
     np.testing.assert_array_equal(_data(rng.split(key)), _data(jax.random.split(key)))
     np.testing.assert_array_equal(rng.uniform(key, (3,)), jax.random.uniform(key, (3,)))
+    np.testing.assert_array_equal(rng.normal(key, (3,)), jax.random.normal(key, (3,)))
 
 
 def test_uniform_stays_inside_its_bounds():
