@@ -41,8 +41,8 @@ class GAT(nn.Module):
         a_src = self.param("a_src", nn.initializers.lecun_normal(), (self.heads, self.features))
         a_dst = self.param("a_dst", nn.initializers.lecun_normal(), (self.heads, self.features))
         # a . [Wh_i || Wh_j] splits into a_src . Wh_i + a_dst . Wh_j (eq. 35). Products and sums, not
-        # einsums: XLA:CPU runs these tiny batched contractions as one library call per batch
-        # element, several times slower than one fused loop (benchmarks/update_latency.py)
+        # einsums: XLA:CPU hands einsums to its dot library as thousands of tiny batched products;
+        # NGASAC's whole update took about 15% longer with einsums here (paired runs, one process)
         wh_s = w(shared)  # [..., S, H, Fo], projected once for every query
         e_src = jnp.sum(w(query) * a_src, -1)[..., :, None, :]  # [..., Q, 1, H]
         logits = [e_src + jnp.sum(wh_s * a_dst, -1)[..., None, :, :]]  # [..., Q, S, H]
