@@ -76,9 +76,10 @@ def run(repeats: int = 7, updates: int = 200, steps: int = 200, mappo_iterations
     """Medians and the per-repeat values: ngasac, masac and maddpg updates (ms), ngasac's train step
     (ms), MAPPO's training throughput (environment steps per second)."""
     ngasac = make_trainer(SACConfig(buffer_size=10_000))
+    masac = make_trainer(SACConfig(algo="masac", buffer_size=10_000))
     timers = {"ngasac": _timers(ngasac, updates, steps),
               "ngasac_xla_defaults": _timers(ngasac._replace(compiler_options=None), updates, steps),
-              "masac": _timers(make_trainer(SACConfig(algo="masac", buffer_size=10_000)), updates, steps)}  # fmt: skip
+              "masac": _timers(masac, updates, steps)}  # fmt: skip
     timers["maddpg"] = _timers(make_maddpg_trainer(MADDPGConfig(buffer_size=10_000)), updates, steps)
     mappo = _mappo_timer(mappo_iterations)
     names = ("ngasac_update_ms", "ngasac_update_ms_xla_defaults", "masac_update_ms", "maddpg_update_ms",

@@ -50,9 +50,9 @@ class _Affine(nn.Module):
 def dense_heads(h: jax.Array, widths: dict[str, int]) -> list[jax.Array]:
     """Several dense heads on the same features h [..., H] as one matmul; one output per name.
 
-    Each head keeps the parameters an `nn.Dense` of that name would have. One [H, sum of widths]
-    product replaces five thin ones, whose backward passes cost more than the product itself.
-    Call it inside a compact method.
+    Each head keeps the parameters an `nn.Dense` of that name would have (checkpoints load either
+    way), and one [H, sum of widths] product replaces up to five thin ones, in the forward and the
+    backward pass. Call it inside a compact method.
     """
     kernels, biases = zip(*(_Affine(w, name=name)(h.shape[-1]) for name, w in widths.items()))
     out = h @ jnp.concatenate(kernels, -1) + jnp.concatenate(biases, -1)
@@ -72,7 +72,7 @@ class Actor(nn.Module):
         """obs [..., O] -> ActionDist."""
         h = MLP((self.hidden,) * self.layers)(obs)
         d, f = self.action_dim, self.flows
-        widths = {"fc_u": d, "fc_sigma": d, "fc_z": f * d, "fc_w": f * d, "fc_b": f} if f else {"fc_u": d, "fc_sigma": d}
+        widths = {"fc_u": d, "fc_sigma": d} | ({"fc_z": f * d, "fc_w": f * d, "fc_b": f} if f else {})
         mean, log_std, *flow = dense_heads(h, widths)
         lead = obs.shape[:-1]
         if f == 0:

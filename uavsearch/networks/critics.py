@@ -23,12 +23,14 @@ def obstacle_graph(graph: GraphObs) -> dict:
     """MHGAT-O's inputs for the searcher queries (`GAT` keywords): each searcher attends to every
     searcher and to its own K obstacles; padded obstacles (mask False) take part in nothing.
 
-    Searcher nodes are [..., N, 4] (position, heading sin and cos); obstacle nodes [..., N, K, 4] are (x, y, 0, 0).
+    Searcher nodes are [..., N, 4] (position, heading sin and cos); obstacle nodes [..., N, K, 4]
+    are (x, y, 0, 0).
     """
     searchers = graph.searchers[..., SEARCHER_O]
     obstacles = jnp.concatenate([graph.obstacles, jnp.zeros_like(graph.obstacles)], -1)
     every = jnp.ones(searchers.shape[:-1], bool)
-    return {"query": searchers, "shared": searchers, "shared_mask": every, "own": obstacles, "own_mask": graph.obstacle_mask}
+    return {"query": searchers, "shared": searchers, "shared_mask": every,
+            "own": obstacles, "own_mask": graph.obstacle_mask}  # fmt: skip
 
 
 def target_graph(graph: GraphObs) -> dict:

@@ -1,7 +1,7 @@
 """A masked multi-head graph attention layer on neighbour lists (§4.3.2, eq. 35-37).
 
-Shape legend: Q query nodes, M neighbours per query, Fi input features, H heads, Fo output
-features per head, S shared neighbours, K own neighbours. Written by hand: the graphs have at most
+Shape legend: Q query nodes, S shared neighbours, K own neighbours per query, Fi input features,
+H heads, Fo output features per head. Written by hand: the graphs have at most
 a dozen nodes. Rather than a dense [J, J] adjacency, each query's neighbours are the nodes every
 query sees (MHGAT-O: the searchers; MHGAT-T: the searchers and the target) and, optionally, a
 padded list of its own (MHGAT-O: the searcher's K obstacles), each with a mask. That is the same
@@ -41,7 +41,7 @@ class GAT(nn.Module):
         a_src = self.param("a_src", nn.initializers.lecun_normal(), (self.heads, self.features))
         a_dst = self.param("a_dst", nn.initializers.lecun_normal(), (self.heads, self.features))
         # a . [Wh_i || Wh_j] splits into a_src . Wh_i + a_dst . Wh_j (eq. 35). Products and sums, not
-        # einsums: XLA:CPU hands einsums to its dot library as thousands of tiny batched products;
+        # einsums: XLA:CPU hands these einsums to its dot library as about a thousand tiny products;
         # NGASAC's whole update took about 15% longer with einsums here (paired runs, one process)
         wh_s = w(shared)  # [..., S, H, Fo], projected once for every query
         e_src = jnp.sum(w(query) * a_src, -1)[..., :, None, :]  # [..., Q, 1, H]
@@ -53,7 +53,7 @@ class GAT(nn.Module):
             logits.append(e_src + jnp.sum(wh_o * a_dst, -1))
             mask.append(own_mask)
         logits = nn.leaky_relu(jnp.concatenate(logits, -2), 0.2)
-        attn = masked_softmax(logits, jnp.concatenate(mask, -1)[..., None], axis=-2)  # eq. 36, over neighbours
+        attn = masked_softmax(logits, jnp.concatenate(mask, -1)[..., None], axis=-2)  # eq. 36, over j
         s = shared.shape[-2]
         out = jnp.sum(attn[..., :s, :, None] * wh_s[..., None, :, :, :], -3)  # eq. 37, [..., Q, H, Fo]
         if own is not None:
