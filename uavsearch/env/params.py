@@ -111,11 +111,6 @@ class EnvParams:
         return int(round(self.size / self.cell_size))
 
     @property
-    def grid_words(self) -> int:
-        """uint32 words per grid row (the grid is stored as packed bits)."""
-        return (self.grid_cells + 31) // 32
-
-    @property
     def area_per_cell(self) -> float:
         """Area units per grid cell: 1 when areas are counted in cells, cell_size^2 in m^2."""
         return 1.0 if self.area_unit == "cell" else self.cell_size**2

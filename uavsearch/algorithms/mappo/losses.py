@@ -9,8 +9,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from uavsearch import rng
-from uavsearch.networks.flows import squashed_sample
+from uavsearch.networks.actors import ActionDist
 
 
 def gae(reward, value, next_value, done, gamma: float, lam: float) -> tuple[jax.Array, jax.Array]:
@@ -44,10 +43,10 @@ def value_loss(value, value_old, returns, clip: float) -> jax.Array:
     return 0.5 * jnp.mean(jnp.maximum((value - returns) ** 2, (clipped - returns) ** 2))
 
 
-def squashed_entropy(key: jax.Array, dist) -> jax.Array:
+def squashed_entropy(key: jax.Array, dist: ActionDist) -> jax.Array:
     """One-draw estimate of the entropy of the actions themselves (after tanh), per searcher [..., N].
 
     Unlike the pre-squash Gaussian's entropy, which grows without bound as the std grows while
     the squashed actions pile up at the bounds, this is bounded by the uniform's log 4 per searcher.
     """
-    return -squashed_sample(rng.normal(key, dist.mean.shape), *dist)[1]
+    return -dist.sample(key)[1]
