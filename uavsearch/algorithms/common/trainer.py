@@ -33,10 +33,11 @@ def library_dots_only() -> dict:
 
     By default XLA:CPU also hands reductions to YNNPACK. That is what makes the environment fast,
     but on the SAC critics' tiny [batch, searchers, neighbours, heads] attention tensors those
-    library reductions are slower than XLA's own loops: NGASAC's update takes about a third less
+    library reductions are slower than XLA's own loops: NGASAC's update takes about 28% less
     time without them (benchmarks/update_latency.py times both), while 1024 environments stepped
     together ran about 3.5x slower (uavsearch/bench/xla_options.py), so only the SAC family,
-    whose update dominates a training step, asks for this. Results differ from XLA's default only by floating-point rounding (tested).
+    whose update dominates a training step, asks for this. Results differ from XLA's default
+    only by floating-point rounding (tested).
     """
     if jax.default_backend() != "cpu":
         return {}
