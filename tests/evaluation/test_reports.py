@@ -27,3 +27,44 @@ def test_table3_puts_each_reports_numbers_in_its_columns(tmp_path):
     assert lines[2] == "| reward | 63.27 ± 1.50 | — | 52.39 ± 1.50 | — | 63.27 ± 1.50 |"
     assert lines[3] == "| success % | 27.4 | 77.4 | 43.9 | 77.4 | 90.0 |"
     assert lines[6] == "| search time s | n/a | — | n/a | — | n/a |"
+
+
+def _evals(pairs):
+    """Metrics records with one evaluation each, (step, success, reward), and a training record between."""
+    out = []
+    for step, success, reward in pairs:
+        out.append({"step": step - 1, "train/return": 0.0})
+        out.append({"step": step, "eval/success_rate": success, "eval/reward_mean": reward})
+    return out
+
+
+def test_reward_screen_figures_by_hand():
+    from uavsearch.experiments.reward_screen import LAST, seed_average, seed_figures
+
+    success = [0.1 * k for k in range(12)]  # 0.0 ... 1.1, last 10 are 0.2 ... 1.1
+    f = seed_figures(_evals([(10 * (k + 1), s, 1.0) for k, s in enumerate(success)]))
+    assert LAST == 10
+    assert abs(f["mean"] - 0.55) < 1e-12 and abs(f["late"] - 0.65) < 1e-12
+    assert abs(f["best"] - 1.1) < 1e-12 and f["best_step"] == 120 and f["steps"] == 120
+    # seeds averaged only where both reached: seed b stops at step 20
+    avg = seed_average([_evals([(10, 0.2, 4.0), (20, 0.4, 6.0), (30, 1.0, 0.0)]), _evals([(10, 0.6, 2.0), (20, 0.0, 0.0)])])
+    assert [r["step"] for r in avg] == [10, 20]
+    assert abs(avg[0]["eval/success_rate"] - 0.4) < 1e-12 and abs(avg[1]["eval/reward_mean"] - 3.0) < 1e-12
+
+
+def test_reward_screen_table_and_variants():
+    import pytest
+
+    from uavsearch.experiments.reward_screen import main, parse_variants, table
+
+    assert parse_variants(["paper=", "m2=area_unit=m2,approach_reward=linear"]) == {
+        "paper": (), "m2": ("area_unit=m2", "approach_reward=linear")}  # fmt: skip
+    for bad in (["m2"], ["=area_unit=m2"], ["a=", "a=area_unit=m2"]):
+        with pytest.raises(ValueError, match="variants"):
+            parse_variants(bad)
+    with pytest.raises(SystemExit, match="NAME="):
+        main(["--variants", "nosettings", "--out", "unused"])
+    seeds = {0: {"mean": 0.2, "late": 0.3, "best": 0.5, "best_step": 40}, 1: {"mean": 0.4, "late": 0.5, "best": 0.7, "best_step": 90}}
+    row = table({"m2": {"env_set": ["area_unit=m2"], "seeds": seeds}}).splitlines()[2]
+    # mean 30% with sd over seeds sqrt(((0.2-0.3)^2 + (0.4-0.3)^2) / 1) = 14.1%; late 40 +- 14.1; best of seed 1
+    assert row == "| m2 | area_unit=m2 | 2 | 30.0 ± 14.1% | 40.0 ± 14.1% | 70% (s1, 90) | s0: 20 / 30%; s1: 40 / 50% |"

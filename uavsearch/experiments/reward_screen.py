@@ -1,0 +1,171 @@
+"""Which reading of the reward teaches the task: one algorithm trained under several env settings and seeds.
+
+    python -m uavsearch.experiments.reward_screen --algo mappo --seeds 0 1 \
+        --variants paper= m2=area_unit=m2 difference=approach_reward=difference --out results/reward_screen
+
+Each variant is NAME=SETTINGS, SETTINGS a comma-separated list of `--env-set` items (empty for
+the scenario as it is). Every (variant, seed) is a run `RUNS_DIR/ALGO_NAME_sSEED`, trained unless a
+finished one with the same config is already there (it is reused, never overwritten). MAPPO is the
+default because it trains 5e5 steps in about a minute on 2 cores, so a screen of many settings costs
+less than one NGASAC run. Writes under --out: table.md (per variant over the seeds: the mean
+evaluation success over the whole run and over its last 10 evaluations, and the best; each seed's
+figures), curves.png (evaluation success and reward averaged over the seeds), summary.json, and each
+run's config.json and metrics.jsonl under runs/, so the figures can be redrawn from what is committed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import platform
+import shutil
+import statistics
+import time
+
+from uavsearch.algorithms.common.logger import read
+from uavsearch.algorithms.common.runner import (
+    FinishedRunError,
+    check_run_dir,
+    config_defaults,
+    run_config,
+    train_run,
+)
+from uavsearch.algorithms.registry import TRAINERS, make_config
+from uavsearch.plotting.curves import learning_curves
+from uavsearch.provenance import git_commit
+
+LAST = 10  # evaluations at the end of a run that the "late" column averages
+
+
+def parse_variants(items: list[str]) -> dict[str, tuple[str, ...]]:
+    """['name=k=v,k=v', 'paper=', ...] -> {name: ('k=v', 'k=v')}; a ValueError names a bad item."""
+    out = {}
+    for item in items:
+        name, sep, settings = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"variants item {item!r} must look like NAME=KEY=VALUE[,KEY=VALUE] or NAME=")
+        if name in out:
+            raise ValueError(f"variants name {name!r} appears twice")
+        out[name] = tuple(s for s in settings.split(",") if s)
+    return out
+
+
+def train_or_reuse(algo: str, env_set: tuple[str, ...], seed: int, steps: int, run_dir: pathlib.Path) -> None:
+    """Train one run to the end unless its finished twin is already in run_dir."""
+    config = make_config(algo, scenario="S0", evader="evasive", steps=steps, env_set=env_set)
+    trainer = TRAINERS[algo][1](config)
+    try:
+        check_run_dir(run_dir, run_config(trainer, seed), config_defaults(trainer))
+    except FinishedRunError:
+        return
+    train_run(trainer, run_dir, seed, progress=False, tensorboard=False)
+
+
+def _evals(records: list[dict]) -> list[dict]:
+    return [r for r in records if r.get("eval/success_rate") is not None]
+
+
+def seed_figures(records: list[dict]) -> dict:
+    """Mean evaluation success over the run and over its last LAST evaluations, and the best (with its step)."""
+    ev = _evals(records)
+    success = [r["eval/success_rate"] for r in ev]
+    best = max(ev, key=lambda r: r["eval/success_rate"])
+    return {"mean": statistics.fmean(success), "late": statistics.fmean(success[-LAST:]),
+            "best": best["eval/success_rate"], "best_step": best["step"], "steps": ev[-1]["step"]}  # fmt: skip
+
+
+def seed_average(runs: list[list[dict]]) -> list[dict]:
+    """Evaluation records averaged over seeds at the steps every seed reached."""
+    evs = [{r["step"]: r for r in _evals(recs)} for recs in runs]
+    steps = sorted(set.intersection(*(set(e) for e in evs)))
+    keys = ("eval/success_rate", "eval/reward_mean")
+    return [{"step": s, **{k: statistics.fmean(e[s][k] for e in evs) for k in keys}} for s in steps]
+
+
+def _pm(values: list[float]) -> str:
+    """'mean ± sd' in percent (sd over seeds; no sd for one seed)."""
+    m = 100 * statistics.fmean(values)
+    return f"{m:.1f}%" if len(values) < 2 else f"{m:.1f} ± {100 * statistics.stdev(values):.1f}%"
+
+
+def table(summary: dict[str, dict]) -> str:
+    """The markdown table of a screen."""
+    head = f"| variant | env settings | seeds | mean eval success (whole run) | mean of last {LAST} evals | "
+    head += f"best (seed, step) | per seed: whole / last {LAST} |"
+    lines = [head, "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for name, v in summary.items():
+        seeds = v["seeds"]
+        best_seed = max(seeds, key=lambda s: seeds[s]["best"])
+        per_seed = "; ".join(
+            f"s{s}: {100 * f['mean']:.0f} / {100 * f['late']:.0f}%" for s, f in seeds.items()
+        )
+        lines.append(f"| {name} | {' '.join(v['env_set']) or '(as the scenario)'} | {len(seeds)} | "
+                     f"{_pm([f['mean'] for f in seeds.values()])} | {_pm([f['late'] for f in seeds.values()])} | "
+                     f"{100 * seeds[best_seed]['best']:.0f}% (s{best_seed}, {seeds[best_seed]['best_step']}) | {per_seed} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], steps: int,
+           runs_dir: pathlib.Path, out: pathlib.Path) -> dict:  # fmt: skip
+    """Train what is missing, then write the table, the figure and the copies; return the summary."""
+    t0 = time.perf_counter()
+    summary, averaged = {}, {}
+    for name, env_set in variants.items():
+        records, metas = {}, {}
+        for seed in seeds:
+            run_dir = runs_dir / f"{algo}_{name}_s{seed}"
+            train_or_reuse(algo, env_set, seed, steps, run_dir)
+            records[seed] = read(run_dir)
+            metas[seed] = json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
+            copy = out / "runs" / run_dir.name
+            copy.mkdir(parents=True, exist_ok=True)
+            for f in ("config.json", "metrics.jsonl"):
+                shutil.copy(run_dir / f, copy / f)
+        figures = {s: {**seed_figures(r), "wall_clock_s": metas[s]["wall_clock_s"], "commits": metas[s].get("commits"),
+                       "train_machine": metas[s].get("machine")} for s, r in records.items()}  # fmt: skip
+        summary[name] = {"env_set": list(env_set), "seeds": figures}
+        averaged[name] = seed_average(list(records.values()))
+    out.mkdir(parents=True, exist_ok=True)
+    learning_curves(
+        averaged,
+        out / "curves.png",
+        f"{algo} on S0 (evasive), mean over seeds {seeds}, 50 episodes per evaluation",
+    )
+    text = table(summary)
+    cmd = (f"python -m uavsearch.experiments.reward_screen --algo {algo} --steps {steps} --seeds "
+           f"{' '.join(map(str, seeds))} --runs-dir {runs_dir} --variants "
+           + " ".join(f"{n}={','.join(s)}" for n, s in variants.items()) + f" --out {out}")  # fmt: skip
+    meta = {"command": cmd, "commit": git_commit(), "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+            "wall_clock_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
+    (out / "table.md").write_text(
+        text
+        + f"\n{algo}, {steps} steps per run, S0 against the evasive evader, evaluation every 1e4 steps on 50 "
+        f"episodes. `{cmd}` at {meta['commit']}.\n"
+    )
+    (out / "summary.json").write_text(json.dumps({"summary": summary, "meta": meta}, indent=2) + "\n")
+    return summary
+
+
+def main(argv=None) -> dict:
+    """Parse the arguments and run the screen."""
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--algo", default="mappo", choices=sorted(TRAINERS))
+    ap.add_argument("--variants", nargs="+", required=True, metavar="NAME=SETTINGS")
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    ap.add_argument("--steps", type=int, default=500_000)
+    ap.add_argument("--runs-dir", default="runs/reward_screen")
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args(argv)
+    try:
+        variants = parse_variants(a.variants)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
+    summary = screen(a.algo, variants, a.seeds, a.steps, pathlib.Path(a.runs_dir), pathlib.Path(a.out))
+    print(table(summary))
+    return summary
+
+
+if __name__ == "__main__":
+    main()
