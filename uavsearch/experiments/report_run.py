@@ -79,6 +79,9 @@ def main(argv=None) -> None:
         shutil.copy(run / f, out / f)
     train_cmd = (f"uavsearch train --algo {algo} --scenario {scenario} --evader {evader} --steps {config['steps']} "
                  f"--seed {config['seed']} --run-dir {a.run}")  # fmt: skip
+    env_set = config.get("env_set") or []
+    if env_set:
+        train_cmd += " --env-set " + " ".join(env_set)
     meta = {"train_command": train_cmd, "report_command": f"python -m uavsearch.experiments.report_run --run {a.run} "
             f"--out {a.out} --episodes {a.episodes} --seed {a.seed}", "train_commits": last.get("commits"),
             "report_commit": git_commit(), "train_wall_clock_s": last["wall_clock_s"], "train_steps": last["step"],
@@ -95,6 +98,9 @@ def main(argv=None) -> None:
     lines += ["", f"{a.episodes} episodes each, evaluation seed {a.seed}; best checkpoint from step {best['step']} "
               f"of {last['step']}; training {last['wall_clock_s'] / 60:.0f} min on {last.get('machine')}; "
               f"commits {', '.join(last.get('commits') or [])}.", f"Train: `{train_cmd}`", f"Report: `{meta['report_command']}`"]  # fmt: skip
+    if env_set:
+        lines.append(f"Trained with `--env-set {' '.join(env_set)}`; both columns of ours are evaluated under "
+                     f"{scenario}'s own parameters, so their rewards are counted the same way.")  # fmt: skip
     (out / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
