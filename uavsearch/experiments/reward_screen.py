@@ -4,10 +4,10 @@
         --variants paper= m2=area_unit=m2 difference=approach_reward=difference --out results/reward_screen
 
 Each variant is NAME=SETTINGS, SETTINGS a comma-separated list of `--env-set` items (empty for
-the scenario as it is). Every (variant, seed) is a run `RUNS_DIR/ALGO_NAME_sSEED`, trained unless a
-finished one with the same config is already there (it is reused, never overwritten). MAPPO is the
-default because it trains 5e5 steps in about a minute on 2 cores, so a screen of many settings costs
-less than one NGASAC run. Writes under --out: table.md (per variant over the seeds: the mean
+the scenario as it is). Every (variant, seed) is a run `RUNS_DIR/ALGO_NAME_sSEED` (one runs dir per
+scenario and evader), trained unless a finished one with the same config is already there (it is
+reused, never overwritten). MAPPO is the default because it trains 5e5 steps in about a minute on
+2 cores, so a screen of many settings costs less than one NGASAC run. Writes under --out: table.md (per variant over the seeds: the mean
 evaluation success over the whole run and over its last 10 evaluations, and the best; each seed's
 figures), curves.png (evaluation success and reward averaged over the seeds), summary.json, and each
 run's config.json and metrics.jsonl under runs/, so the figures can be redrawn from what is committed.
@@ -52,9 +52,10 @@ def parse_variants(items: list[str]) -> dict[str, tuple[str, ...]]:
     return out
 
 
-def train_or_reuse(algo: str, env_set: tuple[str, ...], seed: int, steps: int, run_dir: pathlib.Path) -> None:
-    """Train one run to the end unless its finished twin is already in run_dir."""
-    config = make_config(algo, scenario="S0", evader="evasive", steps=steps, env_set=env_set)
+def train_or_reuse(algo: str, where: tuple[str, str], env_set: tuple[str, ...], seed: int, steps: int,
+                   run_dir: pathlib.Path) -> None:  # fmt: skip
+    """Train one run (where = (scenario, evader)) to the end unless its finished twin is already in run_dir."""
+    config = make_config(algo, scenario=where[0], evader=where[1], steps=steps, env_set=env_set)
     trainer = TRAINERS[algo][1](config)
     try:
         check_run_dir(run_dir, run_config(trainer, seed), config_defaults(trainer))
@@ -108,7 +109,7 @@ def table(summary: dict[str, dict]) -> str:
 
 
 def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], steps: int,
-           runs_dir: pathlib.Path, out: pathlib.Path) -> dict:  # fmt: skip
+           runs_dir: pathlib.Path, out: pathlib.Path, where: tuple[str, str] = ("S0", "evasive")) -> dict:  # fmt: skip
     """Train what is missing, then write the table, the figure and the copies; return the summary."""
     t0 = time.perf_counter()
     summary, averaged = {}, {}
@@ -116,7 +117,7 @@ def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], st
         records, metas = {}, {}
         for seed in seeds:
             run_dir = runs_dir / f"{algo}_{name}_s{seed}"
-            train_or_reuse(algo, env_set, seed, steps, run_dir)
+            train_or_reuse(algo, where, env_set, seed, steps, run_dir)
             records[seed] = read(run_dir)
             metas[seed] = json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
             copy = out / "runs" / run_dir.name
@@ -131,17 +132,18 @@ def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], st
     learning_curves(
         averaged,
         out / "curves.png",
-        f"{algo} on S0 (evasive), mean over seeds {seeds}, 50 episodes per evaluation",
+        f"{algo} on {where[0]} ({where[1]}), mean over seeds {seeds}, 50 episodes per evaluation",
     )
     text = table(summary)
-    cmd = (f"python -m uavsearch.experiments.reward_screen --algo {algo} --steps {steps} --seeds "
+    cmd = (f"python -m uavsearch.experiments.reward_screen --algo {algo} --scenario {where[0]} --evader {where[1]} "
+           f"--steps {steps} --seeds "
            f"{' '.join(map(str, seeds))} --runs-dir {runs_dir} --variants "
            + " ".join(f"{n}={','.join(s)}" for n, s in variants.items()) + f" --out {out}")  # fmt: skip
     meta = {"command": cmd, "commit": git_commit(), "machine": f"{platform.machine()}, {os.cpu_count()} cores",
             "wall_clock_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
     (out / "table.md").write_text(
         text
-        + f"\n{algo}, {steps} steps per run, S0 against the evasive evader, evaluation every 1e4 steps on 50 "
+        + f"\n{algo}, {steps} steps per run, {where[0]} against the {where[1]} evader, evaluation every 1e4 steps on 50 "
         f"episodes. `{cmd}` at {meta['commit']}.\n"
     )
     (out / "summary.json").write_text(json.dumps({"summary": summary, "meta": meta}, indent=2) + "\n")
@@ -154,6 +156,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--algo", default="mappo", choices=sorted(TRAINERS))
     ap.add_argument("--variants", nargs="+", required=True, metavar="NAME=SETTINGS")
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    ap.add_argument("--scenario", default="S0")
+    ap.add_argument("--evader", default="evasive")
     ap.add_argument("--steps", type=int, default=500_000)
     ap.add_argument("--runs-dir", default="runs/reward_screen")
     ap.add_argument("--out", required=True)
@@ -162,7 +166,8 @@ def main(argv=None) -> dict:
         variants = parse_variants(a.variants)
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
-    summary = screen(a.algo, variants, a.seeds, a.steps, pathlib.Path(a.runs_dir), pathlib.Path(a.out))
+    summary = screen(a.algo, variants, a.seeds, a.steps, pathlib.Path(a.runs_dir), pathlib.Path(a.out),
+                     (a.scenario, a.evader))  # fmt: skip
     print(table(summary))
     return summary
 
