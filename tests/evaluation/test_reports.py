@@ -52,7 +52,7 @@ def test_reward_screen_figures_by_hand():
     assert abs(avg[0]["eval/success_rate"] - 0.4) < 1e-12 and abs(avg[1]["eval/reward_mean"] - 3.0) < 1e-12
 
 
-def test_reward_screen_table_and_variants():
+def test_reward_screen_table_and_variants(tmp_path):
     import pytest
 
     from uavsearch.experiments.reward_screen import main, parse_variants, table
@@ -64,6 +64,9 @@ def test_reward_screen_table_and_variants():
             parse_variants(bad)
     with pytest.raises(SystemExit, match="NAME="):
         main(["--variants", "nosettings", "--out", "unused"])
+    with pytest.raises(SystemExit, match="'nokey' is not an EnvParams field"):
+        main(["--variants", "x=nokey=1", "--runs-dir", str(tmp_path / "runs"), "--out", str(tmp_path / "out")])
+    assert not (tmp_path / "runs").exists() and not (tmp_path / "out").exists()
     seeds = {0: {"mean": 0.2, "late": 0.3, "best": 0.5, "best_step": 40}, 1: {"mean": 0.4, "late": 0.5, "best": 0.7, "best_step": 90}}
     row = table({"m2": {"env_set": ["area_unit=m2"], "seeds": seeds}}).splitlines()[2]
     # mean 30% with sd over seeds sqrt(((0.2-0.3)^2 + (0.4-0.3)^2) / 1) = 14.1%; late 40 +- 14.1; best of seed 1

@@ -7,10 +7,11 @@ Each variant is NAME=SETTINGS, SETTINGS a comma-separated list of `--env-set` it
 the scenario as it is). Every (variant, seed) is a run `RUNS_DIR/ALGO_NAME_sSEED` (one runs dir per
 scenario and evader), trained unless a finished one with the same config is already there (it is
 reused, never overwritten). MAPPO is the default because it trains 5e5 steps in about a minute on
-2 cores, so a screen of many settings costs less than one NGASAC run. Writes under --out: table.md (per variant over the seeds: the mean
-evaluation success over the whole run and over its last 10 evaluations, and the best; each seed's
-figures), curves.png (evaluation success and reward averaged over the seeds), summary.json, and each
-run's config.json and metrics.jsonl under runs/, so the figures can be redrawn from what is committed.
+2 cores, so a screen of many settings costs less than one NGASAC run. Writes under --out: table.md
+(per variant over the seeds: the mean evaluation success over the whole run and over its last 10
+evaluations, and the best; each seed's figures), curves.png (evaluation success and reward
+averaged over the seeds), summary.json, and each run's config.json and metrics.jsonl under runs/,
+so the figures can be redrawn from what is committed.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import time
 from uavsearch.algorithms.common.logger import read
 from uavsearch.algorithms.common.runner import (
     FinishedRunError,
+    RunDirError,
     check_run_dir,
     config_defaults,
     run_config,
@@ -164,10 +166,10 @@ def main(argv=None) -> dict:
     a = ap.parse_args(argv)
     try:
         variants = parse_variants(a.variants)
-    except ValueError as e:
+        summary = screen(a.algo, variants, a.seeds, a.steps, pathlib.Path(a.runs_dir), pathlib.Path(a.out),
+                         (a.scenario, a.evader))  # fmt: skip
+    except (ValueError, RunDirError) as e:  # a bad setting, or a run dir that holds another config
         raise SystemExit(f"error: {e}") from None
-    summary = screen(a.algo, variants, a.seeds, a.steps, pathlib.Path(a.runs_dir), pathlib.Path(a.out),
-                     (a.scenario, a.evader))  # fmt: skip
     print(table(summary))
     return summary
 
