@@ -14,14 +14,7 @@ import platform
 import time
 
 from uavsearch.algorithms.common.logger import read
-from uavsearch.algorithms.common.runner import (
-    FinishedRunError,
-    RunDirError,
-    check_run_dir,
-    config_defaults,
-    run_config,
-    train_run,
-)
+from uavsearch.algorithms.common.runner import RunDirError, train_unless_finished
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_trainer
 from uavsearch.cli import EvaluateArgs, RenderArgs, cmd_evaluate, cmd_render
@@ -41,15 +34,11 @@ def _train(run_dir: pathlib.Path, steps: int, seed: int) -> None:
     """Train the demo's NGASAC run unless a finished one is already there."""
     cfg = SACConfig(algo="ngasac", scenario="S0", evader="evasive", steps=steps, buffer_size=steps,
                     eval_every=max(steps // 4, 1), eval_episodes=50)  # fmt: skip
-    trainer = make_trainer(cfg)
     try:
-        check_run_dir(run_dir, run_config(trainer, seed), config_defaults(trainer))
-    except FinishedRunError:
-        print(f"{run_dir} holds a finished demo run; reusing it")
-        return
+        if train_unless_finished(make_trainer(cfg), run_dir, seed) is None:
+            print(f"{run_dir} holds a finished demo run; reusing it")
     except RunDirError as e:
         raise SystemExit(f"error: {e}") from None
-    train_run(trainer, run_dir, seed)
 
 
 def main(argv=None) -> None:

@@ -26,14 +26,7 @@ import statistics
 import time
 
 from uavsearch.algorithms.common.logger import read
-from uavsearch.algorithms.common.runner import (
-    FinishedRunError,
-    RunDirError,
-    check_run_dir,
-    config_defaults,
-    run_config,
-    train_run,
-)
+from uavsearch.algorithms.common.runner import RunDirError, train_unless_finished
 from uavsearch.algorithms.registry import TRAINERS, make_config
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
@@ -58,12 +51,7 @@ def train_or_reuse(algo: str, where: tuple[str, str], env_set: tuple[str, ...], 
                    run_dir: pathlib.Path) -> None:  # fmt: skip
     """Train one run (where = (scenario, evader)) to the end unless its finished twin is already in run_dir."""
     config = make_config(algo, scenario=where[0], evader=where[1], steps=steps, env_set=env_set)
-    trainer = TRAINERS[algo][1](config)
-    try:
-        check_run_dir(run_dir, run_config(trainer, seed), config_defaults(trainer))
-    except FinishedRunError:
-        return
-    train_run(trainer, run_dir, seed, progress=False, tensorboard=False)
+    train_unless_finished(TRAINERS[algo][1](config), run_dir, seed, progress=False, tensorboard=False)
 
 
 def _evals(records: list[dict]) -> list[dict]:

@@ -110,6 +110,18 @@ def load_state(run_dir: pathlib.Path, trainer, seed: int):
     return tree, meta
 
 
+def train_unless_finished(trainer, run_dir: str | pathlib.Path, seed: int = 0, **kwargs) -> dict | None:
+    """`train_run`, unless run_dir already holds this config's finished run: then None, and nothing is touched.
+
+    Another config's run dir still raises RunDirError (the demo and the experiments reuse runs this way).
+    """
+    try:
+        check_run_dir(pathlib.Path(run_dir), run_config(trainer, seed), config_defaults(trainer))
+    except FinishedRunError:
+        return None
+    return train_run(trainer, run_dir, seed, **kwargs)
+
+
 def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: bool = True,
               tensorboard: bool = True, stop_after: int | None = None) -> dict:  # fmt: skip
     """Train (or resume) a run to config.steps; returns the final meta. `stop_after` ends early (tests)."""
