@@ -12,9 +12,8 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
-import shutil
 
-from uavsearch.algorithms.common.logger import read
+from uavsearch.algorithms.common.logger import copy_record, read
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
 
@@ -32,9 +31,7 @@ def compare(runs: dict[str, pathlib.Path], out: pathlib.Path) -> str:
     out.mkdir(parents=True, exist_ok=True)
     learning_curves({n: recs for n, recs in records.items()}, out / "curves.png", "evaluation on 50 episodes")
     for name, path in runs.items():
-        (out / name).mkdir(exist_ok=True)
-        for f in ("config.json", "metrics.jsonl"):
-            shutil.copy(path / f, out / name / f)
+        copy_record(path, out / name)
     table = "\n".join(lines) + "\n"
     cmd = "python -m uavsearch.experiments.compare_runs --runs " + " ".join(f"{n}={p}" for n, p in runs.items())
     (out / "table.md").write_text(table + f"\nEach evaluation: 50 episodes. `{cmd} --out {out}` at {git_commit()}.\n")

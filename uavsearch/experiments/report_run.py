@@ -13,12 +13,11 @@ import argparse
 import json
 import pathlib
 import platform
-import shutil
 import time
 
 import jax
 
-from uavsearch.algorithms.common.logger import read
+from uavsearch.algorithms.common.logger import copy_record, read
 from uavsearch.algorithms.registry import resolve
 from uavsearch.cli import RenderArgs, cmd_render
 from uavsearch.env.scenarios import make
@@ -75,8 +74,7 @@ def main(argv=None) -> None:
                     reference={"heuristic": results["heuristic"]["success_rate"]} | (
                         {"paper": paper["success"][0] / 100} if "success" in paper else {}))  # fmt: skip
     cmd_render(RenderArgs(policy=str(run), scenario=scenario, evader=evader, seed=a.seed, out=str(out / "episode.gif")))
-    for f in ("config.json", "metrics.jsonl"):
-        shutil.copy(run / f, out / f)
+    copy_record(run, out)
     train_cmd = (f"uavsearch train --algo {algo} --scenario {scenario} --evader {evader} --steps {config['steps']} "
                  f"--seed {config['seed']} --run-dir {a.run}")  # fmt: skip
     env_set = config.get("env_set") or []

@@ -21,11 +21,10 @@ import json
 import os
 import pathlib
 import platform
-import shutil
 import statistics
 import time
 
-from uavsearch.algorithms.common.logger import read
+from uavsearch.algorithms.common.logger import copy_record, read
 from uavsearch.algorithms.common.runner import RunDirError, train_unless_finished
 from uavsearch.algorithms.registry import TRAINERS, make_config
 from uavsearch.plotting.curves import learning_curves
@@ -110,10 +109,7 @@ def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], st
             train_or_reuse(algo, where, env_set, seed, steps, run_dir)
             records[seed] = read(run_dir)
             metas[seed] = json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
-            copy = out / "runs" / run_dir.name
-            copy.mkdir(parents=True, exist_ok=True)
-            for f in ("config.json", "metrics.jsonl"):
-                shutil.copy(run_dir / f, copy / f)
+            copy_record(run_dir, out / "runs" / run_dir.name)
         figures = {s: {**seed_figures(r), "wall_clock_s": metas[s]["wall_clock_s"], "commits": metas[s].get("commits"),
                        "train_machine": metas[s].get("machine")} for s, r in records.items()}  # fmt: skip
         summary[name] = {"env_set": list(env_set), "seeds": figures}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import pathlib
+import shutil
 
 
 class MetricsLogger:
@@ -47,3 +48,11 @@ def read(run_dir: pathlib.Path) -> list[dict]:
     """All records of a run's metrics.jsonl."""
     path = pathlib.Path(run_dir) / "metrics.jsonl"
     return [json.loads(ln) for ln in path.read_text().splitlines() if ln] if path.exists() else []
+
+
+def copy_record(run_dir: pathlib.Path, dest: pathlib.Path) -> None:
+    """Copy a run's config.json and metrics.jsonl into dest (created): what redraws its curves."""
+    dest = pathlib.Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in ("config.json", "metrics.jsonl"):
+        shutil.copy(pathlib.Path(run_dir) / name, dest / name)
