@@ -10,8 +10,9 @@ reused, never overwritten). MAPPO is the default because it trains 5e5 steps in 
 2 cores, so a screen of many settings costs less than one NGASAC run. Writes under --out: table.md
 (per variant over the seeds: the mean evaluation success over the whole run and over its last 10
 evaluations, and the best; each seed's figures), curves.png (evaluation success and reward
-averaged over the seeds), summary.json, and each run's config.json and metrics.jsonl under runs/,
-so the figures can be redrawn from what is committed.
+averaged over the seeds), summary.json (each run's training wall-clock, commits and machine; the
+wall-clock of this call, which reuses what is trained), and each run's config.json and
+metrics.jsonl under runs/, so the figures can be redrawn from what is committed.
 """
 
 from __future__ import annotations
@@ -126,7 +127,7 @@ def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], st
            f"{' '.join(map(str, seeds))} --runs-dir {runs_dir} --variants "
            + " ".join(f"{n}={','.join(s)}" for n, s in variants.items()) + f" --out {out}")  # fmt: skip
     meta = {"command": cmd, "commit": git_commit(), "machine": f"{platform.machine()}, {os.cpu_count()} cores",
-            "wall_clock_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
+            "this_call_wall_clock_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
     (out / "table.md").write_text(
         text
         + f"\n{algo}, {steps} steps per run, {where[0]} against the {where[1]} evader, evaluation every 1e4 steps on 50 "
