@@ -9,26 +9,25 @@ import pytest
 
 from uavsearch.env.core import reset
 from uavsearch.env.observation import graph_inputs
-from uavsearch.networks.critics import GraphCritic, obstacle_graph
+from uavsearch.networks.critics import SEARCHER_O, GraphCritic, obstacle_graph
 from uavsearch.networks.gat import GAT
 
-Q, S, K, FI = 3, 4, 2, 5
+Q, S, K, FI, B = 3, 4, 2, 5, 4  # the queries are the first Q of the S shared nodes
 
 
 def _inputs(seed: int):
-    """Random query, shared and own node features with random masks (every query keeps a neighbour)."""
-    k1, k2, k3, k4, k5 = jax.random.split(jax.random.PRNGKey(seed), 5)
-    query = jax.random.normal(k1, (4, Q, FI))
-    shared = jax.random.normal(k2, (4, S, FI))
-    own = jax.random.normal(k3, (4, Q, K, FI))
-    shared_mask = (jax.random.uniform(k4, (4, S)) < 0.6).at[:, 0].set(True)
-    own_mask = jax.random.uniform(k5, (4, Q, K)) < 0.5
-    return {"query": query, "shared": shared, "shared_mask": shared_mask, "own": own, "own_mask": own_mask}
+    """Random shared and own node features (batch last) with random masks (every query keeps a neighbour)."""
+    k1, k3, k4, k5 = jax.random.split(jax.random.PRNGKey(seed), 4)
+    nodes = jax.random.normal(k1, (FI, S, B))
+    own = jax.random.normal(k3, (FI, Q, K, B))
+    mask = (jax.random.uniform(k4, (S, B)) < 0.6).at[0].set(True)
+    own_mask = jax.random.uniform(k5, (Q, K, B)) < 0.5
+    return {"nodes": nodes, "mask": mask, "queries": Q, "own": own, "own_mask": own_mask}
 
 
 def _full_mask(x):
-    """[4, Q, S + K]: which neighbour each query attends to."""
-    return jnp.concatenate([jnp.broadcast_to(x["shared_mask"][:, None], (4, Q, S)), x["own_mask"]], -1)
+    """[Q, S + K, B]: which neighbour each query attends to."""
+    return jnp.concatenate([jnp.broadcast_to(x["mask"][None], (Q, S, B)), x["own_mask"]], 1)
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -36,47 +35,49 @@ def test_attention_rows_sum_to_one_and_masked_nodes_get_zero(seed):
     x = _inputs(seed)
     gat = GAT(heads=2, features=3)
     params = gat.init(jax.random.PRNGKey(1), **x)
-    _, attn = gat.apply(params, **x, return_attention=True)  # [4, Q, S + K, H]
-    np.testing.assert_allclose(np.asarray(attn.sum(-2)), 1.0, atol=1e-6)
-    assert float(jnp.max(jnp.where(_full_mask(x)[..., None], 0.0, attn))) == 0.0
+    _, attn = gat.apply(params, **x, return_attention=True)  # [H, Q, S + K, B]
+    np.testing.assert_allclose(np.asarray(attn.sum(2)), 1.0, atol=1e-6)
+    assert float(jnp.max(jnp.where(_full_mask(x)[None], 0.0, attn))) == 0.0
 
 
 @pytest.mark.parametrize("with_own", [True, False])
 def test_output_is_the_attention_weighted_sum_of_projected_neighbours(with_own):
-    """Recompute eq. 35-37 in numpy for one graph, query and head, from the layer's own parameters."""
+    """Recompute eq. 35-37 in numpy for each graph, query and head, from the layer's own parameters."""
     x = _inputs(5)
     if not with_own:
-        x = {k: x[k] for k in ("query", "shared", "shared_mask")}
+        x = {k: x[k] for k in ("nodes", "mask", "queries")}
     gat = GAT(heads=2, features=3)
     p = gat.init(jax.random.PRNGKey(2), **x)
-    out = np.asarray(gat.apply(p, **x))
+    out = np.asarray(gat.apply(p, **x))  # [H, F, Q, B]
+    assert out.shape == (2, 3, Q, B)
     w = np.asarray(p["params"]["W"]["kernel"])  # [FI, H, F]
     a_src, a_dst = np.asarray(p["params"]["a_src"]), np.asarray(p["params"]["a_dst"])
-    for i in range(Q):
-        nbr = np.asarray(x["shared"][0])
-        m = np.asarray(x["shared_mask"][0])
-        if with_own:
-            nbr = np.concatenate([nbr, np.asarray(x["own"][0, i])])
-            m = np.concatenate([m, np.asarray(x["own_mask"][0, i])])
-        for head in range(2):
-            wh = nbr @ w[:, head, :]  # [S (+ K), F]
-            e = np.asarray(x["query"][0, i]) @ w[:, head, :] @ a_src[head] + wh @ a_dst[head]
-            e = np.where(e > 0, e, 0.2 * e)
-            e = np.where(m, np.exp(e - e.max()), 0.0)
-            np.testing.assert_allclose(out[0, i, head * 3 : (head + 1) * 3], (e / e.sum()) @ wh, rtol=1e-4, atol=1e-5)
+    nodes = np.asarray(x["nodes"])
+    for b in range(B):
+        for i in range(Q):
+            nbr, m = nodes[:, :, b].T, np.asarray(x["mask"][:, b])  # [S, FI], [S]
+            if with_own:
+                nbr = np.concatenate([nbr, np.asarray(x["own"][:, i, :, b]).T])
+                m = np.concatenate([m, np.asarray(x["own_mask"][i, :, b])])
+            for head in range(2):
+                wh = nbr @ w[:, head, :]  # [S (+ K), F]
+                e = nodes[:, i, b] @ w[:, head, :] @ a_src[head] + wh @ a_dst[head]
+                e = np.where(e > 0, e, 0.2 * e)
+                e = np.where(m, np.exp(e - e.max()), 0.0)
+                np.testing.assert_allclose(out[head, :, i, b], (e / e.sum()) @ wh, rtol=1e-4, atol=1e-5)
 
 
 def test_all_masked_row_gives_finite_output_and_gradients():
     x = _inputs(0)
-    x["shared_mask"] = x["shared_mask"].at[1].set(False)
-    x["own_mask"] = x["own_mask"].at[1].set(False)  # batch entry 1: no query attends to anything
+    x["mask"] = x["mask"].at[:, 1].set(False)
+    x["own_mask"] = x["own_mask"].at[..., 1].set(False)  # batch entry 1: no query attends to anything
     gat = GAT(heads=2, features=3)
     p = gat.init(jax.random.PRNGKey(1), **x)
     out = gat.apply(p, **x)
-    assert bool(jnp.all(jnp.isfinite(out))) and float(jnp.abs(out[1]).max()) == 0.0
+    assert bool(jnp.all(jnp.isfinite(out))) and float(jnp.abs(out[..., 1]).max()) == 0.0
     g = jax.grad(lambda p: jnp.sum(gat.apply(p, **x) ** 2))(p)
     assert all(bool(jnp.all(jnp.isfinite(v))) for v in jax.tree.leaves(g))
-    none = {**x, "shared_mask": jnp.zeros_like(x["shared_mask"]), "own_mask": jnp.zeros_like(x["own_mask"])}
+    none = {**x, "mask": jnp.zeros_like(x["mask"]), "own_mask": jnp.zeros_like(x["own_mask"])}
     g = jax.grad(lambda p: jnp.sum(gat.apply(p, **none) ** 2))(p)
     assert all(bool(jnp.all(jnp.isfinite(v))) for v in jax.tree.leaves(g))
 
@@ -113,17 +114,18 @@ def test_padded_obstacles_are_ignored(s0):
     q = critic.apply(p, obs, act, masked)
     moved = masked._replace(obstacles=masked.obstacles.at[:, :, 2].add(0.7))
     np.testing.assert_allclose(critic.apply(p, obs, act, moved), q, rtol=1e-6, atol=1e-6)
-    assert not bool(jnp.any(obstacle_graph(masked)["own_mask"][:, :, 2]))
+    assert not bool(jnp.any(obstacle_graph(masked)["own_mask"][:, 2]))  # [N, K, B]
 
 
 def test_obstacle_graph_links_each_searcher_to_every_searcher_and_its_own_obstacles(s0):
     _, _, graph = _critic_batch(s0)
-    g = obstacle_graph(graph)
+    g = obstacle_graph(graph)  # batch last
     n, k = graph.obstacle_mask.shape[-2:]
-    assert g["shared"].shape[-2] == n and bool(jnp.all(g["shared_mask"]))
-    np.testing.assert_array_equal(g["own"][..., :2], graph.obstacles)  # searcher i's own K obstacles
-    np.testing.assert_array_equal(g["query"], g["shared"])
-    assert g["own"].shape[-3:-1] == (n, k)
+    assert g["queries"] == n and g["nodes"].shape[1] == n and bool(jnp.all(g["mask"]))
+    np.testing.assert_array_equal(g["nodes"], np.moveaxis(np.asarray(graph.searchers)[..., list(SEARCHER_O)], (0, 2), (2, 0)))
+    # searcher i's own K obstacles, (x, y, 0, 0)
+    np.testing.assert_array_equal(np.moveaxis(np.asarray(g["own"][:2]), -1, 0), np.moveaxis(np.asarray(graph.obstacles), -1, 1))
+    assert float(jnp.abs(g["own"][2:]).max()) == 0.0 and g["own"].shape[1:3] == (n, k)
 
 
 def test_unknown_target_is_ignored(s0):

@@ -14,7 +14,7 @@ import numpy as np
 
 from uavsearch import rng
 from uavsearch.networks.flows import squashed_sample
-from uavsearch.networks.mlp import MLP
+from uavsearch.networks.mlp import MLP, DenseParams
 
 
 class ActionDist(NamedTuple):
@@ -35,18 +35,6 @@ class ActionDist(NamedTuple):
         return squashed_sample(jnp.zeros_like(self.mean), *self)[0]
 
 
-class _Affine(nn.Module):
-    """The kernel and bias of an `nn.Dense` (same names, shapes and initial values), not applied."""
-
-    features: int
-
-    @nn.compact
-    def __call__(self, fan_in: int) -> tuple[jax.Array, jax.Array]:
-        """(kernel [fan_in, features], bias [features])."""
-        kernel = self.param("kernel", nn.initializers.lecun_normal(), (fan_in, self.features))
-        return kernel, self.param("bias", nn.initializers.zeros_init(), (self.features,))
-
-
 def dense_heads(h: jax.Array, widths: dict[str, int]) -> list[jax.Array]:
     """Several dense heads on the same features h [..., H] as one matmul; one output per name.
 
@@ -54,7 +42,7 @@ def dense_heads(h: jax.Array, widths: dict[str, int]) -> list[jax.Array]:
     way), and one [H, sum of widths] product replaces up to five thin ones, in the forward and the
     backward pass. Call it inside a compact method.
     """
-    kernels, biases = zip(*(_Affine(w, name=name)(h.shape[-1]) for name, w in widths.items()))
+    kernels, biases = zip(*(DenseParams(w, name=name)(h.shape[-1]) for name, w in widths.items()))
     out = h @ jnp.concatenate(kernels, -1) + jnp.concatenate(biases, -1)
     return jnp.split(out, np.cumsum(list(widths.values()))[:-1].tolist(), -1)
 

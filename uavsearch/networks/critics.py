@@ -9,40 +9,53 @@ from __future__ import annotations
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from uavsearch.env.observation import GraphObs
 from uavsearch.networks.dropout import HashDropout
 from uavsearch.networks.gat import GAT
 from uavsearch.networks.mlp import MLP
 
-SEARCHER_O = np.array([0, 1, 3, 4])  # MHGAT-O searcher node: position and heading (sin, cos)
+SEARCHER_O = (0, 1, 3, 4)  # MHGAT-O searcher node: position and heading (sin, cos)
+
+
+def _batch_last(x: jax.Array, node_ndim: int) -> jax.Array:
+    """[*batch, *nodes, F] -> [F, *nodes, *batch]: the `GAT` layout (`node_ndim` node axes)."""
+    b = x.ndim - node_ndim - 1
+    return jnp.transpose(x, (x.ndim - 1, *range(b, x.ndim - 1), *range(b)))
+
+
+def _mask_batch_last(m: jax.Array, node_ndim: int) -> jax.Array:
+    """[*batch, *nodes] -> [*nodes, *batch]."""
+    b = m.ndim - node_ndim
+    return jnp.transpose(m, (*range(b, m.ndim), *range(b)))
 
 
 def obstacle_graph(graph: GraphObs) -> dict:
-    """MHGAT-O's inputs for the searcher queries (`GAT` keywords): each searcher attends to every
-    searcher and to its own K obstacles; padded obstacles (mask False) take part in nothing.
+    """MHGAT-O's inputs (`GAT` keywords, batch axes last): each searcher attends to every searcher
+    and to its own K obstacles; padded obstacles (mask False) take part in nothing.
 
-    Searcher nodes are [..., N, 4] (position, heading sin and cos); obstacle nodes [..., N, K, 4]
-    are (x, y, 0, 0).
+    Searcher nodes are [4, N, ...] (position, heading sin and cos), the queries; obstacle nodes
+    [4, N, K, ...] are (x, y, 0, 0).
     """
-    searchers = graph.searchers[..., SEARCHER_O]
-    obstacles = jnp.concatenate([graph.obstacles, jnp.zeros_like(graph.obstacles)], -1)
-    every = jnp.ones(searchers.shape[:-1], bool)
-    return {"query": searchers, "shared": searchers, "shared_mask": every,
-            "own": obstacles, "own_mask": graph.obstacle_mask}  # fmt: skip
+    searchers = _batch_last(graph.searchers, 1)
+    searchers = jnp.concatenate([searchers[i : i + 1] for i in SEARCHER_O])  # slices, not a gather
+    obstacles = _batch_last(graph.obstacles, 2)
+    obstacles = jnp.concatenate([obstacles, jnp.zeros_like(obstacles)])
+    n = searchers.shape[1]
+    return {"nodes": searchers, "mask": jnp.ones(searchers.shape[1:], bool), "queries": n,
+            "own": obstacles, "own_mask": _mask_batch_last(graph.obstacle_mask, 2)}  # fmt: skip
 
 
 def target_graph(graph: GraphObs) -> dict:
-    """MHGAT-T's inputs for the searcher queries (`GAT` keywords): each searcher attends to every
-    searcher and to the target, which is valid only while its position (the evader's or beta) is known.
+    """MHGAT-T's inputs (`GAT` keywords, batch axes last): each searcher attends to every searcher
+    and to the target, which is valid only while its position (the evader's or beta) is known.
 
-    Nodes are [..., N + 1, F], the target last.
+    Nodes are [F, N + 1, ...], the N searchers (the queries) first, the target last.
     """
+    nodes = _batch_last(jnp.concatenate([graph.searchers, graph.target[..., None, :]], -2), 1)
     n = graph.searchers.shape[-2]
-    nodes = jnp.concatenate([graph.searchers, graph.target[..., None, :]], -2)
     valid = jnp.concatenate([jnp.ones(graph.target_mask.shape + (n,), bool), graph.target_mask[..., None]], -1)
-    return {"query": graph.searchers, "shared": nodes, "shared_mask": valid}
+    return {"nodes": nodes, "mask": _mask_batch_last(valid, 1), "queries": n}
 
 
 class GraphCritic(nn.Module):
@@ -56,14 +69,16 @@ class GraphCritic(nn.Module):
     @nn.compact
     def __call__(self, obs: jax.Array, act: jax.Array, graph: GraphObs, deterministic: bool = True) -> jax.Array:
         """obs [B, N*O], act [B, N*2], graph (batched GraphObs) -> q [B]."""
-        o_u = MLP((self.hidden, self.hidden))(jnp.concatenate([obs, act], -1))  # eq. 38
-        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(**obstacle_graph(graph))
+        o_u = MLP((self.hidden, self.hidden))((obs, act))  # eq. 38; the obs part is constant for the actor
+        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(**obstacle_graph(graph))  # [H, Fo, N, B]
         h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(**target_graph(graph))
         # the searcher nodes' outputs, in searcher order: they hold what attention drew from the obstacles
         # and the target, and do not depend on the order in which a searcher's obstacles are listed
-        h = jnp.concatenate([h_o, h_t], -1).reshape(h_o.shape[:-2] + (-1,))
+        hf = self.heads * self.gat_features
+        h = jnp.concatenate([h_o.reshape((hf,) + h_o.shape[2:]), h_t.reshape((hf,) + h_t.shape[2:])])
+        h = jnp.swapaxes(h, 0, 1).reshape((-1,) + h.shape[2:])  # [N * 2HFo, B]: searcher, then H_O || H_T
         h = nn.elu(HashDropout(self.dropout)(h, deterministic))
-        return MLP((self.hidden,), out=1)(jnp.concatenate([o_u, h], -1))[..., 0]  # eq. 39
+        return MLP((self.hidden,), out=1)((o_u, jnp.moveaxis(h, 0, -1)))[..., 0]  # eq. 39
 
 
 class MLPCritic(nn.Module):
@@ -75,7 +90,7 @@ class MLPCritic(nn.Module):
     def __call__(self, obs: jax.Array, act: jax.Array, graph: GraphObs, deterministic: bool = True) -> jax.Array:
         """obs [B, N*O], act [B, N*2]; graph is ignored -> q [B]."""
         del graph, deterministic
-        return MLP((self.hidden, self.hidden), out=1)(jnp.concatenate([obs, act], -1))[..., 0]
+        return MLP((self.hidden, self.hidden), out=1)((obs, act))[..., 0]
 
 
 class Twin(nn.Module):

@@ -1,12 +1,17 @@
-"""A masked multi-head graph attention layer on neighbour lists (§4.3.2, eq. 35-37).
+"""A masked multi-head graph attention layer on neighbour lists (§4.3.2, eq. 35-37), batch axes last.
 
-Shape legend: Q query nodes, S shared neighbours, K own neighbours per query, Fi input features,
-H heads, Fo output features per head. Written by hand: the graphs have at most
-a dozen nodes. Rather than a dense [J, J] adjacency, each query's neighbours are the nodes every
+Shape legend: Fi input features, S shared nodes, Q queries, K own neighbours per query, H heads,
+Fo output features per head, `...` the batch axes. Written by hand: the graphs have at most a
+dozen nodes. Rather than a dense [J, J] adjacency, each query's neighbours are the nodes every
 query sees (MHGAT-O: the searchers; MHGAT-T: the searchers and the target) and, optionally, a
 padded list of its own (MHGAT-O: the searcher's K obstacles), each with a mask. That is the same
-attention over the same neighbours, with no work on pairs that can never attend to each other;
-the MHGAT critic only needs the searchers' outputs, so only they are queries.
+attention over the same neighbours, with no work on pairs that can never attend to each other.
+The queries are the first Q shared nodes (the searchers): the MHGAT critic only needs their outputs.
+
+Arrays are feature- and node-major with the batch axes last: on the CPU every elementwise op and
+every reduction over neighbours, heads or features then runs along the batch, the one long axis,
+instead of along axes of 2 to 16. NGASAC's whole update took about 30% less time than with the
+batch first (benchmarks/update_latency.py; paired runs in one process).
 """
 
 from __future__ import annotations
@@ -23,6 +28,23 @@ def masked_softmax(logits: jax.Array, mask: jax.Array, axis: int = -1) -> jax.Ar
     return e / jnp.maximum(jnp.sum(e, axis, keepdims=True), 1e-20)
 
 
+class _Projection(nn.Module):
+    """The kernel [Fi, H, Fo] of an `nn.DenseGeneral` from Fi to (H, Fo) (same name, shape, initial values)."""
+
+    heads: int
+    features: int
+
+    @nn.compact
+    def __call__(self, fan_in: int) -> jax.Array:
+        """The kernel [fan_in, H, Fo]."""
+        shape = (fan_in, self.heads, self.features)
+
+        def init(key, shape):  # as DenseGeneral: lecun_normal on the flat [Fi, H * Fo], reshaped
+            return nn.initializers.lecun_normal()(key, (fan_in, self.heads * self.features)).reshape(shape)
+
+        return self.param("kernel", init, shape)
+
+
 class GAT(nn.Module):
     """h'_i = ||_m sum_j A^m_ij W^m h_j, A^m = masked softmax_j LeakyReLU_0.2(a^m . [W^m h_i || W^m h_j])."""
 
@@ -30,33 +52,35 @@ class GAT(nn.Module):
     features: int = 16
 
     @nn.compact
-    def __call__(self, query, shared, shared_mask, own=None, own_mask=None, return_attention: bool = False):
-        """Outputs [..., Q, H * Fo] of the Q query nodes, each attending to its neighbours: the S
-        `shared` nodes every query sees (features [..., S, Fi], mask [..., S]) and, if given, K nodes
-        of its `own` (features [..., Q, K, Fi], mask [..., Q, K]). query is [..., Q, Fi].
+    def __call__(self, nodes, mask, queries: int, own=None, own_mask=None, return_attention: bool = False):
+        """Outputs [H, Fo, Q, ...] of the first Q = `queries` of the S shared `nodes` ([Fi, S, ...],
+        mask [S, ...]), each attending to every unmasked shared node and, if given, to its K `own`
+        nodes ([Fi, Q, K, ...], mask [Q, K, ...]).
 
-        With `return_attention` also the weights [..., Q, S + K, H] (shared first).
+        With `return_attention` also the weights [H, Q, S + K, ...] (shared first).
         """
-        w = nn.DenseGeneral((self.heads, self.features), use_bias=False, name="W")
-        a_src = self.param("a_src", nn.initializers.lecun_normal(), (self.heads, self.features))
-        a_dst = self.param("a_dst", nn.initializers.lecun_normal(), (self.heads, self.features))
-        # a . [Wh_i || Wh_j] splits into a_src . Wh_i + a_dst . Wh_j (eq. 35). Products and sums, not
-        # einsums: XLA:CPU hands these einsums to its dot library as about a thousand tiny products;
-        # NGASAC's whole update took about 15% longer with einsums here (paired runs, one process)
-        wh_s = w(shared)  # [..., S, H, Fo], projected once for every query
-        e_src = jnp.sum(w(query) * a_src, -1)[..., :, None, :]  # [..., Q, 1, H]
-        logits = [e_src + jnp.sum(wh_s * a_dst, -1)[..., None, :, :]]  # [..., Q, S, H]
-        q = query.shape[-2]
-        mask = [jnp.broadcast_to(shared_mask[..., None, :], shared_mask.shape[:-1] + (q, shared.shape[-2]))]
+        h, f, q = self.heads, self.features, queries
+        hf = h * f
+        w = _Projection(h, f, name="W")(nodes.shape[0])
+        a_src = self.param("a_src", nn.initializers.lecun_normal(), (h, f))
+        a_dst = self.param("a_dst", nn.initializers.lecun_normal(), (h, f))
+        # a . [Wh_i || Wh_j] splits into a_src . Wh_i + a_dst . Wh_j (eq. 35), and a . Wh = (W a) . h,
+        # so one product per node set gives the projected nodes and both halves of their logits
+        proj = jnp.concatenate([w.reshape(-1, hf), jnp.sum(w * a_dst, -1), jnp.sum(w * a_src, -1)], -1)
+        ps = jnp.einsum("i...,ic->c...", nodes, proj)  # [HF + 2H, S, ...]
+        wh_s = ps[:hf].reshape((h, f) + ps.shape[1:])  # [H, Fo, S, ...]
+        e_src = ps[hf + h :, :q]  # [H, Q, ...]
+        logits = [e_src[:, :, None] + ps[hf : hf + h, None]]  # [H, Q, S, ...]
+        masks = [jnp.broadcast_to(mask[None], (q,) + mask.shape)]
         if own is not None:
-            wh_o = w(own)  # [..., Q, K, H, Fo]
-            logits.append(e_src + jnp.sum(wh_o * a_dst, -1))
-            mask.append(own_mask)
-        logits = nn.leaky_relu(jnp.concatenate(logits, -2), 0.2)
-        attn = masked_softmax(logits, jnp.concatenate(mask, -1)[..., None], axis=-2)  # eq. 36, over j
-        s = shared.shape[-2]
-        out = jnp.sum(attn[..., :s, :, None] * wh_s[..., None, :, :, :], -3)  # eq. 37, [..., Q, H, Fo]
+            po = jnp.einsum("i...,ic->c...", own, proj[:, : hf + h])  # [HF + H, Q, K, ...]
+            wh_o = po[:hf].reshape((h, f) + po.shape[1:])
+            logits.append(e_src[:, :, None] + po[hf:])
+            masks.append(own_mask)
+        logits = nn.leaky_relu(jnp.concatenate(logits, 2), 0.2)
+        attn = masked_softmax(logits, jnp.concatenate(masks, 1)[None], axis=2)  # eq. 36, over j
+        s = nodes.shape[1]
+        out = jnp.sum(attn[:, None, :, :s] * wh_s[:, :, None], 3)  # eq. 37, [H, Fo, Q, ...]
         if own is not None:
-            out = out + jnp.sum(attn[..., s:, :, None] * wh_o, -3)
-        out = out.reshape(out.shape[:-2] + (self.heads * self.features,))
+            out = out + jnp.sum(attn[:, None, :, s:] * wh_o, 3)
         return (out, attn) if return_attention else out
