@@ -53,3 +53,17 @@ def test_uniform_stays_inside_its_bounds():
     u = rng.uniform(jax.random.PRNGKey(0), (100_000,), -1.5, 2.5)
     assert float(u.min()) >= -1.5 and float(u.max()) < 2.5
     assert abs(float(u.mean()) - 0.5) < 0.02  # mean of U(-1.5, 2.5); std of the mean ~0.004
+
+
+@pytest.mark.parametrize("make_key", [jax.random.PRNGKey, jax.random.key])
+@pytest.mark.parametrize("lo, hi", [(0, 1), (0, 7), (3, 300), (0, 500_000), (5, 5), (9, 2), (-2**31, 2**31 - 1)])
+def test_randint_equals_jax(make_key, lo, hi):
+    key = make_key(4)
+    np.testing.assert_array_equal(rng.randint(key, (256,), lo, hi), jax.random.randint(key, (256,), lo, hi))
+
+
+def test_randint_with_a_traced_bound_equals_jax():
+    ours = jax.jit(lambda k, m: rng.randint(k, (64,), 0, m))
+    ref = jax.jit(lambda k, m: jax.random.randint(k, (64,), 0, m))
+    for m in (0, 1, 300, 10_000):
+        np.testing.assert_array_equal(ours(jax.random.PRNGKey(1), jnp.int32(m)), ref(jax.random.PRNGKey(1), jnp.int32(m)))

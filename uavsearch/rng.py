@@ -1,10 +1,10 @@
-"""The package's own random draws: `split`, `uniform` and `normal` with an unrolled Threefry-2x32 hash.
+"""The package's own random draws: `split`, `uniform`, `normal` and `randint` with an unrolled Threefry-2x32 hash.
 
 jax.random lowers Threefry on the CPU as a rolled loop (five iterations of four rounds), which
 XLA cannot fuse with the arithmetic around it; a vmapped step then spends a large share of its
 time in those loops. The same hash written out round by round (ten lines, hand-written for that
 reason) fuses, and made vmapped steps 17% faster (benchmarks/env_throughput.py). The environment,
-the actors' noise and the off-policy loop draw with it.
+the actors' noise, the off-policy loop and the replay's batch indices draw with it.
 
 These functions return exactly the bits jax.random returns for the default key implementation
 with `jax_threefry_partitionable` on (tested bitwise), so a seed gives the same episodes either
@@ -83,3 +83,28 @@ def normal(key: jax.Array, shape: tuple[int, ...] = ()) -> jax.Array:
         return jax.random.normal(key, shape, jnp.float32)
     lo = np.nextafter(np.float32(-1.0), np.float32(0.0))
     return np.float32(np.sqrt(2.0)) * jax.lax.erf_inv(uniform(key, shape, lo, 1.0))
+
+
+def randint(key: jax.Array, shape: tuple[int, ...], minval, maxval) -> jax.Array:
+    """Same as `jax.random.randint(key, shape, minval, maxval)` (int32) for one key and int32 bounds.
+
+    jax.random's method: two 32-bit words per value, reduced modulo the span as a 64-bit number
+    would be (maxval <= minval gives minval).
+    """
+    words = _words(key)
+    if words is None:
+        return jax.random.randint(key, shape, minval, maxval)
+    k_high, k_low = split(key)
+    high, low = (_bits(k, tuple(shape)) for k in (k_high, k_low))
+    minval, maxval = jnp.asarray(minval, jnp.int32), jnp.asarray(maxval, jnp.int32)
+    span = jnp.where(maxval <= minval, jnp.uint32(1), (maxval - minval).astype(jnp.uint32))
+    multiplier = (jnp.uint32(2**16) % span) ** 2 % span  # 2**32 mod span, without overflow
+    offset = ((high % span) * multiplier + low % span) % span
+    return minval + offset.astype(jnp.int32)
+
+
+def _bits(key: jax.Array, shape: tuple[int, ...]) -> jax.Array:
+    """uint32 bits of `shape` from one key whose words are known (jax.random.bits)."""
+    k1, k2, _ = _words(key)
+    b1, b2 = _hash(k1, k2, shape)
+    return b1 ^ b2

@@ -8,7 +8,9 @@ import flashbax as fbx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from flashbax.buffers.trajectory_buffer import TrajectoryBufferSample
 
+from uavsearch import rng
 from uavsearch.env.observation import GraphObs
 
 
@@ -25,8 +27,28 @@ class Transition(NamedTuple):
 
 
 def make_replay(capacity: int, batch_size: int):
-    """A uniform replay of single transitions that can be sampled once it holds `batch_size` of them."""
-    return fbx.make_item_buffer(max_length=capacity, min_length=batch_size, sample_batch_size=batch_size)
+    """A uniform replay of single transitions that can be sampled once it holds `batch_size` of them.
+
+    Flashbax's item buffer, with its `sample` replaced by `sample_items`: the same batch for the
+    same key, drawn without jax.random's rolled loops.
+    """
+    buffer = fbx.make_item_buffer(max_length=capacity, min_length=batch_size, sample_batch_size=batch_size)
+    return buffer.replace(sample=lambda state, key: TrajectoryBufferSample(experience=sample_items(state, key, batch_size)))
+
+
+def sample_items(state, key: jax.Array, batch_size: int):
+    """`batch_size` items drawn uniformly from the filled part of an item-buffer state: exactly the
+    items Flashbax's own sample draws for the same key (tested), with the indices from `rng.randint`.
+
+    Flashbax draws them with jax.random.randint, which on the CPU runs four rolled Threefry loops
+    per update (one pair draws the row of a buffer that has a single row, so it is always 0).
+    """
+    capacity = jax.tree.leaves(state.experience)[0].shape[1]
+    filled = jnp.where(state.is_full, capacity, state.current_index)
+    oldest = jnp.where(state.is_full, state.current_index, 0)  # the logical start once it wraps
+    _, k_items = rng.split(key)
+    index = (oldest + rng.randint(k_items, (batch_size,), 0, filled)) % capacity
+    return jax.tree.map(lambda x: x[0, index], state.experience)
 
 
 def filled(state) -> int:
