@@ -21,7 +21,7 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py --repeats 11 --out benchmarks/results/env_throughput.json
-	$(BIN)/python benchmarks/update_latency.py --repeats 7 --out benchmarks/results/update_latency.json
+	$(BIN)/python benchmarks/update_latency.py --repeats 11 --out benchmarks/results/update_latency.json
 
 clean:
 	rm -rf $(VENV) runs
