@@ -44,10 +44,10 @@ def sample_items(state, key: jax.Array, batch_size: int):
     per update (one pair draws the row of a buffer that has a single row, so it is always 0).
     """
     capacity = jax.tree.leaves(state.experience)[0].shape[1]
-    filled = jnp.where(state.is_full, capacity, state.current_index)
+    stored = jnp.where(state.is_full, capacity, state.current_index)
     oldest = jnp.where(state.is_full, state.current_index, 0)  # the logical start once it wraps
     _, k_items = rng.split(key)
-    index = (oldest + rng.randint(k_items, (batch_size,), 0, filled)) % capacity
+    index = (oldest + rng.randint(k_items, (batch_size,), 0, stored)) % capacity
     return jax.tree.map(lambda x: x[0, index], state.experience)
 
 
