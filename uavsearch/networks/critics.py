@@ -77,7 +77,7 @@ class GraphCritic(nn.Module):
         hf = self.heads * self.gat_features
         h = jnp.concatenate([h_o.reshape((hf,) + h_o.shape[2:]), h_t.reshape((hf,) + h_t.shape[2:])])
         h = jnp.swapaxes(h, 0, 1).reshape((-1,) + h.shape[2:])  # [N * 2HFo, B]: searcher, then H_O || H_T
-        h = nn.elu(HashDropout(self.dropout)(h, deterministic))
+        h = nn.elu(HashDropout(self.dropout, features_first=True)(h, deterministic))
         return MLP((self.hidden,), out=1)((o_u, jnp.moveaxis(h, 0, -1)))[..., 0]  # eq. 39
 
 
