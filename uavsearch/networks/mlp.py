@@ -40,6 +40,8 @@ class MLP(nn.Module):
         """x: [..., D] or parts [..., D_i] -> [..., hidden[-1] or out]."""
         parts = tuple(x) if isinstance(x, (tuple, list)) else (x,)
         widths = tuple(self.hidden) + ((self.out,) if self.out is not None else ())
+        if not widths:  # no layers: the input itself
+            return jnp.concatenate(parts, -1)
         kernel, bias = DenseParams(widths[0], name="Dense_0")(sum(p.shape[-1] for p in parts))
         starts = [0]
         for p in parts:
