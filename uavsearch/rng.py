@@ -67,12 +67,9 @@ def split(key: jax.Array, num: int = 2) -> jax.Array:
 
 def uniform(key: jax.Array, shape: tuple[int, ...] = (), minval=0.0, maxval=1.0) -> jax.Array:
     """Same as `jax.random.uniform(key, shape, jnp.float32, minval, maxval)` for one key."""
-    words = _words(key)
-    if words is None:
+    if _words(key) is None:
         return jax.random.uniform(key, shape, jnp.float32, minval, maxval)
-    k1, k2, _ = words
-    b1, b2 = _hash(k1, k2, tuple(shape))
-    floats = jax.lax.bitcast_convert_type((b1 ^ b2) >> np.uint32(9) | _ONE_BITS, jnp.float32) - 1.0
+    floats = jax.lax.bitcast_convert_type(_bits(key, tuple(shape)) >> np.uint32(9) | _ONE_BITS, jnp.float32) - 1.0
     lo, hi = jnp.float32(minval), jnp.float32(maxval)
     return jnp.maximum(lo, floats * (hi - lo) + lo)
 
@@ -91,8 +88,7 @@ def randint(key: jax.Array, shape: tuple[int, ...], minval, maxval) -> jax.Array
     jax.random's method: two 32-bit words per value, reduced modulo the span as a 64-bit number
     would be (maxval <= minval gives minval).
     """
-    words = _words(key)
-    if words is None:
+    if _words(key) is None:
         return jax.random.randint(key, shape, minval, maxval)
     k_high, k_low = split(key)
     high, low = (_bits(k, tuple(shape)) for k in (k_high, k_low))

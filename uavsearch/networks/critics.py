@@ -18,16 +18,15 @@ from uavsearch.networks.mlp import MLP
 SEARCHER_O = (0, 1, 3, 4)  # MHGAT-O searcher node: position and heading (sin, cos)
 
 
-def _batch_last(x: jax.Array, node_ndim: int) -> jax.Array:
+def _batch_last(x: jax.Array, event_ndim: int) -> jax.Array:
+    """[*batch, *event] -> [*event, *batch] (`event_ndim` trailing axes move to the front)."""
+    b = x.ndim - event_ndim
+    return jnp.transpose(x, (*range(b, x.ndim), *range(b)))
+
+
+def _node_features(x: jax.Array, node_ndim: int) -> jax.Array:
     """[*batch, *nodes, F] -> [F, *nodes, *batch]: the `GAT` layout (`node_ndim` node axes)."""
-    b = x.ndim - node_ndim - 1
-    return jnp.transpose(x, (x.ndim - 1, *range(b, x.ndim - 1), *range(b)))
-
-
-def _mask_batch_last(m: jax.Array, node_ndim: int) -> jax.Array:
-    """[*batch, *nodes] -> [*nodes, *batch]."""
-    b = m.ndim - node_ndim
-    return jnp.transpose(m, (*range(b, m.ndim), *range(b)))
+    return jnp.moveaxis(_batch_last(x, node_ndim + 1), node_ndim, 0)
 
 
 def obstacle_graph(graph: GraphObs) -> dict:
@@ -37,13 +36,13 @@ def obstacle_graph(graph: GraphObs) -> dict:
     Searcher nodes are [4, N, ...] (position, heading sin and cos), the queries; obstacle nodes
     [4, N, K, ...] are (x, y, 0, 0).
     """
-    searchers = _batch_last(graph.searchers, 1)
+    searchers = _node_features(graph.searchers, 1)
     searchers = jnp.concatenate([searchers[i : i + 1] for i in SEARCHER_O])  # slices, not a gather
-    obstacles = _batch_last(graph.obstacles, 2)
+    obstacles = _node_features(graph.obstacles, 2)
     obstacles = jnp.concatenate([obstacles, jnp.zeros_like(obstacles)])
     n = searchers.shape[1]
     return {"nodes": searchers, "mask": jnp.ones(searchers.shape[1:], bool), "queries": n,
-            "own": obstacles, "own_mask": _mask_batch_last(graph.obstacle_mask, 2)}  # fmt: skip
+            "own": obstacles, "own_mask": _batch_last(graph.obstacle_mask, 2)}  # fmt: skip
 
 
 def target_graph(graph: GraphObs) -> dict:
@@ -52,10 +51,10 @@ def target_graph(graph: GraphObs) -> dict:
 
     Nodes are [F, N + 1, ...], the N searchers (the queries) first, the target last.
     """
-    nodes = _batch_last(jnp.concatenate([graph.searchers, graph.target[..., None, :]], -2), 1)
+    nodes = _node_features(jnp.concatenate([graph.searchers, graph.target[..., None, :]], -2), 1)
     n = graph.searchers.shape[-2]
     valid = jnp.concatenate([jnp.ones(graph.target_mask.shape + (n,), bool), graph.target_mask[..., None]], -1)
-    return {"nodes": nodes, "mask": _mask_batch_last(valid, 1), "queries": n}
+    return {"nodes": nodes, "mask": _batch_last(valid, 1), "queries": n}
 
 
 class GraphCritic(nn.Module):
