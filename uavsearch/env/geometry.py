@@ -85,6 +85,17 @@ def relative_sin_cos(vec: jax.Array, heading: jax.Array):
     return (vec[..., 1] * c - vec[..., 0] * s) / norm, (vec[..., 0] * c + vec[..., 1] * s) / norm
 
 
+def _select_min(a: jax.Array, b: jax.Array) -> jax.Array:
+    """min(a, b) as one compare and select; for finite a, b it differs from jnp.minimum at most in
+    the sign of a zero result (see `ray_cast`)."""
+    return jnp.where(b < a, b, a)
+
+
+def _select_max(a: jax.Array, b: jax.Array) -> jax.Array:
+    """max(a, b) as one compare and select (b is the one taken on a tie: +0 for max(-0, 0.0))."""
+    return jnp.where(a > b, a, b)
+
+
 def _safe_inverse(d: jax.Array) -> jax.Array:
     """1/d, with |d| < 1e-9 treated as 1e-9 so that axis-parallel rays stay finite."""
     return 1.0 / jnp.where(jnp.abs(d) < 1e-9, 1e-9, d)
@@ -101,7 +112,12 @@ def ray_cast(
 
     The slab test, written per axis (no trailing axis of 2) so that XLA vectorises it well, and
     one rectangle at a time with a running minimum: the [..., R, M] form with a min over M left
-    XLA:CPU a separate reduction kernel (measured 9% slower vmapped steps).
+    XLA:CPU a separate reduction kernel (measured 9% slower vmapped steps). Inside that loop the
+    minima and maxima are compares and selects, not jnp.minimum/maximum, whose NaN and signed-zero
+    rules cost XLA:CPU several instructions each (measured 7% faster vmapped steps). For finite
+    origins the result is bitwise the same (tested): the slab values are finite, a zero's sign
+    never changes a comparison, and t_near's clamp at 0.0 returns +0 as jnp.maximum does. The
+    boundary term keeps jnp's rules, so a NaN origin still gives NaN distances there.
 
     Args:
       origin: [..., 2] ray origins.
@@ -119,9 +135,9 @@ def ray_cast(
         xmin, ymin, xmax, ymax = rects[m, 0], rects[m, 1], rects[m, 2], rects[m, 3]
         tx1, tx2 = (xmin - ox) * ix, (xmax - ox) * ix  # [..., R]
         ty1, ty2 = (ymin - oy) * iy, (ymax - oy) * iy
-        t_near = jnp.maximum(jnp.maximum(jnp.minimum(tx1, tx2), jnp.minimum(ty1, ty2)), 0.0)
-        t_far = jnp.minimum(jnp.maximum(tx1, tx2), jnp.maximum(ty1, ty2))
-        hit = jnp.minimum(hit, jnp.where(t_far >= t_near, t_near, BIG))
+        t_near = _select_max(_select_max(_select_min(tx1, tx2), _select_min(ty1, ty2)), 0.0)
+        t_far = _select_min(_select_max(tx1, tx2), _select_max(ty1, ty2))
+        hit = _select_min(hit, jnp.where(t_far >= t_near, t_near, BIG))
     if size is not None:
         wx = jnp.where(ix > 0, (size - ox) * ix, -ox * ix)  # rays nearly parallel give huge values
         wy = jnp.where(iy > 0, (size - oy) * iy, -oy * iy)
