@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from uavsearch.env.geometry import BIG, _safe_inverse, ray_cast, ray_directions, radar
+from uavsearch.env.geometry import BIG, _safe_inverse, radar, ray_cast, ray_directions
 from uavsearch.env.params import EnvParams
 
 P = EnvParams()
@@ -73,7 +73,7 @@ def _slab_reference(origin, dirs, rects, max_range, size):
 def test_ray_cast_is_bitwise_the_jnp_min_max_slab_test():
     """Random origins, origins exactly on faces and corners, axis-parallel rays: the same bits
     (signs of zero included) as the slab test written with jnp.minimum / jnp.maximum."""
-    rects = np.array([[150.0, 470.0, 220.0, 530.0], [300.0, 100.0, 420.0, 180.0], [600.0, 600.0, 700.0, 800.0]])
+    rects = np.array([[150.0, 470.0, 220.0, 530.0], [300.0, 100.0, 420.0, 180.0], [600.0, 600.0, 700.0, 800.0]])  # fmt: skip
     rng = np.random.default_rng(0)
     on_faces = np.array([[150.0, 500.0], [220.0, 470.0], [300.0, 180.0], [420.0, 100.0], [650.0, 800.0],
                          [600.0, 600.0], [0.0, 0.0], [1000.0, 500.0], [160.0, 490.0]])  # fmt: skip
