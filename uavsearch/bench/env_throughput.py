@@ -5,10 +5,12 @@ The vmapped figure splits the environments evenly over one XLA CPU device per co
 the same number on a single device is reported too. Where the CPU has AVX-512, XLA is asked
 for 512-bit vectors (`--xla_cpu_prefer_vector_width=512`: faster or equal in every paired
 measurement on this project's 2-core machine, by 0-47%), and the vmapped figure with XLA's
-default width, measured in a child process, is reported beside it. All figures are medians over repeats,
-measured in the same process. On both sides the random actions are drawn before the clock
-starts (MPE2's with numpy, ours with `jax.random` onto the devices that use them), so that the
-figures time the environments, not the action sampler.
+default width, measured in a child process, is reported beside it. All figures are medians over
+repeats measured in the same process, and the repeats are interleaved (one of each figure per
+round), so that the ratio to MPE2 compares figures taken under the same machine load. On both
+sides the random actions are drawn before the clock starts (MPE2's with numpy, ours with
+`jax.random` onto the devices that use them), so that the figures time the environments, not
+the action sampler.
 """
 
 from __future__ import annotations
@@ -38,14 +40,15 @@ import platform  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
+from uavsearch.bench.report import emit  # noqa: E402
 from uavsearch.env.batched import random_actions, rollout  # noqa: E402
 from uavsearch.env.scenarios import make  # noqa: E402
-from uavsearch.bench.report import emit  # noqa: E402
 
 
 def _rollout(params):
@@ -67,38 +70,50 @@ def _actions(params, n_envs: int, n_steps: int):
     return lambda key: jax.vmap(lambda k: random_actions(k, n_envs, params))(jax.random.split(key, n_steps))
 
 
-def _rates(fn, args, steps: int, repeats: int) -> list[float]:
-    """Env-steps per second of each repeat of a compiled function (compilation excluded)."""
+def _timer(fn, args, steps: int) -> Callable[[], float]:
+    """Compile fn on args, then return a callable that runs it once and gives its env-steps per second."""
     jax.block_until_ready(fn(*args))
-    rates = []
-    for _ in range(repeats):
+
+    def rate() -> float:
         t0 = time.perf_counter()
         jax.block_until_ready(fn(*args))
-        rates.append(steps / (time.perf_counter() - t0))
+        return steps / (time.perf_counter() - t0)
+
+    return rate
+
+
+def _interleaved(timers: dict[str, Callable[[], float]], repeats: int) -> dict[str, list[float]]:
+    """Every timer once per round, for `repeats` rounds: a slow stretch of the machine then
+    falls on all the figures alike instead of on whichever was being measured."""
+    rates: dict[str, list[float]] = {k: [] for k in timers}
+    for _ in range(repeats):
+        for k, timer in timers.items():
+            rates[k].append(timer())
     return rates
 
 
-def mpe2_rate(n_steps: int, repeats: int) -> float | None:
-    """Median env-steps/s of MPE2 simple_tag (3 adversaries, 1 good agent, random actions)."""
+def mpe2_timer(n_steps: int) -> Callable[[], float] | None:
+    """A timer of MPE2 simple_tag (3 adversaries, 1 good agent, random actions), or None without MPE2."""
     try:
         from mpe2 import simple_tag_v3
     except ImportError:
         return None
     env = simple_tag_v3.parallel_env(num_good=1, num_adversaries=3, max_cycles=10**9)
     rng = np.random.default_rng(0)
-    rates = []
-    for _ in range(repeats):
+
+    def rate() -> float:
         env.reset(seed=0)
         acts = {a: rng.integers(0, env.action_space(a).n, n_steps) for a in env.possible_agents}
         t0 = time.perf_counter()
         for t in range(n_steps):
             env.step({a: int(acts[a][t]) for a in env.agents})
-        rates.append(n_steps / (time.perf_counter() - t0))
-    return statistics.median(rates)
+        return n_steps / (time.perf_counter() - t0)
+
+    return rate
 
 
-def vmapped_rates(params, num_envs: int, steps: int, repeats: int) -> list[float]:
-    """Env-steps/s of each repeat of num_envs envs split evenly over the local devices with pmap."""
+def vmapped_timer(params, num_envs: int, steps: int) -> Callable[[], float]:
+    """A timer of num_envs envs split evenly over the local devices with pmap."""
     n_dev = jax.local_device_count()
     if num_envs % n_dev:
         raise ValueError(f"num_envs={num_envs} must be a multiple of the device count {n_dev}")
@@ -107,7 +122,7 @@ def vmapped_rates(params, num_envs: int, steps: int, repeats: int) -> list[float
         jax.random.split(k_env, n_dev),
         jax.pmap(_actions(params, num_envs // n_dev, steps))(jax.random.split(k_act, n_dev)),
     )
-    return _rates(jax.pmap(_rollout(params)), sharded_args, num_envs * steps, repeats)
+    return _timer(jax.pmap(_rollout(params)), sharded_args, num_envs * steps)
 
 
 def _default_width_rate(scenario: str, num_envs: int, steps: int, repeats: int) -> float | None:
@@ -134,26 +149,32 @@ def run(
     key = jax.random.PRNGKey(0)
     k_act, k_env = jax.random.split(key)
     run_envs = _rollout(params)
-    single_args = (k_env, jax.jit(_actions(params, 1, single_steps))(k_act))
-    single = _rates(jax.jit(run_envs), single_args, single_steps, repeats)
-    one_args = (k_env, jax.jit(_actions(params, num_envs, steps))(k_act))
-    one_device = _rates(jax.jit(run_envs), one_args, num_envs * steps, repeats)
-    del one_args
-    vmapped = vmapped_rates(params, num_envs, steps, repeats)
-    mpe = mpe2_rate(mpe_steps, repeats)
-    default_width = _default_width_rate(scenario, num_envs, steps, repeats)
+    timers = {
+        "single": _timer(jax.jit(run_envs), (k_env, jax.jit(_actions(params, 1, single_steps))(k_act)), single_steps),
+        "one_device": _timer(jax.jit(run_envs), (k_env, jax.jit(_actions(params, num_envs, steps))(k_act)),
+                             num_envs * steps),
+        "vmapped": vmapped_timer(params, num_envs, steps),
+    }  # fmt: skip
+    mpe_timer = mpe2_timer(mpe_steps)
+    if mpe_timer is not None:
+        timers["mpe2"] = mpe_timer
+    rates = _interleaved(timers, repeats)
+    vmapped = rates["vmapped"]
     med = statistics.median
+    mpe = med(rates["mpe2"]) if "mpe2" in rates else None
+    default_width = _default_width_rate(scenario, num_envs, steps, repeats)
     return {
         "scenario": scenario,
-        "single_env_steps_per_s": med(single),
+        "single_env_steps_per_s": med(rates["single"]),
         "vmapped_env_steps_per_s": med(vmapped),
-        "vmapped_env_steps_per_s_one_device": med(one_device),
+        "vmapped_env_steps_per_s_one_device": med(rates["one_device"]),
         "vmapped_env_steps_per_s_default_vector_width": default_width,
         "num_envs": num_envs,
         "devices": jax.local_device_count(),
         "mpe2_env_steps_per_s": mpe,
         "ratio_vs_mpe2": None if mpe is None else med(vmapped) / mpe,
         "vmapped_repeats_env_steps_per_s": vmapped,
+        "mpe2_repeats_env_steps_per_s": rates.get("mpe2"),
         "repeats": repeats,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "jax": jax.__version__,
@@ -174,11 +195,14 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     if a.vmapped_only:
-        rates = vmapped_rates(make(a.scenario, "evasive"), a.num_envs, a.steps, a.repeats)
-        print(json.dumps({"vmapped_env_steps_per_s": statistics.median(rates), "xla_flags": os.environ.get("XLA_FLAGS", "")}))
+        timer = vmapped_timer(make(a.scenario, "evasive"), a.num_envs, a.steps)
+        rates = _interleaved({"vmapped": timer}, a.repeats)
+        print(json.dumps({"vmapped_env_steps_per_s": statistics.median(rates["vmapped"]),
+                          "xla_flags": os.environ.get("XLA_FLAGS", "")}))  # fmt: skip
         return
     res = run(a.scenario, a.num_envs, a.steps, repeats=a.repeats)
     emit(res, "uavsearch.bench.env_throughput", argv, t0, a.json, a.out)
+
 
 if __name__ == "__main__":
     main()
