@@ -175,6 +175,7 @@ def run(
         "ratio_vs_mpe2": None if mpe is None else med(vmapped) / mpe,
         "vmapped_repeats_env_steps_per_s": vmapped,
         "mpe2_repeats_env_steps_per_s": rates.get("mpe2"),
+        "ratio_vs_mpe2_repeats": [v / m for v, m in zip(vmapped, rates["mpe2"])] if "mpe2" in rates else None,
         "repeats": repeats,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "jax": jax.__version__,
