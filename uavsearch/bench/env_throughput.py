@@ -71,10 +71,16 @@ def _actions(params, n_envs: int, n_steps: int):
 
 
 def _timer(fn, args, steps: int) -> Callable[[], float]:
-    """Compile fn on args, then return a callable that runs it once and gives its env-steps per second."""
+    """Compile fn on args, then return a callable that gives its env-steps per second.
+
+    Each timed call follows an untimed one: with the repeats interleaved, a figure is otherwise
+    timed right after another one or after MPE2's single-threaded loop left a core idle, which
+    on this project's 2-core machine read up to 18% lower than back-to-back calls.
+    """
     jax.block_until_ready(fn(*args))
 
     def rate() -> float:
+        jax.block_until_ready(fn(*args))
         t0 = time.perf_counter()
         jax.block_until_ready(fn(*args))
         return steps / (time.perf_counter() - t0)
