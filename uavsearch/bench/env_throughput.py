@@ -46,7 +46,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from uavsearch.bench.report import emit  # noqa: E402
+from uavsearch.bench.report import emit, interleaved  # noqa: E402
 from uavsearch.env.batched import random_actions, rollout  # noqa: E402
 from uavsearch.env.scenarios import make  # noqa: E402
 
@@ -86,16 +86,6 @@ def _timer(fn, args, steps: int) -> Callable[[], float]:
         return steps / (time.perf_counter() - t0)
 
     return rate
-
-
-def _interleaved(timers: dict[str, Callable[[], float]], repeats: int) -> dict[str, list[float]]:
-    """Every timer once per round, for `repeats` rounds: a slow stretch of the machine then
-    falls on all the figures alike instead of on whichever was being measured."""
-    rates: dict[str, list[float]] = {k: [] for k in timers}
-    for _ in range(repeats):
-        for k, timer in timers.items():
-            rates[k].append(timer())
-    return rates
 
 
 def mpe2_timer(n_steps: int) -> Callable[[], float] | None:
@@ -164,7 +154,7 @@ def run(
     mpe_timer = mpe2_timer(mpe_steps)
     if mpe_timer is not None:
         timers["mpe2"] = mpe_timer
-    rates = _interleaved(timers, repeats)
+    rates = interleaved(timers, repeats)
     vmapped = rates["vmapped"]
     med = statistics.median
     mpe = med(rates["mpe2"]) if "mpe2" in rates else None
@@ -203,7 +193,7 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     if a.vmapped_only:
         timer = vmapped_timer(make(a.scenario, "evasive"), a.num_envs, a.steps)
-        rates = _interleaved({"vmapped": timer}, a.repeats)
+        rates = interleaved({"vmapped": timer}, a.repeats)
         print(json.dumps({"vmapped_env_steps_per_s": statistics.median(rates["vmapped"]),
                           "xla_flags": os.environ.get("XLA_FLAGS", "")}))  # fmt: skip
         return

@@ -1,12 +1,24 @@
-"""How every benchmark reports: provenance added to its JSON, printed, optionally written to a file."""
+"""How every benchmark repeats and reports: interleaved repeats, and provenance added to its JSON,
+printed, optionally written to a file."""
 
 from __future__ import annotations
 
 import json
 import sys
 import time
+from collections.abc import Callable
 
 from uavsearch.provenance import git_commit
+
+
+def interleaved(timers: dict[str, Callable[[], float]], repeats: int) -> dict[str, list[float]]:
+    """Every timer once per round, in order, for `repeats` rounds: a slow stretch of the machine
+    then falls on all the figures alike instead of on whichever was being measured."""
+    samples: dict[str, list[float]] = {k: [] for k in timers}
+    for _ in range(repeats):
+        for k, timer in timers.items():
+            samples[k].append(timer())
+    return samples
 
 
 def emit(result: dict, module: str, argv: list[str] | None, t0: float, as_json: bool, out: str | None) -> None:

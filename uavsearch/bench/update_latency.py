@@ -27,7 +27,7 @@ from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.common.trainer import jit_run
 from uavsearch.algorithms.sac.train import make_trainer
-from uavsearch.bench.report import emit
+from uavsearch.bench.report import emit, interleaved
 
 WARMUP_STEPS = 300  # > batch 256: every measured step updates
 
@@ -82,16 +82,11 @@ def run(repeats: int = 7, updates: int = 200, steps: int = 200, mappo_iterations
               "masac": _timers(masac, updates, steps)}  # fmt: skip
     timers["maddpg"] = _timers(make_maddpg_trainer(MADDPGConfig(buffer_size=10_000)), updates, steps)
     mappo = _mappo_timer(mappo_iterations)
-    names = ("ngasac_update_ms", "ngasac_update_ms_xla_defaults", "masac_update_ms", "maddpg_update_ms",
-             "ngasac_train_step_ms", "mappo_env_steps_per_s")  # fmt: skip
-    samples: dict[str, list[float]] = {k: [] for k in names}
-    for _ in range(repeats):
-        samples["ngasac_update_ms"].append(timers["ngasac"][0]())
-        samples["ngasac_update_ms_xla_defaults"].append(timers["ngasac_xla_defaults"][0]())
-        samples["masac_update_ms"].append(timers["masac"][0]())
-        samples["maddpg_update_ms"].append(timers["maddpg"][0]())
-        samples["ngasac_train_step_ms"].append(timers["ngasac"][1]())
-        samples["mappo_env_steps_per_s"].append(mappo())
+    samples = interleaved({"ngasac_update_ms": timers["ngasac"][0],
+                           "ngasac_update_ms_xla_defaults": timers["ngasac_xla_defaults"][0],
+                           "masac_update_ms": timers["masac"][0], "maddpg_update_ms": timers["maddpg"][0],
+                           "ngasac_train_step_ms": timers["ngasac"][1], "mappo_env_steps_per_s": mappo},
+                          repeats)  # fmt: skip
     out = {k: round(statistics.median(v), 3) for k, v in samples.items()}
     out["est_minutes_5e5_steps"] = round(out["ngasac_train_step_ms"] * 5e5 / 1e3 / 60, 1)
     out["ngasac_over_masac"] = round(out["ngasac_update_ms"] / out["masac_update_ms"], 2)

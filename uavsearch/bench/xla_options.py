@@ -16,7 +16,7 @@ import jax
 
 from uavsearch.algorithms.common.trainer import library_dots_only
 from uavsearch.bench.env_throughput import _actions, _rollout
-from uavsearch.bench.report import emit
+from uavsearch.bench.report import emit, interleaved
 from uavsearch.env.scenarios import make
 
 
@@ -29,12 +29,16 @@ def run(num_envs: int = 1024, steps: int = 200, repeats: int = 7) -> dict:
            "dots_only": jax.jit(_rollout(params), compiler_options=library_dots_only() or None)}  # fmt: skip
     for f in fns.values():
         jax.block_until_ready(f(k_env, actions))
-    rates: dict[str, list[float]] = {k: [] for k in fns}
-    for _ in range(repeats):
-        for k, f in fns.items():
+
+    def timer(f):
+        def rate() -> float:
             t0 = time.perf_counter()
             jax.block_until_ready(f(k_env, actions))
-            rates[k].append(round(num_envs * steps / (time.perf_counter() - t0), 1))
+            return round(num_envs * steps / (time.perf_counter() - t0), 1)
+
+        return rate
+
+    rates = interleaved({k: timer(f) for k, f in fns.items()}, repeats)
     med = {k: statistics.median(v) for k, v in rates.items()}
     return {"env_steps_per_s_xla_defaults": med["xla_defaults"], "env_steps_per_s_dots_only": med["dots_only"],
             "slowdown_dots_only": round(med["xla_defaults"] / med["dots_only"], 2), "num_envs": num_envs,
