@@ -123,9 +123,19 @@ def test_obstacle_graph_links_each_searcher_to_every_searcher_and_its_own_obstac
     n, k = graph.obstacle_mask.shape[-2:]
     assert g["queries"] == n and g["nodes"].shape[1] == n and bool(jnp.all(g["mask"]))
     np.testing.assert_array_equal(g["nodes"], np.moveaxis(np.asarray(graph.searchers)[..., list(SEARCHER_O)], (0, 2), (2, 0)))
-    # searcher i's own K obstacles, (x, y, 0, 0)
-    np.testing.assert_array_equal(np.moveaxis(np.asarray(g["own"][:2]), -1, 0), np.moveaxis(np.asarray(graph.obstacles), -1, 1))
-    assert float(jnp.abs(g["own"][2:]).max()) == 0.0 and g["own"].shape[1:3] == (n, k)
+    # searcher i's own K obstacles, (x, y): their heading features are zero and left out
+    np.testing.assert_array_equal(np.moveaxis(np.asarray(g["own"]), -1, 0), np.moveaxis(np.asarray(graph.obstacles), -1, 1))
+    assert g["own"].shape[:3] == (2, n, k)
+
+
+def test_own_nodes_with_fewer_features_count_the_missing_ones_as_zero():
+    x = _inputs(7)
+    short = {**x, "own": x["own"][:2]}
+    padded = {**x, "own": jnp.concatenate([x["own"][:2], jnp.zeros_like(x["own"][2:])])}
+    gat = GAT(heads=2, features=3)
+    p = gat.init(jax.random.PRNGKey(4), **padded)
+    np.testing.assert_allclose(gat.apply(p, **short), gat.apply(p, **padded), rtol=1e-6, atol=1e-6)
+    assert float(jnp.max(jnp.abs(gat.apply(p, **short) - gat.apply(p, **x)))) > 1e-3  # the features matter
 
 
 def test_unknown_target_is_ignored(s0):

@@ -34,12 +34,11 @@ def obstacle_graph(graph: GraphObs) -> dict:
     and to its own K obstacles; padded obstacles (mask False) take part in nothing.
 
     Searcher nodes are [4, N, ...] (position, heading sin and cos), the queries; obstacle nodes
-    [4, N, K, ...] are (x, y, 0, 0).
+    [2, N, K, ...] are (x, y), standing for (x, y, 0, 0): `GAT` counts their missing features as zero.
     """
     searchers = _node_features(graph.searchers, 1)
     searchers = jnp.concatenate([searchers[i : i + 1] for i in SEARCHER_O])  # slices, not a gather
     obstacles = _node_features(graph.obstacles, 2)
-    obstacles = jnp.concatenate([obstacles, jnp.zeros_like(obstacles)])
     n = searchers.shape[1]
     return {"nodes": searchers, "mask": jnp.ones(searchers.shape[1:], bool), "queries": n,
             "own": obstacles, "own_mask": _batch_last(graph.obstacle_mask, 2)}  # fmt: skip

@@ -56,7 +56,8 @@ class GAT(nn.Module):
     def __call__(self, nodes, mask, queries: int, own=None, own_mask=None, return_attention: bool = False):
         """Outputs [H, Fo, Q, ...] of the first Q = `queries` of the S shared `nodes` ([Fi, S, ...],
         mask [S, ...]), each attending to every unmasked shared node and, if given, to its K `own`
-        nodes ([Fi, Q, K, ...], mask [Q, K, ...]).
+        nodes ([Fi_own, Q, K, ...], mask [Q, K, ...]); own nodes may carry only the first Fi_own <= Fi
+        features, the others then count as zero (the same attention, without multiplying zeros).
 
         With `return_attention` also the weights [H, Q, S + K, ...] (shared first).
         """
@@ -74,7 +75,7 @@ class GAT(nn.Module):
         logits = [e_src[:, :, None] + ps[hf : hf + h, None]]  # [H, Q, S, ...]
         masks = [jnp.broadcast_to(mask[None], (q,) + mask.shape)]
         if own is not None:
-            po = jnp.einsum("i...,ic->c...", own, proj[:, : hf + h])  # [HF + H, Q, K, ...]
+            po = jnp.einsum("i...,ic->c...", own, proj[: own.shape[0], : hf + h])  # [HF + H, Q, K, ...]
             wh_o = po[:hf].reshape((h, f) + po.shape[1:])
             logits.append(e_src[:, :, None] + po[hf:])
             masks.append(own_mask)
