@@ -34,10 +34,12 @@ def init_actors(module, key: jax.Array, obs: jax.Array, shared: bool):
     return jax.vmap(module.init)(jax.random.split(key, obs.shape[0]), obs)
 
 
-def apply_actors(module, params, obs: jax.Array, shared: bool):
-    """Every searcher's actor output for obs [..., N, O] (fields [..., N, ...])."""
+def apply_actors(module, params, obs: jax.Array, shared: bool, agent_major: bool = False):
+    """Every searcher's actor output for obs [..., N, O]: fields [..., N, ...], or [N, ..., ...] when
+    `agent_major` (the layout of the actors' batched products, which saves a transposed copy)."""
     axis = obs.ndim - 2
-    return jax.vmap(module.apply, in_axes=(None if shared else 0, axis), out_axes=axis)(params, obs)
+    out_axis = 0 if agent_major else axis
+    return jax.vmap(module.apply, in_axes=(None if shared else 0, axis), out_axes=out_axis)(params, obs)
 
 
 @dataclasses.dataclass(frozen=True)
