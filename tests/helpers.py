@@ -56,3 +56,31 @@ def leaves_equal(a, b) -> bool:
     import numpy as np
 
     return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+
+
+# the tiny config of every registered trainer: each field is set where the algorithm's config has it.
+# 216 off-policy steps with a batch of 16 make 201 updates; MAPPO's 50 iterations of 80 steps make
+# 50 x 2 epochs x 2 minibatches = 200 updates
+TINY_FIELDS = {"buffer_size": 400, "batch_size": 16, "hidden": 16, "gat_features": 4, "eval_episodes": 2,
+               "num_envs": 4, "rollout_steps": 20, "epochs": 2, "minibatches": 2}  # fmt: skip
+TINY_BUDGET = {"mappo": (4000, 2000)}  # algo -> (steps, eval_every); others (216, 108)
+
+
+def tiny_config(algo: str):
+    """A registered algorithm's config at the tiny test size."""
+    import dataclasses
+
+    from uavsearch.algorithms.registry import TRAINERS
+
+    cls = TRAINERS[algo][0]
+    names = {f.name for f in dataclasses.fields(cls)}
+    steps, every = TINY_BUDGET.get(algo, (216, 108))
+    fields = {k: v for k, v in TINY_FIELDS.items() if k in names}
+    return cls(algo=algo, steps=steps, eval_every=every, **fields)
+
+
+def tiny_trainer(algo: str):
+    """The trainer of `tiny_config(algo)`."""
+    from uavsearch.algorithms.registry import TRAINERS
+
+    return TRAINERS[algo][1](tiny_config(algo))
