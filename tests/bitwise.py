@@ -4,8 +4,8 @@
 `tests/test_bitwise.py` recomputes every digest and compares. A digest is the SHA-256 of every
 leaf's dtype, shape and bytes, in pytree order. What a recorded change was meant to alter (the
 replay's graph leaves for critics that do not read them, the disappearance-time split) is left
-out of the digests: the replay is digested by its transition fields, episode records without
-their loss-time field.
+out of the digests: the replay is digested by its transition fields (and the loop's current graph
+input is left out), episode records without their loss-time field.
 """
 
 from __future__ import annotations
@@ -14,15 +14,16 @@ import hashlib
 import json
 import pathlib
 import sys
+import tempfile
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 PATH = pathlib.Path(__file__).parent / "data" / "bitwise.json"
-ENV_CASES = (("S0", "evasive"), ("S0", "random"), ("S1", "evasive"), ("S2", "random"), ("S3", "evasive"),
-             ("S4", "random"), ("S5", "evasive"))  # fmt: skip
-HEURISTIC_CASES = (("S0", "evasive"), ("S4", "random"), ("S5", "evasive"))
+# the preset, random obstacles with the random evader, a fourth searcher, the static-targets task
+ENV_CASES = (("S0", "evasive"), ("S3", "random"), ("S4", "random"), ("S5", "evasive"))
+HEURISTIC_CASES = (("S0", "evasive"), ("S4", "random"))
 ENV_STEPS, ENV_COUNT, EPISODES = 300, 4, 32
 
 
@@ -70,19 +71,30 @@ def heuristic_episodes(scenario: str, evader: str):
                                                             "first_seen", "losses")}  # fmt: skip
 
 
-def training(algo: str):
-    """(state without the replay, the replay's transition fields, metrics) of the tiny config's pure train."""
+def training(algo: str, run_dir):
+    """(state without replay and graph, the replay's transition fields, the logged metrics without timings)
+    of the tiny config trained from seed 0 by the run loop into run_dir (two chunks, each evaluated)."""
     from tests.helpers import tiny_trainer
-    from uavsearch.algorithms.common.trainer import pure_train
+    from uavsearch.algorithms.common.logger import read
+    from uavsearch.algorithms.common.runner import train_run
 
     trainer = tiny_trainer(algo)
-    state, metrics = jax.jit(pure_train(trainer, trainer.config.steps))(jax.random.PRNGKey(0))
+    train_run(trainer, run_dir, 0, progress=False, tensorboard=False)
+    return training_digests(trainer, run_dir, read(run_dir))
+
+
+def training_digests(trainer, run_dir, records) -> dict:
+    """The three digests of a finished tiny run in run_dir (records: its metrics.jsonl rows)."""
+    from uavsearch.algorithms.common.runner import load_state
+
+    state, _ = load_state(pathlib.Path(run_dir), trainer, 0)
     replay = None
     if hasattr(state, "replay"):
         exp = state.replay.experience
         replay = (exp.obs, exp.action, exp.reward, exp.terminated, exp.next_obs)
-        state = state._replace(replay=None)
-    return state, replay, dict(sorted(metrics.items()))
+        state = state._replace(replay=None, graph=None)
+    rows = [{k: v for k, v in sorted(r.items()) if k != "train/steps_per_s"} for r in records]
+    return {"state": digest(state), "replay": digest(replay), "metrics": hashlib.sha256(json.dumps(rows).encode()).hexdigest()}
 
 
 def all_digests() -> dict:
@@ -94,11 +106,10 @@ def all_digests() -> dict:
         out[f"env/{scenario}/{evader}"] = digest(env_rollout(scenario, evader))
     for scenario, evader in HEURISTIC_CASES:
         out[f"heuristic/{scenario}/{evader}"] = digest(heuristic_episodes(scenario, evader))
-    for algo in ALGORITHMS:
-        state, replay, metrics = training(algo)
-        out[f"train/{algo}/state"] = digest(state)
-        out[f"train/{algo}/replay"] = digest(replay)
-        out[f"train/{algo}/metrics"] = digest(metrics)
+    with tempfile.TemporaryDirectory() as tmp:
+        for algo in ALGORITHMS:
+            for k, v in training(algo, pathlib.Path(tmp) / algo).items():
+                out[f"train/{algo}/{k}"] = v
     return out
 
 

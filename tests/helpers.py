@@ -38,7 +38,7 @@ def assert_learns_clearly_above_random(trainer, episodes: int = 500):
     import jax
 
     from uavsearch.algorithms.common.trainer import pure_train
-    from uavsearch.algorithms.policy import random_policy
+    from uavsearch.policy import random_policy
     from uavsearch.evaluation.metrics import aggregate
     from uavsearch.evaluation.rollout import evaluate, evaluate_weights
 
