@@ -1,5 +1,6 @@
 """The command line: the exact commands other work depends on, and clear errors on bad input."""
 
+import dataclasses
 import json
 
 import imageio.v2 as imageio
@@ -40,7 +41,7 @@ def test_render_writes_gif_and_png(tmp_path):
 @pytest.mark.parametrize(
     "argv,message",
     [
-        (["evaluate", "--episodes", "0"], "--episodes=0 must be > 0"),
+        (["evaluate", "--episodes", "0"], "episodes=0 must be > 0"),
         (["evaluate", "--policy", "nope"], "policy='nope' is unknown"),
         (["evaluate", "--scenario", "S9"], "scenario='S9' is unknown"),
         (["render", "--evader", "slow"], "evader='slow' is unknown"),
@@ -59,14 +60,17 @@ def test_bench_json_keys_and_ratio():
     assert abs(res["ratio_vs_mpe2"] - res["vmapped_env_steps_per_s"] / res["mpe2_env_steps_per_s"]) < 1e-9
 
 
-TRAIN_TINY = ["--steps", "60", "--buffer-size", "200", "--batch-size", "16", "--hidden", "8", "--eval-every", "30",
-              "--eval-episodes", "4", "--no-progress", "--no-tensorboard"]  # fmt: skip
+# tests/helpers.py's tiny MASAC: the trainer (and its compilations) the contract tests use
+TRAIN_TINY = ["--steps", "216", "--buffer-size", "400", "--batch-size", "16", "--hidden", "16", "--gat-features", "4",
+              "--eval-every", "108", "--eval-episodes", "2", "--no-progress", "--no-tensorboard"]  # fmt: skip
 
 
 @pytest.mark.parametrize(
     "args,message",
     [(["--algo", "sac"], "--algo='sac' is unknown; valid: ngasac"), (["--steps", "-5"], "steps=-5 must be > 0"),
-     (["--tau", "2.0"], "tau=2.0 must lie in"), (["--algo", "masac", "--batch-size", "900", "--buffer-size", "100"], "batch_size=900")],
+     (["--tau", "2.0"], "tau=2.0 must lie in"), (["--algo", "masac", "--batch-size", "900", "--buffer-size", "100"], "batch_size=900"),
+     (["--algo", "ngasac", "--clip", "0.3"], "--clip=0.3 applies to mappo, not to ngasac"),
+     (["--algo", "mappo", "--tau", "0.1"], "--tau=0.1 applies to ngasac, ablation1, ablation2, masac, maddpg, not to mappo")],
 )  # fmt: skip
 def test_train_bad_input_fails_clearly_and_touches_nothing(tmp_path, capsys, args, message):
     run = tmp_path / "run"
@@ -76,13 +80,27 @@ def test_train_bad_input_fails_clearly_and_touches_nothing(tmp_path, capsys, arg
     assert not run.exists()
 
 
+def test_train_help_lists_every_algorithm_and_option(capsys):
+    from uavsearch.algorithms.registry import TRAINERS
+
+    with pytest.raises(SystemExit) as e:
+        main(["train", "--help"])
+    assert e.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())  # rich wraps long lines
+    for algo, (cls, _) in TRAINERS.items():
+        assert algo in out
+        for f in dataclasses.fields(cls):
+            assert f"--{f.name.replace('_', '-')}" in out, (algo, f.name)
+    assert "--noise-std" in out and "--value-clip" in out and "only mappo" in out and "--run-dir" in out
+
+
 def test_train_then_evaluate_and_render_the_run(tmp_path, capsys):
     run = tmp_path / "run"
     main(["train", "--algo", "masac", *TRAIN_TINY, "--run-dir", str(run)])
     assert (run / "checkpoints" / "best" / "state.npz").exists() and (run / "checkpoints" / "last" / "meta.json").exists()
     with pytest.raises(SystemExit) as e:  # the same directory with another config
         main(["train", "--algo", "masac", *TRAIN_TINY[:-4], "--eval-episodes", "5", "--no-progress", "--run-dir", str(run)])
-    assert "holds another config (eval_episodes: 4 there, 5 here)" in str(e.value)
+    assert "holds another config (eval_episodes: 2 there, 5 here)" in str(e.value)
     for spec in (str(run), f"{run}:last"):
         out = tmp_path / "m.json"
         main(["evaluate", "--policy", spec, "--episodes", "8", "--out", str(out)])

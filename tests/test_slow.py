@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uavsearch.algorithms.heuristic.policy import make_heuristic
-from uavsearch.algorithms.policy import random_policy
+from uavsearch.policy import random_policy
 from uavsearch.env import SCENARIOS, make
 from uavsearch.evaluation.metrics import aggregate
 from uavsearch.evaluation.rollout import evaluate

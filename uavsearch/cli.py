@@ -15,11 +15,8 @@ Examples::
 from __future__ import annotations
 
 import dataclasses
-import json
-import pathlib
 import subprocess
 import sys
-import time
 from typing import Literal
 
 import tyro
@@ -38,8 +35,8 @@ class EpisodeArgs:
     """policy name (see `uavsearch list`) or a run directory (`runs/x` best, `runs/x:last` last checkpoint)"""
     scenario: str = "S0"
     """scenario name S0-S5 or a .yaml/.json map file"""
-    evader: str = "evasive"
-    """evader strategy: random or evasive"""
+    evader: str | None = None
+    """evader strategy: random or evasive (default: the scenario's own; evasive for S0-S5)"""
     seed: int = 0
     """PRNG seed"""
 
@@ -76,12 +73,6 @@ class BenchArgs:
     """also write the JSON to this path"""
 
 
-def _check_positive(name: str, value: int) -> None:
-    """Raise a clear error for a non-positive count."""
-    if value <= 0:
-        raise SystemExit(f"error: --{name}={value} must be > 0")
-
-
 def _metrics_table(metrics: dict, title: str) -> None:
     """Print metrics as a rich table."""
     from rich.console import Console
@@ -97,17 +88,6 @@ def _metrics_table(metrics: dict, title: str) -> None:
     Console().print(table)
 
 
-def _setup(policy: str, scenario: str, evader: str):
-    """(params, policy) for a command, or exit with a clear message."""
-    from uavsearch.algorithms.registry import resolve
-    from uavsearch.env.scenarios import make
-
-    try:
-        return resolve(policy, make(scenario, evader))
-    except ValueError as e:
-        raise SystemExit(f"error: {e}") from None
-
-
 def cmd_list(_: ListArgs) -> None:
     """Print what is available."""
     from uavsearch.algorithms.registry import ALGORITHMS, POLICIES
@@ -121,91 +101,47 @@ def cmd_list(_: ListArgs) -> None:
     print("algorithms (trainable): " + (", ".join(ALGORITHMS) if ALGORITHMS else "none yet"))
 
 
-def train_args_class(config_cls: type) -> type:
-    """The `train` arguments for an algorithm: its config fields, then the run's own."""
-
-    @dataclasses.dataclass(frozen=True)
-    class TrainArgs(config_cls):
-        """Train (or resume) a run; every Table 2 value is a default and can be overridden."""
-
-        seed: int = 0
-        """PRNG seed"""
-        run_dir: str = "runs/train"
-        """where config.json, metrics.jsonl, tb/ and checkpoints/ go; an unfinished run there resumes"""
-        progress: bool = True
-        """draw a progress bar"""
-        tensorboard: bool = True
-        """also write TensorBoard scalars (JSONL is always written)"""
-
-    return TrainArgs
-
-
 def cmd_train(argv: list[str]) -> dict:
-    """Parse `train` arguments for the --algo given, then train or resume the run."""
+    """Parse `train` arguments (every algorithm's options, see cli_train.py), then train or resume the run."""
     from uavsearch.algorithms.common.runner import RunDirError, train_run
-    from uavsearch.algorithms.registry import ALGORITHMS, TRAINERS
+    from uavsearch.algorithms.registry import TRAINERS
+    from uavsearch.cli_train import config_of, train_args_class
 
-    algo = "ngasac"
-    for i, tok in enumerate(argv):
-        if tok == "--algo" and i + 1 < len(argv):
-            algo = argv[i + 1]
-        elif tok.startswith("--algo="):
-            algo = tok.split("=", 1)[1]
-    if algo not in TRAINERS:
-        raise SystemExit(f"error: --algo={algo!r} is unknown; valid: {', '.join(ALGORITHMS)}")
-    config_cls, make_trainer = TRAINERS[algo]
-    a = tyro.cli(train_args_class(config_cls), args=argv, prog="uavsearch train")
-    fields = {f.name: getattr(a, f.name) for f in dataclasses.fields(config_cls)}
+    configs = {name: cls for name, (cls, _) in TRAINERS.items()}
+    a = tyro.cli(train_args_class(configs), args=argv, prog="uavsearch train")
     try:
-        trainer = make_trainer(config_cls(**fields).validate())
-        meta = train_run(trainer, a.run_dir, a.seed, progress=a.progress, tensorboard=a.tensorboard)
+        config, run = config_of(a, configs)
+        trainer = TRAINERS[config.algo][1](config)
+        meta = train_run(trainer, run.run_dir, run.seed, progress=run.progress, tensorboard=run.tensorboard)
     except (ValueError, RunDirError) as e:
         raise SystemExit(f"error: {e}") from None
-    print(f"{algo}: {meta['step']} steps in {meta['wall_clock_s']} s, best eval success {meta['best_success']:.3f}; "
-          f"run in {a.run_dir}")  # fmt: skip
+    print(f"{config.algo}: {meta['step']} steps in {meta['wall_clock_s']} s, best eval success {meta['best_success']:.3f}; "
+          f"run in {run.run_dir}")  # fmt: skip
     return meta
 
 
 def cmd_evaluate(a: EvaluateArgs) -> dict:
     """Evaluate and report."""
-    import jax
+    from uavsearch.episodes import evaluate_policy
 
-    from uavsearch.evaluation.metrics import aggregate
-    from uavsearch.evaluation.rollout import evaluate
-
-    _check_positive("episodes", a.episodes)
-    params, policy = _setup(a.policy, a.scenario, a.evader)
-    t0 = time.perf_counter()
-    rec = evaluate(jax.random.PRNGKey(a.seed), policy, params, a.episodes)
-    metrics = aggregate(rec, params)
-    meta = {"policy": a.policy, "scenario": a.scenario, "evader": a.evader, "seed": a.seed,
-            "wall_clock_s": round(time.perf_counter() - t0, 3)}  # fmt: skip
-    _metrics_table(metrics, f"{a.policy} on {a.scenario} ({a.evader}), seed {a.seed}")
-    if a.out:
-        path = pathlib.Path(a.out)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({**metrics, "meta": meta}, indent=2) + "\n")
+    try:
+        result = evaluate_policy(a.policy, a.scenario, a.evader, a.episodes, a.seed, a.out)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
+    metrics = {k: v for k, v in result.items() if k != "meta"}
+    _metrics_table(metrics, f"{a.policy} on {a.scenario} ({result['meta']['evader']}), seed {a.seed}")
     return metrics
 
 
 def cmd_render(a: RenderArgs) -> None:
     """Record one episode and save its GIF and trajectory PNG."""
-    import jax
+    from uavsearch.episodes import render_policy
 
-    from uavsearch.evaluation.rollout import record_episode
-    from uavsearch.plotting.trajectories import episode_gif, episode_states, trajectory_figure
-
-    _check_positive("every", a.every)
-    params, policy = _setup(a.policy, a.scenario, a.evader)
-    rec, s0, traj = record_episode(jax.random.PRNGKey(a.seed), policy, params)
-    states = episode_states(jax.tree.map(lambda x: x, s0), traj, int(rec.length))
-    gif = pathlib.Path(a.out)
-    gif.parent.mkdir(parents=True, exist_ok=True)
-    outcome = "success" if bool(rec.success) else ("collision/departure" if bool(rec.collision | rec.departure) else "timeout")
-    title = f"{a.policy} on {a.scenario} ({a.evader}), seed {a.seed}: {outcome} at t = {int(rec.length) * params.dt:.0f} s"
-    trajectory_figure(states, params, gif.with_suffix(".png"), title)
-    episode_gif(states, params, gif, every=a.every)
-    print(f"wrote {gif} and {gif.with_suffix('.png')} ({outcome}, return {float(rec.ret):.2f})")
+    try:
+        r = render_policy(a.policy, a.out, a.scenario, a.evader, a.seed, a.every)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
+    print(f"wrote {r['gif']} and {r['png']} ({r['outcome']}, return {r['return']:.2f})")
 
 
 def cmd_bench(a: BenchArgs) -> None:

@@ -7,7 +7,7 @@ policy) and heuristic.gif / heuristic.png. A finished demo run is reused, never 
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import pathlib
 import platform
@@ -17,9 +17,11 @@ from uavsearch.algorithms.common.logger import read
 from uavsearch.algorithms.common.runner import RunDirError, train_unless_finished
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_trainer
-from uavsearch.cli import EvaluateArgs, RenderArgs, cmd_evaluate, cmd_render
+from uavsearch.episodes import evaluate_policy, render_policy
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
+
+import tyro
 
 KEYS = ("success_rate", "reward_mean", "task_time_mean", "collision_departure_rate", "search_time_mean",
         "disappearance_time_mean")  # fmt: skip
@@ -41,14 +43,23 @@ def _train(run_dir: pathlib.Path, steps: int, seed: int) -> None:
         raise SystemExit(f"error: {e}") from None
 
 
+@dataclasses.dataclass(frozen=True)
+class DemoArgs:
+    """A short NGASAC training on S0, evaluated beside the heuristic and random policies."""
+
+    out: str = "runs/demo"
+    """output directory (a finished demo run there is reused)"""
+    train_steps: int = 20_000
+    """NGASAC training steps (0: evaluate the fixed policies only)"""
+    episodes: int = 1000
+    """evaluation episodes per policy and evader"""
+    seed: int = 0
+    """PRNG seed of the training and the evaluations"""
+
+
 def main(argv=None) -> None:
     """Run the demo."""
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--out", default="runs/demo")
-    ap.add_argument("--train-steps", type=int, default=20_000)
-    ap.add_argument("--episodes", type=int, default=1000)
-    ap.add_argument("--seed", type=int, default=0)
-    a = ap.parse_args(argv)
+    a = tyro.cli(DemoArgs, args=argv, prog="python -m uavsearch.demo")
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -60,12 +71,11 @@ def main(argv=None) -> None:
     for evader in ("random", "evasive"):
         for policy in policies:
             name = str(run_dir) if policy == "ngasac" else policy
-            results[f"{policy}/{evader}"] = cmd_evaluate(
-                EvaluateArgs(policy=name, scenario="S0", evader=evader, episodes=a.episodes, seed=a.seed)
-            )
-    cmd_render(RenderArgs(policy="heuristic", scenario="S0", evader="evasive", seed=a.seed, out=str(out / "heuristic.gif")))
+            m = evaluate_policy(name, "S0", evader, a.episodes, a.seed)
+            results[f"{policy}/{evader}"] = {k: v for k, v in m.items() if k != "meta"}
+    render_policy("heuristic", out / "heuristic.gif", "S0", "evasive", a.seed)
     if a.train_steps > 0:
-        cmd_render(RenderArgs(policy=str(run_dir), scenario="S0", evader="evasive", seed=a.seed, out=str(out / "episode.gif")))
+        render_policy(str(run_dir), out / "episode.gif", "S0", "evasive", a.seed)
         learning_curves({"ngasac": read(run_dir)}, out / "curves.png", f"NGASAC on S0 (evasive), {a.train_steps} steps, seed {a.seed}")
     meta = {"command": f"python -m uavsearch.demo --out {a.out} --train-steps {a.train_steps} --episodes {a.episodes} "
             f"--seed {a.seed}", "commit": git_commit(), "seed": a.seed, "wall_clock_s": round(time.perf_counter() - t0, 1),

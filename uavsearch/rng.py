@@ -3,7 +3,7 @@
 jax.random lowers Threefry on the CPU as a rolled loop (five iterations of four rounds), which
 XLA cannot fuse with the arithmetic around it; a vmapped step then spends a large share of its
 time in those loops. The same hash written out round by round (ten lines, hand-written for that
-reason) fuses, and made vmapped steps 17% faster (benchmarks/env_throughput.py). The environment,
+reason) fuses, which makes vmapped steps faster (benchmarks/env_throughput.py). The environment,
 the actors' noise, the off-policy loop and the replay's batch indices draw with it.
 
 These functions return exactly the bits jax.random returns for the default key implementation

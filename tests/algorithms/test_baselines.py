@@ -1,4 +1,7 @@
-"""MAPPO and MADDPG: their maths by hand, and the trainer contract (seeds, one compilation, resume)."""
+"""MAPPO and MADDPG: their maths by hand, their config checks, and MAPPO learning on a reduced budget.
+
+The trainer contract (seeds, one compilation, resume, vmap) is tests/algorithms/test_contract.py.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +12,6 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from uavsearch.algorithms.common import checkpoint
-from uavsearch.algorithms.common.runner import train_run, without_replay
 from uavsearch.algorithms.maddpg import losses as ddpg
 from uavsearch.algorithms.maddpg.config import MADDPGConfig
 from uavsearch.algorithms.maddpg.train import make_train as make_maddpg_train
@@ -20,7 +21,7 @@ from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.algorithms.mappo.train import make_train as make_mappo_train
 from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.networks.actors import ActionDist
-from tests.helpers import assert_learns_clearly_above_random, leaves_equal
+from tests.helpers import assert_learns_clearly_above_random
 
 TINY_PPO = MAPPOConfig(steps=240, num_envs=4, rollout_steps=20, epochs=2, minibatches=2, hidden=16,
                        eval_every=80, eval_episodes=2)  # fmt: skip
@@ -102,34 +103,6 @@ def test_maddpg_actor_gradient_reaches_only_its_own_actions():
     g = np.asarray(jax.grad(loss)(jnp.ones((1, 3, 2))))
     np.testing.assert_allclose(g[0, :, 0], [-1.0, -10.0, -100.0])
     assert not g[0, :, 1].any()
-
-
-@pytest.mark.parametrize("algo", list(CASES))
-def test_same_seed_same_parameters_one_compilation_finite(algo):
-    cfg, _, make_train = CASES[algo]
-    train = jax.jit(make_train(cfg))
-    s1, m1 = train(jax.random.PRNGKey(0))
-    s2, _ = train(jax.random.PRNGKey(0))
-    s3, _ = train(jax.random.PRNGKey(1))
-    assert leaves_equal(s1, s2) and not leaves_equal(s1, s3)
-    assert train._cache_size() == 1
-    assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves((s1, m1)) if jnp.issubdtype(x.dtype, jnp.floating))
-    assert int(s1.step) == cfg.steps and np.asarray(m1["updated"]).any()
-
-
-@pytest.mark.parametrize("algo", list(CASES))
-def test_resume_continues_exactly(tmp_path, algo):
-    cfg, make_trainer, _ = CASES[algo]
-    trainer = make_trainer(cfg)
-    half = cfg.eval_every  # a whole number of MAPPO iterations
-    train_run(trainer, tmp_path / "straight", seed=0, progress=False, tensorboard=False)
-    assert not train_run(trainer, tmp_path / "split", seed=0, progress=False, tensorboard=False, stop_after=half)["finished"]
-    assert train_run(trainer, tmp_path / "split", seed=0, progress=False, tensorboard=False)["finished"]
-    template = without_replay(jax.eval_shape(trainer.init, jax.random.PRNGKey(0)))
-    a, extra_a, _ = checkpoint.load(tmp_path / "straight" / "checkpoints" / "last", template)
-    b, extra_b, _ = checkpoint.load(tmp_path / "split" / "checkpoints" / "last", template)
-    assert leaves_equal(a, b) and extra_a.keys() == extra_b.keys()
-    assert all(np.array_equal(extra_a[k], extra_b[k]) for k in extra_a)
 
 
 def test_mappo_budget_must_split_into_iterations():

@@ -3,7 +3,7 @@
 import jax
 
 from uavsearch.algorithms.heuristic.policy import make_heuristic
-from uavsearch.algorithms.policy import random_policy
+from uavsearch.policy import random_policy
 from uavsearch.env import make
 from uavsearch.evaluation.metrics import aggregate
 from uavsearch.evaluation.rollout import evaluate

@@ -1,4 +1,7 @@
-"""The SAC trainer: determinism, seeds under vmap, one compilation, exact resume, what replay stores."""
+"""The SAC trainer: when updates start, what replay stores, run-dir guards, config errors, compiler options.
+
+The contract every trainer shares (seeds, vmap, one compilation, exact resume) is tests/algorithms/test_contract.py.
+"""
 
 from __future__ import annotations
 
@@ -9,69 +12,37 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.common.runner import RunDirError, train_run
-from uavsearch.algorithms.common.trainer import library_dots_only
+from uavsearch.algorithms.common.trainer import jit_run, library_dots_only
 from uavsearch.algorithms.sac.config import SACConfig
-from uavsearch.algorithms.sac.train import make_train, make_trainer
-from uavsearch.env.scenarios import make
-from tests.helpers import leaves_equal
+from uavsearch.algorithms.sac.train import make_trainer
+from uavsearch.env.make import make
+from tests.helpers import leaves_equal, tiny_config
 
-TINY = SACConfig(
-    steps=120, buffer_size=400, batch_size=16, hidden=16, gat_features=4, eval_every=60, eval_episodes=2
-)
-
-
-@pytest.fixture(scope="module")
-def tiny_train():
-    """The jitted pure train function of the tiny NGASAC config."""
-    return jax.jit(make_train(TINY))
+TINY = tiny_config("ngasac")  # the contract's tiny NGASAC: equal configs share one trainer and its compilations
+CHUNK = TINY.eval_every  # the run loop's chunk: the same static length compiles once
 
 
-def test_same_seed_same_parameters_and_updates_happen(tiny_train):
-    s1, m1 = tiny_train(jax.random.PRNGKey(0))
-    s2, _ = tiny_train(jax.random.PRNGKey(0))
+def _chunk(key):
+    """(state, per-step metrics) of the first chunk of steps from a seed, through the run loop's jitted scan."""
+    trainer = make_trainer(TINY)
+    return jit_run(trainer, donate=True)(jax.tree.map(jnp.copy, trainer.init(key)), CHUNK)  # one buffer per leaf
+
+
+def test_same_seed_same_parameters_and_updates_start_after_one_batch():
+    s1, m1 = _chunk(jax.random.PRNGKey(0))
+    s2, _ = _chunk(jax.random.PRNGKey(0))
     assert leaves_equal(s1.learner, s2.learner)
-    s3, _ = tiny_train(jax.random.PRNGKey(1))
+    s3, _ = _chunk(jax.random.PRNGKey(1))
     assert not leaves_equal(s1.learner.actor, s3.learner.actor)
     init = make_trainer(TINY).init(jax.random.PRNGKey(0))
     assert not leaves_equal(init.learner.critic, s1.learner.critic) and not leaves_equal(
         init.learner.critic, s1.learner.target
     )
-    # updates start once one batch is stored: step 16 of 120
+    # updates start once one batch is stored: step 16 of the chunk
     q = np.asarray(m1["losses/q"])
     assert np.all(q[: TINY.batch_size - 1] == 0) and np.all(q[TINY.batch_size :] > 0)
     assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves((s1.learner, m1)))
-    assert tiny_train._cache_size() == 1  # two seeds, one compilation
-
-
-def test_vmap_over_seeds_equals_solo_runs(tiny_train):
-    """Equal up to float rounding: vmapped reductions add in another order, and 100 updates amplify it.
-
-    The first 40 steps agree to 1e-4 (losses, rewards, episode ends); the final parameters stay
-    within 5% of each other per seed, while the two seeds differ by far more than that.
-    """
-    keys = jnp.stack([jax.random.PRNGKey(0), jax.random.PRNGKey(1)])
-    both, m_both = jax.jit(jax.vmap(make_train(TINY)))(keys)
-    solos = [tiny_train(k) for k in keys]
-    for i, (solo, m_solo) in enumerate(solos):
-        early = slice(0, 40)
-        for k in ("losses/q", "losses/actor", "train/reward"):
-            np.testing.assert_allclose(
-                np.asarray(m_both[k][i, early]), np.asarray(m_solo[k][early]), rtol=1e-4, atol=1e-4
-            )
-        np.testing.assert_array_equal(
-            np.asarray(m_both["train/done"][i, early]), np.asarray(m_solo["train/done"][early])
-        )
-        for x, y in zip(jax.tree.leaves(solo.learner.actor), jax.tree.leaves(both.learner.actor)):
-            np.testing.assert_allclose(np.asarray(y[i]), np.asarray(x), rtol=5e-2, atol=5e-3)
-    gap = max(
-        float(jnp.max(jnp.abs(a - b)))
-        for a, b in zip(
-            jax.tree.leaves(solos[0][0].learner.actor), jax.tree.leaves(solos[1][0].learner.actor)
-        )
-    )
-    assert gap > 0.1
 
 
 def test_replay_stores_terminated_not_truncated_and_the_true_final_obs():
@@ -88,23 +59,6 @@ def test_replay_stores_terminated_not_truncated_and_the_true_final_obs():
             assert not np.allclose(exp.next_obs[t], exp.obs[t + 1])
         else:
             np.testing.assert_array_equal(exp.next_obs[t], exp.obs[t + 1])
-
-
-def test_resume_continues_exactly(tmp_path):
-    trainer = make_trainer(TINY)
-    straight = tmp_path / "straight"
-    train_run(trainer, straight, seed=0, progress=False, tensorboard=False)
-    split = tmp_path / "split"
-    meta = train_run(trainer, split, seed=0, progress=False, tensorboard=False, stop_after=60)
-    assert meta["step"] == 60 and not meta["finished"]
-    meta = train_run(trainer, split, seed=0, progress=False, tensorboard=False)  # state comes from disk
-    assert meta["step"] == 120 and meta["finished"]
-    template = jax.eval_shape(trainer.init, jax.random.PRNGKey(0))._replace(replay=None)
-    a, extra_a, _ = checkpoint.load(straight / "checkpoints" / "last", template)
-    b, extra_b, _ = checkpoint.load(split / "checkpoints" / "last", template)
-    assert leaves_equal(a, b) and all(np.array_equal(extra_a[k], extra_b[k]) for k in extra_a)
-    lines = [json.loads(x) for x in (split / "metrics.jsonl").read_text().splitlines()]
-    assert [r["step"] for r in lines] == [60, 120] and "eval/success_rate" in lines[-1]
 
 
 def test_run_dir_guards(tmp_path):
@@ -129,10 +83,20 @@ def test_bad_config_names_the_field(field, value):
         SACConfig(**{field: value}).validate()
 
 
+def test_validate_names_every_bad_field_with_its_value():
+    with pytest.raises(ValueError) as e:
+        SACConfig(steps=-1, tau=1.5, flows=-2, batch_size=600, buffer_size=500, env_set=("c2",)).validate()
+    message = str(e.value)
+    for part in ("steps=-1 must be > 0", "tau=1.5 must lie in [0, 1]", "flows=-2 must be >= 0",
+                 "batch_size=600 must not exceed buffer_size=500", "env_set item 'c2' must look like KEY=VALUE"):
+        assert part in message, (part, message)
+    assert SACConfig().validate() == SACConfig()
+
+
 def test_a_config_field_added_later_resumes_at_its_default(tmp_path):
     trainer = make_trainer(TINY)
     run = tmp_path / "run"
-    train_run(trainer, run, seed=0, progress=False, tensorboard=False, stop_after=60)
+    train_run(trainer, run, seed=0, progress=False, tensorboard=False, stop_after=CHUNK)
     saved = json.loads((run / "config.json").read_text())
     del saved["env_set"]  # as written before the field existed
     (run / "config.json").write_text(json.dumps(saved))
@@ -150,11 +114,11 @@ def test_env_set_errors_name_the_item():
         SACConfig(env_set=("approach_reward",)).validate()
 
 
-def test_the_trainers_compiler_options_change_only_rounding(tiny_train):
+def test_the_trainers_compiler_options_change_only_rounding():
     """NGASAC's update jitted with its XLA options equals the update with XLA's defaults to 1e-5."""
     trainer = make_trainer(TINY)
     assert trainer.compiler_options == (library_dots_only() if jax.default_backend() == "cpu" else {})
-    state, _ = tiny_train(jax.random.PRNGKey(0))
+    state, _ = _chunk(jax.random.PRNGKey(0))
     key = jax.random.PRNGKey(3)
     ours = jax.jit(trainer.update, compiler_options=trainer.compiler_options or None)(state, key)
     default = jax.jit(trainer.update)(state, key)

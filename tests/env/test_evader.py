@@ -70,3 +70,27 @@ def test_evasive_heading_converges_to_flight_direction(x, y, heading, angle, dis
     before = abs(float(wrap_angle(heading - angle)))
     after = abs(float(wrap_angle(new - angle)))
     assert after <= max(before - math.pi / 3, 0.0) + 1e-4
+
+
+def _boxed_in(half: float):
+    """Four rectangles around a free square of side 2 * half centred on (500, 500)."""
+    lo, hi = 500.0 - half, 500.0 + half
+    return jnp.array([[lo - 20, lo - 20, lo, hi + 20], [hi, lo - 20, hi + 20, hi + 20],
+                      [lo, lo - 20, hi, lo], [lo, hi, hi, hi + 20]])  # fmt: skip
+
+
+def test_fallback_rule_as_documented():
+    """A blocked step takes the nearest free of 16 headings pi/8 apart, beyond the turn limit if need be;
+    with every heading blocked the evader stays put for the step (the README's evader row)."""
+    p = EnvParams(evader="random", evader_random_turn=0.0)
+    far = jnp.array([[50.0, 50.0], [60.0, 50.0], [50.0, 60.0]])
+    here = jnp.array([500.0, 500.0])
+    # a 16 m free square: every point 12 m away lies beyond 7.5 m in x or y, inside a rectangle's margin
+    pos, heading = move_evader(jax.random.PRNGKey(0), here, jnp.float32(0.3), far, False, _boxed_in(8.0), p)
+    np.testing.assert_array_equal(np.asarray(pos), np.asarray(here))
+    assert math.isclose(float(heading), 0.3, abs_tol=1e-6)
+    # a wall 6 m ahead across the whole area: the turn-limited heading is blocked, so the step turns further
+    wall = jnp.array([[506.0, 0.0, 600.0, 1000.0]])
+    pos, heading = move_evader(jax.random.PRNGKey(0), here, jnp.float32(0.0), far, False, wall, p)
+    assert abs(float(wrap_angle(heading))) > math.pi / 3 + 1e-3
+    assert math.isclose(float(jnp.linalg.norm(pos - here)), 12.0, rel_tol=1e-5) and float(pos[0]) < 506.0

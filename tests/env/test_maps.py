@@ -66,3 +66,24 @@ def test_unknown_scenario_and_missing_file(tmp_path):
         make("S0", "fast")
     with pytest.raises(ValueError, match=r"does not exist"):
         make(str(tmp_path / "none.yaml"))
+
+
+@pytest.mark.parametrize(
+    "name,text,pattern",
+    [
+        ("bad.yaml", "starts: [[80, 80]\nevader: random\n", r"bad.yaml'?: line 2, column 1: expected ',' or ']'"),
+        ("tab.yaml", "a: 1\n\tb: 2\n", r"tab.yaml'?: line 2, column 1: found character '\\t'"),
+        ("bad.json", '{"starts": [[80, 80]],}', r"bad.json'?: line 1, column 23: Expecting property name"),
+    ],
+)
+def test_a_malformed_file_gives_one_line_with_file_line_column_and_reason(tmp_path, name, text, pattern):
+    with pytest.raises(ValueError, match=pattern) as e:
+        make(_write(tmp_path, text, name))
+    assert "\n" not in str(e.value)
+
+
+def test_a_map_files_evader_wins_unless_one_is_passed(tmp_path):
+    path = _write(tmp_path, GOOD)  # evader: random
+    assert make(path).evader == "random"
+    assert make(path, "evasive").evader == "evasive"
+    assert make("S0").evader == "evasive"  # the presets' own

@@ -5,7 +5,7 @@ import math
 import jax
 import numpy as np
 
-from uavsearch.algorithms.policy import random_policy
+from uavsearch.policy import random_policy
 from uavsearch.env import make
 from uavsearch.env.core import reset, step_env
 from uavsearch.evaluation.metrics import aggregate, wilson
@@ -15,7 +15,8 @@ P = make("S0", "evasive")
 
 
 def _records():
-    # a success at 50 s, a collision at 30 s, a timeout; losses of 5 s (in two parts) and 7 s
+    # a success at 50 s, a collision at 30 s, a timeout; the success had two resolved losses (5 s in all);
+    # the timeout lost the evader twice: 4 s until its re-detection, then 3 s still open at the end
     return EpisodeRecord(
         ret=np.array([1.0, 3.0, -2.0]),
         success=np.array([True, False, False]),
@@ -24,7 +25,8 @@ def _records():
         length=np.array([50, 30, 140]),
         first_seen=np.array([20, -1, 100]),
         lost_steps=np.array([5, 0, 7]),
-        losses=np.array([2, 0, 1]),
+        losses=np.array([2, 0, 2]),
+        open_loss_steps=np.array([0, 0, 3]),
     )
 
 
@@ -37,15 +39,26 @@ def test_aggregate_by_hand():
     assert math.isclose(m["task_time_mean"], 110.0) and math.isclose(m["task_time_std"], math.sqrt(2700))
     # never seen counts as 140 s
     assert math.isclose(m["search_time_mean"], (20 + 140 + 100) / 3)
-    # only episodes with a loss: the two parts of the first add up to 5 s
-    assert m["episodes_with_loss"] == 2
-    assert math.isclose(m["disappearance_time_mean"], 6.0) and math.isclose(m["disappearance_time_std"], math.sqrt(2))
+    # time lost before a re-detection (SPEC.md §3), over the episodes that had one: 5 s and 4 s
+    assert m["episodes_with_loss"] == 2 and m["episodes_with_redetection"] == 2
+    assert math.isclose(m["disappearance_time_mean"], 4.5) and math.isclose(m["disappearance_time_std"], math.sqrt(0.5))
+    # the loss still open at the timeout is reported on its own: 3 s, one episode
+    assert m["episodes_with_unresolved_loss"] == 1
+    assert m["unresolved_loss_time_mean"] == 3.0 and m["unresolved_loss_time_std"] == 0.0
+
+
+def test_a_loss_never_resolved_is_no_disappearance_time():
+    r = _records()._replace(losses=np.array([0, 0, 1]), lost_steps=np.array([0, 0, 6]), open_loss_steps=np.array([0, 0, 6]))
+    m = aggregate(r, P)
+    assert m["disappearance_time_mean"] is None and m["episodes_with_redetection"] == 0
+    assert m["unresolved_loss_time_mean"] == 6.0 and m["episodes_with_loss"] == 1
 
 
 def test_no_losses_gives_none_not_nan():
-    r = _records()._replace(losses=np.zeros(3, int), lost_steps=np.zeros(3, int))
+    r = _records()._replace(losses=np.zeros(3, int), lost_steps=np.zeros(3, int), open_loss_steps=np.zeros(3, int))
     m = aggregate(r, P)
     assert m["disappearance_time_mean"] is None and m["episodes_with_loss"] == 0
+    assert m["unresolved_loss_time_mean"] is None
 
 
 def test_wilson_interval_by_hand():
@@ -76,3 +89,4 @@ def test_rollout_matches_a_python_loop():
         assert math.isclose(float(rec.ret[i]), ret, rel_tol=1e-4, abs_tol=1e-4)
         assert bool(rec.success[i]) == bool(info["success"])
         assert bool(rec.collision[i]) == bool(info["collision"]) and bool(rec.departure[i]) == bool(info["departure"])
+        assert int(rec.lost_steps[i]) == int(s.lost_total) and int(rec.open_loss_steps[i]) == int(s.lost_steps)

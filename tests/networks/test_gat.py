@@ -9,7 +9,7 @@ import pytest
 
 from uavsearch.env.core import reset
 from uavsearch.env.observation import graph_inputs
-from uavsearch.networks.critics import SEARCHER_O, GraphCritic, obstacle_graph
+from uavsearch.networks.critics import GraphCritic, obstacle_graph
 from uavsearch.networks.gat import GAT
 
 Q, S, K, FI, B = 3, 4, 2, 5, 4  # the queries are the first Q of the S shared nodes
@@ -122,7 +122,8 @@ def test_obstacle_graph_links_each_searcher_to_every_searcher_and_its_own_obstac
     g = obstacle_graph(graph)  # batch last
     n, k = graph.obstacle_mask.shape[-2:]
     assert g["queries"] == n and g["nodes"].shape[1] == n and bool(jnp.all(g["mask"]))
-    np.testing.assert_array_equal(g["nodes"], np.moveaxis(np.asarray(graph.searchers)[..., list(SEARCHER_O)], (0, 2), (2, 0)))
+    # position (x, y) and heading (sin, cos): features 0, 1, 3, 4 of the self block (tests/env/test_observation.py)
+    np.testing.assert_array_equal(g["nodes"], np.moveaxis(np.asarray(graph.searchers)[..., [0, 1, 3, 4]], (0, 2), (2, 0)))
     # searcher i's own K obstacles, (x, y): their heading features are zero and left out
     np.testing.assert_array_equal(np.moveaxis(np.asarray(g["own"]), -1, 0), np.moveaxis(np.asarray(graph.obstacles), -1, 1))
     assert g["own"].shape[:3] == (2, n, k)

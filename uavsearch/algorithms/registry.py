@@ -9,14 +9,14 @@ from typing import Callable
 import jax
 
 from uavsearch.algorithms.common import checkpoint
+from uavsearch.algorithms.common.checkpoint import without_replay
 from uavsearch.algorithms.heuristic.policy import make_heuristic
-from uavsearch.algorithms.policy import Policy, random_policy
+from uavsearch.policy import Policy, random_policy
 from uavsearch.algorithms.maddpg.config import MADDPGConfig
 from uavsearch.algorithms.maddpg.train import make_trainer as make_maddpg_trainer
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.algorithms.sac.config import VARIANTS, SACConfig
-from uavsearch.algorithms.common.runner import without_replay
 from uavsearch.algorithms.common.team import for_scenario
 from uavsearch.algorithms.sac.train import make_trainer as make_sac_trainer
 

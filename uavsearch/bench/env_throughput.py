@@ -3,9 +3,9 @@
 The vmapped figure splits the environments evenly over one XLA CPU device per core
 (`--xla_force_host_platform_device_count`, set before JAX starts) and runs them with `pmap`;
 the same number on a single device is reported too. Where the CPU has AVX-512, XLA is asked
-for 512-bit vectors (`--xla_cpu_prefer_vector_width=512`: faster or equal in every paired
-measurement on this project's 2-core machine, by 0-47%), and the vmapped figure with XLA's
-default width, measured in a child process, is reported beside it. All figures are medians over
+for 512-bit vectors (`--xla_cpu_prefer_vector_width=512`, never slower in paired measurements),
+and the vmapped figure with XLA's default width, measured in a child process, is reported
+beside it so that the choice stays checked. All figures are medians over
 repeats measured in the same process, and the repeats are interleaved (one of each figure per
 round), so that the ratio to MPE2 compares figures taken under the same machine load. On both
 sides the random actions are drawn before the clock starts (MPE2's with numpy, ours with
@@ -48,7 +48,7 @@ import numpy as np  # noqa: E402
 
 from uavsearch.bench.report import emit, interleaved  # noqa: E402
 from uavsearch.env.batched import random_actions, rollout  # noqa: E402
-from uavsearch.env.scenarios import make  # noqa: E402
+from uavsearch.env.make import make  # noqa: E402
 
 
 def _rollout(params):
@@ -74,8 +74,8 @@ def _timer(fn, args, steps: int) -> Callable[[], float]:
     """Compile fn on args, then return a callable that gives its env-steps per second.
 
     Each timed call follows an untimed one: with the repeats interleaved, a figure is otherwise
-    timed right after another one or after MPE2's single-threaded loop left a core idle, which
-    on this project's 2-core machine read up to 18% lower than back-to-back calls.
+    timed right after another one or after MPE2's single-threaded loop left a core idle, and
+    reads lower than back-to-back calls do.
     """
     jax.block_until_ready(fn(*args))
 

@@ -1,5 +1,6 @@
 """Gradient-update latency of the SAC family and MADDPG, the cost of a full NGASAC training step
-(collect + update), and MAPPO's whole training throughput (collection and updates).
+(collect + update), MAPPO's whole training throughput (collection and updates), and the bytes one
+transition takes in each off-policy replay.
 Each trainer is jitted with its own compiler options (`Trainer.compiler_options`); NGASAC's
 update is also timed with XLA's defaults (`ngasac_update_ms_xla_defaults`).
 
@@ -13,6 +14,7 @@ kept, all measured in the same process, interleaved.
 from __future__ import annotations
 
 import argparse
+import math
 import platform
 import statistics
 import time
@@ -56,6 +58,13 @@ def _timers(trainer, updates: int, steps: int):
     return time_updates, time_steps
 
 
+def replay_bytes_per_item(trainer) -> int:
+    """Bytes one stored transition takes in an off-policy trainer's replay (every leaf of one item)."""
+    state = jax.eval_shape(trainer.init, jax.random.PRNGKey(0))
+    leaves = jax.tree.leaves(state.replay.experience)  # each [1, capacity, ...]
+    return sum(x.dtype.itemsize * math.prod(x.shape[2:]) for x in leaves)
+
+
 def _mappo_timer(iterations: int):
     """A timer of MAPPO's full training throughput in environment steps per second."""
     trainer = make_mappo_trainer(MAPPOConfig())
@@ -90,6 +99,8 @@ def run(repeats: int = 7, updates: int = 200, steps: int = 200, mappo_iterations
     out = {k: round(statistics.median(v), 3) for k, v in samples.items()}
     out["est_minutes_5e5_steps"] = round(out["ngasac_train_step_ms"] * 5e5 / 1e3 / 60, 1)
     out["ngasac_over_masac"] = round(out["ngasac_update_ms"] / out["masac_update_ms"], 2)
+    out["replay_bytes_per_item"] = {"ngasac": replay_bytes_per_item(ngasac), "masac": replay_bytes_per_item(masac),
+                                    "maddpg": replay_bytes_per_item(make_maddpg_trainer(MADDPGConfig(buffer_size=10_000)))}
     out["repeats"] = {k: [round(x, 3) for x in v] for k, v in samples.items()}
     out["meta"] = {"machine": f"{platform.machine()}, {platform.system()}, "
                    f"{jax.device_count()} {jax.default_backend()} device(s)", "jax": jax.__version__,

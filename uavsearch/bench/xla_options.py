@@ -17,7 +17,7 @@ import jax
 from uavsearch.algorithms.common.trainer import library_dots_only
 from uavsearch.bench.env_throughput import _actions, _rollout
 from uavsearch.bench.report import emit, interleaved
-from uavsearch.env.scenarios import make
+from uavsearch.env.make import make
 
 
 def run(num_envs: int = 1024, steps: int = 200, repeats: int = 7) -> dict:

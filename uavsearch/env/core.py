@@ -10,23 +10,32 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 
 from uavsearch import rng
 from uavsearch.env import grid
 from uavsearch.env.dynamics import move_searchers
-from uavsearch.env.evader import move_evader, spawn
+from uavsearch.env.evader import spawn
 from uavsearch.env.geometry import inside_area, inside_rects, length, radar
 from uavsearch.env.observation import global_state, graph_inputs, observations
 from uavsearch.env.obstacles import layout
-from uavsearch.env.reward import focused_reward, phase_reward, search_reward, track_reward, warning_penalty
-from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
+from uavsearch.env.phases import task_of
+from uavsearch.env.reward import team_reward
+from uavsearch.env.state import SEARCH, EnvState
 
 
 def _coverage(pos: jax.Array, free: jax.Array, params) -> jax.Array:
     """Free cells inside the union of all sensing discs ([W, G])."""
     return grid.discs_union(pos, params.sensing_radius, params.grid_cells, params.cell_size) & free
+
+
+def _area(cells: jax.Array, params) -> jax.Array:
+    """[] float32 area of a cell mask in `params.area_unit`, as a strong type: a weak-typed state leaf
+    would come back from a checkpoint strong, and the resumed run loop would compile again."""
+    return jnp.asarray(grid.count(cells) * params.area_per_cell, jnp.float32)
 
 
 def _start_pose(params):
@@ -47,10 +56,9 @@ def _layout_and_start(key: jax.Array, params):
     return obstacles, free, radar(pos, heading, obstacles, params), _coverage(pos, free, params)
 
 
-def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
-    """Start an episode: fixed searcher starts, a fresh evader (and obstacles for S3)."""
+def _initial_state(key: jax.Array, params) -> EnvState:
+    """The state at t = 0: searchers at their starts, fresh targets (and obstacles for S3), nothing seen."""
     k_obstacles, k_targets = rng.split(key)
-    t = params.n_targets
     if params.random_obstacles is None:  # fixed layout: evaluate once, while tracing
         with jax.ensure_compile_time_eval():
             obstacles, free, radar0, covered = _layout_and_start(k_obstacles, params)
@@ -59,33 +67,21 @@ def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
     targets, target_heading = spawn(k_targets, obstacles, params)
     zeros = jnp.zeros_like(free)
     pos, heading, speed = _start_pose(params)
-    state = EnvState(
-        pos=pos,
-        heading=heading,
-        speed=speed,
-        radar=radar0,
-        target_pos=targets,
-        target_heading=target_heading,
-        found=jnp.zeros((t,), bool),
-        obstacles=obstacles,
-        free=free,
-        explored=covered,
-        in_view=covered,
-        visits=grid.add_visits((zeros,) * params.visit_count_bits, covered),
-        covered_since_loss=zeros,
-        union_area=grid.count(covered) * params.area_per_cell,
-        suspected_area=jnp.float32(0.0),
-        phase=jnp.int32(SEARCH),
-        seen=jnp.array(False),
-        last_known=jnp.zeros(2),
-        lost_steps=jnp.int32(0),
-        detect_steps=jnp.int32(0),
-        t=jnp.int32(0),
-        first_seen=jnp.int32(-1),
-        lost_total=jnp.int32(0),
-        losses=jnp.int32(0),
-        ret=jnp.float32(0.0),
-    )
+    return EnvState(
+        pos=pos, heading=heading, speed=speed, radar=radar0,
+        target_pos=targets, target_heading=target_heading, found=jnp.zeros((params.n_targets,), bool),
+        obstacles=obstacles, free=free, explored=covered, in_view=covered,
+        visits=grid.add_visits((zeros,) * params.visit_count_bits, covered), covered_since_loss=zeros,
+        union_area=_area(covered, params), suspected_area=jnp.float32(0.0),
+        phase=jnp.int32(SEARCH), seen=jnp.array(False), last_known=jnp.zeros(2),
+        lost_steps=jnp.int32(0), detect_steps=jnp.int32(0), t=jnp.int32(0), first_seen=jnp.int32(-1),
+        lost_total=jnp.int32(0), losses=jnp.int32(0), ret=jnp.float32(0.0),
+    )  # fmt: skip
+
+
+def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
+    """Start an episode: fixed searcher starts, a fresh evader (and obstacles for S3)."""
+    state = _initial_state(key, params)
     return observations(state, params), state
 
 
@@ -97,106 +93,76 @@ def _failures(pos: jax.Array, obstacles: jax.Array, params):
     n = params.n_agents
     # keep this a reduction (norm), not geometry.length: XLA then materialises the new positions
     # once instead of fusing their computation into every cell of the coverage-grid kernels
-    # (measured: 2.5x slower steps with the elementwise form; benchmarks/env_throughput.py)
+    # (the elementwise form makes steps much slower; benchmarks/env_throughput.py shows it)
     dist = jnp.linalg.norm(pos[:, None] - pos[None], axis=-1) + jnp.eye(n) * 1e9
     collided = collided | jnp.any(dist < params.safe_distance)
     departed = ~jnp.all(inside_area(pos, params.size))
     return collided, departed
 
 
-def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
-    """Advance one step without resetting. Returns (obs, state, reward, terminated, truncated, info)."""
-    pos, heading, speed = move_searchers(state.pos, state.heading, state.speed, actions, params)
-    if params.task == "pursuit":
-        p_e, h_e = move_evader(
-            key, state.target_pos[0], state.target_heading[0], state.pos, state.seen, state.obstacles, params
-        )
-        target_pos, target_heading = p_e[None], h_e[None]
-    else:
-        target_pos, target_heading = state.target_pos, state.target_heading
-    collided, departed = _failures(pos, state.obstacles, params)
-    radar_now = radar(pos, heading, state.obstacles, params)
-
-    # coverage (eq. 16-17): newly explored S_n and union S_c, in cells of the free area
-    covered = _coverage(pos, state.free, params)
-    new_area = grid.count(covered & ~state.explored) * params.area_per_cell
-    union_area = grid.count(covered) * params.area_per_cell
-    search_r = search_reward(new_area, union_area, state.union_area, params)
-
-    # detection, shared instantly by all searchers (§3.1)
-    seen_each = jnp.any(length(target_pos[:, None] - pos[None]) <= params.sensing_radius, axis=1)
-    t_now = state.t + 1
-    if params.task == "pursuit":
-        seen = seen_each[0]
-        found = state.found | seen_each
-        ever = (state.first_seen >= 0) | seen
-        lost_steps = jnp.where(seen, 0, jnp.where(ever, state.lost_steps + 1, 0))
-        keep_focus = (state.phase != SEARCH) & (lost_steps < params.focus_steps)
-        phase = jnp.where(seen, TRACK, jnp.where(keep_focus, FOCUSED, SEARCH)).astype(jnp.int32)
-        last_known = jnp.where(seen, target_pos[0], state.last_known)
-        detect_steps = jnp.where(seen, state.detect_steps + 1, 0)
-        success = detect_steps >= params.monitor_steps
-        since_loss = jnp.where(seen, jnp.uint32(0), state.covered_since_loss | covered)
-        radius = params.evader_speed * jnp.maximum(lost_steps, 1) * params.dt
-        suspect = grid.disc_bits(last_known, radius, params.grid_cells, params.cell_size) & state.free
-        sus_cells = grid.count(since_loss & suspect)
-        suspected_area = jnp.where(phase == FOCUSED, sus_cells * params.area_per_cell, 0.0)
-        track_r = track_reward(pos, state.pos, heading, target_pos[0], state.target_pos[0], params)
-        focused_r = focused_reward(
-            pos, state.pos, last_known, lost_steps * params.dt,
-            sus_cells * params.cell_size**2, suspected_area, state.suspected_area, params,
-        )  # fmt: skip
-        reward = phase_reward(phase, search_r, track_r, focused_r)
-    else:  # S5: static targets, a target counts once any searcher has seen it
-        found = state.found | seen_each
-        seen, ever = jnp.any(seen_each), jnp.any(found)
-        lost_steps, phase, last_known = state.lost_steps, state.phase, state.last_known
-        detect_steps, since_loss, suspected_area = state.detect_steps, state.covered_since_loss, state.suspected_area
-        success = jnp.all(found)
-        reward = search_r
-    reward = reward + warning_penalty(radar_now, params)  # eq. 25
-
+def _terminate(reward, success, collided, departed, t_now, params):
+    """(reward with the terminal terms, success, terminated, truncated): success needs no failure."""
     fell = collided | departed
     success = success & ~fell
     terminated = fell | success
     truncated = (t_now >= params.max_steps) & ~terminated
     reward = reward + jnp.where(success, params.r_success, 0.0) + jnp.where(fell | truncated, params.r_fall, 0.0)
-    reward = reward.astype(jnp.float32)
+    return reward.astype(jnp.float32), success, terminated, truncated
 
-    new_state = EnvState(
-        pos=pos,
-        heading=heading,
-        speed=speed,
-        radar=radar_now,
-        target_pos=target_pos,
-        target_heading=target_heading,
-        found=found,
-        obstacles=state.obstacles,
-        free=state.free,
-        explored=state.explored | covered,
-        in_view=covered,
-        visits=grid.add_visits(state.visits, covered & ~state.in_view),
-        covered_since_loss=since_loss,
-        union_area=union_area,
-        suspected_area=jnp.asarray(suspected_area, jnp.float32),
-        phase=phase,
-        seen=seen,
-        last_known=last_known,
-        lost_steps=lost_steps.astype(jnp.int32),
-        detect_steps=detect_steps.astype(jnp.int32),
-        t=t_now,
-        first_seen=jnp.where((state.first_seen < 0) & seen, t_now, state.first_seen),
-        lost_total=state.lost_total + (ever & ~seen).astype(jnp.int32),
-        losses=state.losses + (state.seen & ~seen).astype(jnp.int32),
-        ret=state.ret + reward,
+
+class Sensed(NamedTuple):
+    """What the searchers sense after moving: failures, radar, coverage (eq. 16-17), detection (§3.1)."""
+
+    collided: jax.Array  # [] bool
+    departed: jax.Array  # [] bool
+    radar: jax.Array  # [N, R] m
+    covered: jax.Array  # [W, G] free cells inside some sensing disc now
+    new_area: jax.Array  # [] S_n, in area units
+    union_area: jax.Array  # [] S_c, in area units
+    seen_each: jax.Array  # [T] bool, each target inside some searcher's disc (shared instantly)
+
+
+def _sense(state: EnvState, pos: jax.Array, heading: jax.Array, target_pos: jax.Array, params) -> Sensed:
+    """The sense stage, from the searchers' and targets' new positions."""
+    collided, departed = _failures(pos, state.obstacles, params)
+    covered = _coverage(pos, state.free, params)
+    return Sensed(
+        collided=collided,
+        departed=departed,
+        radar=radar(pos, heading, state.obstacles, params),
+        covered=covered,
+        new_area=grid.count(covered & ~state.explored) * params.area_per_cell,
+        union_area=_area(covered, params),
+        seen_each=jnp.any(length(target_pos[:, None] - pos[None]) <= params.sensing_radius, axis=1),
     )
-    info = {
-        "success": success,
-        "collision": collided,
-        "departure": departed,
-        "global_state": global_state(new_state, params),
-        "graph": graph_inputs(new_state, params),
-    }
+
+
+def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
+    """Advance one step without resetting. Returns (obs, state, reward, terminated, truncated, info).
+
+    A pipeline: move (searchers, then the task's targets) -> sense -> phase (the task stage,
+    env/phases.py) -> reward (env/reward.py) -> terminate.
+    """
+    task = task_of(params)
+    pos, heading, speed = move_searchers(state.pos, state.heading, state.speed, actions, params)
+    target_pos, target_heading = task.move(key, state, params)
+    sensed = _sense(state, pos, heading, target_pos, params)
+    ph = task.update(state, target_pos, sensed.seen_each, sensed.covered, params)
+    reward = team_reward(state, pos, heading, target_pos, sensed.new_area, sensed.union_area, ph, sensed.radar, params)
+    t_now = state.t + 1
+    reward, success, terminated, truncated = _terminate(reward, ph.success, sensed.collided, sensed.departed, t_now, params)
+    new_state = state._replace(
+        pos=pos, heading=heading, speed=speed, radar=sensed.radar, target_pos=target_pos,
+        target_heading=target_heading, found=ph.found, explored=state.explored | sensed.covered,
+        in_view=sensed.covered, visits=grid.add_visits(state.visits, sensed.covered & ~state.in_view),
+        covered_since_loss=ph.covered_since_loss, union_area=sensed.union_area, suspected_area=ph.suspected_area,
+        phase=ph.phase, seen=ph.seen, last_known=ph.last_known, lost_steps=ph.lost_steps,
+        detect_steps=ph.detect_steps, t=t_now, first_seen=jnp.where((state.first_seen < 0) & ph.seen, t_now, state.first_seen),
+        lost_total=state.lost_total + (ph.ever & ~ph.seen).astype(jnp.int32),
+        losses=state.losses + (state.seen & ~ph.seen).astype(jnp.int32), ret=state.ret + reward,
+    )  # fmt: skip
+    info = {"success": success, "collision": sensed.collided, "departure": sensed.departed,
+            "global_state": global_state(new_state, params), "graph": graph_inputs(new_state, params)}  # fmt: skip
     return observations(new_state, params), new_state, reward, terminated, truncated, info
 
 

@@ -1,8 +1,9 @@
 """The evader (§5.2): random or evasive motion at constant speed with obstacle and boundary avoidance.
 
 Shape legend: N searchers, M obstacles, C candidate headings.
-Invariant (tested): the evader never enters an obstacle, never leaves the area, and always moves
-exactly `evader_speed * dt` per step.
+Invariants (tested): the evader never enters an obstacle and never leaves the area. It moves
+`evader_speed * dt` every step but one whose 16 fallback headings are all blocked: then it stays
+put for that step. Avoidance comes before the turn limit, so a fallback heading may turn further.
 """
 
 from __future__ import annotations

@@ -112,9 +112,9 @@ def ray_cast(
 
     The slab test, written per axis (no trailing axis of 2) so that XLA vectorises it well, and
     one rectangle at a time with a running minimum: the [..., R, M] form with a min over M left
-    XLA:CPU a separate reduction kernel (measured 9% slower vmapped steps). Inside that loop the
-    minima and maxima are compares and selects, not jnp.minimum/maximum, whose NaN and signed-zero
-    rules cost XLA:CPU several instructions each (measured 7% faster vmapped steps). For finite
+    XLA:CPU a separate reduction kernel. Inside that loop the minima and maxima are compares and
+    selects, not jnp.minimum/maximum, whose NaN and signed-zero rules cost XLA:CPU several
+    instructions each (`python benchmarks/env_throughput.py` shows both). For finite
     origins the result is bitwise the same (tested): the slab values are finite, a zero's sign
     never changes a comparison, and t_near's clamp at 0.0 returns +0 as jnp.maximum does. The
     boundary term keeps jnp's rules, so a NaN origin still gives NaN distances there.

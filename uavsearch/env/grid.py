@@ -2,8 +2,8 @@
 
 Shape legend: G grid rows (= columns), W uint32 words per row, B visit-count bit planes.
 A grid is stored word-major, [W, G]: word w of every row side by side, so that the rows (100 of
-them, not the 4 words) are the minor axis XLA:CPU vectorises over (measured 7% faster vmapped
-steps than [G, W]; benchmarks/env_throughput.py).
+them, not the 4 words) are the minor axis XLA:CPU vectorises over (faster vmapped steps than
+[G, W]; benchmarks/env_throughput.py).
 A disc or rectangle covers a contiguous run of cells in each row, so its mask is built from two
 column indices per row with shifts, and areas are popcounts. This keeps a step's coverage work
 at O(G * W) word operations instead of O(G^2) cell tests (hand-written because no library does
@@ -59,9 +59,10 @@ def discs_union(centres: jax.Array, radius: jax.Array, n_cells: int, cell: float
     """Cells inside any of K discs of one radius ([K, 2] centres); returns [W, G].
 
     All discs' row runs first ([K, G]), then all word masks at once ([K, W, G]) and one
-    reduction: measured 8% faster vmapped steps than a vmap of `disc_bits`. Keep the reduction:
-    an explicit chain of ORs, like any elementwise rewrite of the searchers' distance check in
-    `core._failures`, let XLA fuse work into every grid word and made steps 3-4x slower.
+    reduction, which XLA:CPU runs faster than a vmap of `disc_bits`. Keep the reduction: an
+    explicit chain of ORs, like any elementwise rewrite of the searchers' distance check in
+    `core._failures`, lets XLA fuse work into every grid word and makes steps several times slower
+    (benchmarks/env_throughput.py).
     """
     lo, hi = jax.vmap(lambda c: disc_runs(c, radius, n_cells, cell))(centres)
     return union(runs_to_bits(lo, hi, words_per_row(n_cells)))
@@ -85,7 +86,7 @@ def count(bits: jax.Array) -> jax.Array:
     """Number of set cells in a [..., W, G] mask, as int32 over the last two axes.
 
     The W words of a row are added explicitly before the sum over rows: a two-axis reduction
-    of the popcounts was XLA:CPU's slowest way (measured 40% slower in isolation).
+    of the popcounts is XLA:CPU's slowest way to count them.
     """
     per_word = jax.lax.population_count(bits)
     per_row = per_word[..., 0, :]

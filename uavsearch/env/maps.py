@@ -23,6 +23,7 @@ import typing
 import yaml
 
 from uavsearch.env.params import EnvParams, RandomObstacles, validate
+from uavsearch.env.scenarios import SCENARIOS
 
 _FIELDS = {f.name: f for f in dataclasses.fields(EnvParams)}
 _RANDOM_FIELDS = {f.name: f for f in dataclasses.fields(RandomObstacles)}
@@ -80,8 +81,6 @@ def _random_obstacles(value) -> RandomObstacles:
 
 def parse_map(data, source: str = "<map>") -> EnvParams:
     """Turn a decoded map mapping into validated EnvParams."""
-    from uavsearch.env.scenarios import SCENARIOS
-
     if not isinstance(data, dict):
         raise ValueError(f"{source}: the map must be a mapping of keys, got {data!r}")
     data = dict(data)
@@ -118,5 +117,13 @@ def load_map(path: str | pathlib.Path) -> EnvParams:
     if not path.is_file():
         raise ValueError(f"map file={str(path)!r} does not exist")
     text = path.read_text()
-    data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+    try:
+        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"map file={str(path)!r}: line {e.lineno}, column {e.colno}: {e.msg}") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else "position unknown"
+        reason = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ValueError(f"map file={str(path)!r}: {where}: {reason}") from None
     return parse_map(data, source=str(path))

@@ -1,7 +1,9 @@
 """Local observations (§4.2.3), the critic's global state (eq. 14) and the graph inputs of MHGAT.
 
 Shape legend: N searchers, J observed teammates, K obstacle neighbours, R radar rays,
-O observation size, S global-state size, F graph node features (= 5 + R).
+O observation size, S global-state size, F graph node features (the self block, 5 + R).
+Every feature has a name in a `Layout`; builders pack features by name and readers (the
+heuristic planner, the critics) read them by name, so no code depends on where a feature sits.
 All entries are normalised to about [-1, 1]: positions 2p/L - 1, offsets and distances / L,
 speed (v - v_mid) / v_half, angles as (sin, cos), radar eta = lambda / lambda_max in [0, 1].
 """
@@ -16,52 +18,148 @@ import jax.numpy as jnp
 from uavsearch.env.geometry import length, rect_distance, relative_sin_cos
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
 
-SELF_BASE = 5  # position (2), speed, sin/cos heading (2) before the R radar ratios
-TEAMMATE_SIZE = 7  # offset (2), distance, sin/cos relative heading, sin/cos relative bearing
-TARGET_SIZE = 9  # phase one-hot (3), offset (2), distance, sin/cos bearing, suspected radius
+
+class Layout(NamedTuple):
+    """Named contiguous features of a vector, in order: `slice(name)` says where each one lives."""
+
+    names: tuple[str, ...]
+    widths: tuple[int, ...]
+
+    @staticmethod
+    def of(*features: tuple[str, int]) -> "Layout":
+        """A layout from (name, width) pairs."""
+        return Layout(tuple(n for n, _ in features), tuple(w for _, w in features))
+
+    @property
+    def size(self) -> int:
+        """Total width."""
+        return sum(self.widths)
+
+    def slice(self, name: str) -> slice:
+        """Where feature `name` lives (ValueError naming it and the valid names if it is unknown)."""
+        if name not in self.names:
+            raise ValueError(f"feature={name!r} is not in this layout; valid: {', '.join(self.names)}")
+        i = self.names.index(name)
+        start = sum(self.widths[:i])
+        return slice(start, start + self.widths[i])
+
+    def read(self, x: jax.Array, name: str) -> jax.Array:
+        """Feature `name` of x [..., size] as [..., width]."""
+        return x[..., self.slice(name)]
+
+    def pack(self, features: dict) -> jax.Array:
+        """Concatenate features [..., width] given by name, in layout order (every name, nothing else)."""
+        if set(features) != set(self.names):
+            raise ValueError(f"features {sorted(features)} must be exactly {list(self.names)}")
+        parts = [features[n] for n in self.names]
+        for n, w, p in zip(self.names, self.widths, parts):
+            if p.shape[-1] != w:
+                raise ValueError(f"feature {n!r} has width {p.shape[-1]}, the layout says {w}")
+        return jnp.concatenate(parts, axis=-1)
+
+
+def self_layout(radar_rays: int) -> Layout:
+    """One searcher's own features: the start of its observation and its graph node."""
+    return Layout.of(("position", 2), ("speed", 1), ("heading_sin", 1), ("heading_cos", 1), ("radar", radar_rays))
+
+
+# one teammate's block: offset from me (2), distance, relative heading (sin, cos), bearing (sin, cos)
+TEAMMATE = Layout.of(("offset", 2), ("distance", 1), ("heading_sin", 1), ("heading_cos", 1),
+                     ("bearing_sin", 1), ("bearing_cos", 1))  # fmt: skip
+# what the team knows of the target (zeros in search): offset, distance, bearing to the evader (track)
+# or beta (focused), and the suspected radius as a fraction of its largest value
+KNOWN_TARGET = Layout.of(("target_offset", 2), ("target_distance", 1), ("target_bearing_sin", 1),
+                         ("target_bearing_cos", 1), ("suspected_radius", 1))  # fmt: skip
+TARGET = Layout.of(("phase", 3), *zip(KNOWN_TARGET.names, KNOWN_TARGET.widths))  # the phase one-hot first
+
+
+class ObsLayout(NamedTuple):
+    """Every feature of one searcher's observation by name: self, teammate blocks, target block."""
+
+    layout: Layout  # the whole observation: self features, teammate_0 .. teammate_{J-1}, target features
+    n_teammates: int
+
+    @staticmethod
+    def of(params) -> "ObsLayout":
+        """The layout for a parameter set."""
+        own = self_layout(params.radar_rays)
+        mates = tuple((f"teammate_{j}", TEAMMATE.size) for j in range(params.n_teammates))
+        feats = tuple(zip(own.names, own.widths)) + mates + tuple(zip(TARGET.names, TARGET.widths))
+        return ObsLayout(Layout.of(*feats), params.n_teammates)
+
+    @property
+    def size(self) -> int:
+        """O."""
+        return self.layout.size
+
+    def read(self, obs: jax.Array, name: str) -> jax.Array:
+        """Feature `name` of observations [..., O]."""
+        return self.layout.read(obs, name)
+
+    @property
+    def teammates(self) -> slice:
+        """Where the J teammate blocks lie, together (empty when J = 0)."""
+        start = self.layout.slice("radar").stop
+        return slice(start, start + self.n_teammates * TEAMMATE.size)
+
+    def read_teammates(self, obs: jax.Array, name: str) -> jax.Array:
+        """Feature `name` of every teammate block: [..., J, width]."""
+        blocks = obs[..., self.teammates].reshape(obs.shape[:-1] + (self.n_teammates, TEAMMATE.size))
+        return TEAMMATE.read(blocks, name)
+
+
+def global_layout(params) -> Layout:
+    """The critic's global state: every searcher's self block, then the shared target information."""
+    feats = [("searchers", params.n_agents * self_layout(params.radar_rays).size), ("phase", 3),
+             ("target_position", 2), ("target_known", 1), ("suspected_radius", 1)]  # fmt: skip
+    if params.privileged_critic:
+        feats.append(("evader_position", 2))  # the hidden true position: only with privileged_critic
+    return Layout.of(*feats)
 
 
 class GraphObs(NamedTuple):
     """Node inputs of the graph-attention critic (MHGAT-O and MHGAT-T)."""
 
-    searchers: jax.Array  # [N, F] position, sin/cos heading, speed, eta
+    searchers: jax.Array  # [N, F] every searcher's self block (`self_layout`)
     obstacles: jax.Array  # [N, K, 2] centres of each searcher's K nearest obstacles
     obstacle_mask: jax.Array  # [N, K] bool, False for padding when M < K
-    target: jax.Array  # [F] known evader position (track) or beta (focused), zero-padded
+    target: jax.Array  # [F] known evader position (track) or beta (focused) as the "position" feature, zero elsewhere
     target_mask: jax.Array  # [] bool, False in the search phase
 
 
 def obs_size(params) -> int:
     """O, the length of one searcher's observation."""
-    return SELF_BASE + params.radar_rays + TEAMMATE_SIZE * params.n_teammates + TARGET_SIZE
+    return ObsLayout.of(params).size
 
 
 def global_state_size(params) -> int:
     """S, the length of the critic's global state."""
-    extra = 2 if params.privileged_critic else 0
-    return params.n_agents * (SELF_BASE + params.radar_rays) + 7 + extra
+    return global_layout(params).size
 
 
-def _self_features(state: EnvState, params) -> jax.Array:
-    """[N, 5 + R] position, speed, heading and radar of every searcher."""
+def _self_features(state: EnvState, params) -> dict:
+    """Every searcher's self block by name ([N, width] each)."""
     mid = 0.5 * (params.speed_min + params.speed_max)
     half = 0.5 * (params.speed_max - params.speed_min)
-    return jnp.concatenate(
-        [
-            2.0 * state.pos / params.size - 1.0,
-            ((state.speed - mid) / half)[:, None],
-            jnp.sin(state.heading)[:, None],
-            jnp.cos(state.heading)[:, None],
-            state.radar / params.radar_range,
-        ],
-        axis=-1,
-    )
+    return {
+        "position": 2.0 * state.pos / params.size - 1.0,
+        "speed": ((state.speed - mid) / half)[:, None],
+        "heading_sin": jnp.sin(state.heading)[:, None],
+        "heading_cos": jnp.cos(state.heading)[:, None],
+        "radar": state.radar / params.radar_range,
+    }
+
+
+def _self_block(state: EnvState, params) -> jax.Array:
+    """[N, F] the self blocks packed."""
+    return self_layout(params.radar_rays).pack(_self_features(state, params))
 
 
 def known_target(state: EnvState, params):
-    """(position [2], known []) of what the team knows: the evader in track, beta in focused."""
-    if params.task == "static_targets":
-        return jnp.zeros(2), jnp.array(False)
+    """(position [2], known []) of what the team knows: the evader in track, beta in focused.
+
+    A task without an evader (S5) never leaves the search phase, so nothing is known there.
+    """
     pos = jnp.where(state.phase == TRACK, state.target_pos[0], state.last_known)
     return pos, state.phase != SEARCH
 
@@ -73,10 +171,10 @@ def suspected_radius(state: EnvState, params) -> jax.Array:
 
 
 def _teammates(state: EnvState, params) -> jax.Array:
-    """[N, J * 7] features of each searcher's J nearest teammates."""
+    """[N, J, 7] the blocks of each searcher's J nearest teammates, nearest first."""
     n, j = params.n_agents, params.n_teammates
     if j == 0:
-        return jnp.zeros((n, 0))
+        return jnp.zeros((n, 0, TEAMMATE.size))
     gap = state.pos[None, :, :] - state.pos[:, None, :]  # [N, N, 2] from i to k
     dist = length(gap)
     _, order = jax.lax.top_k(-jnp.where(jnp.eye(n, dtype=bool), jnp.inf, dist), j)  # [N, J] nearest
@@ -86,71 +184,64 @@ def _teammates(state: EnvState, params) -> jax.Array:
     sin_head = s[order] * c[:, None] - c[order] * s[:, None]  # sin(theta_k - theta_i)
     cos_head = c[order] * c[:, None] + s[order] * s[:, None]
     sin_bear, cos_bear = relative_sin_cos(g, state.heading[:, None])
-    feats = jnp.concatenate(
-        [
-            g / params.size,
-            (d / params.size)[..., None],
-            sin_head[..., None],
-            cos_head[..., None],
-            sin_bear[..., None],
-            cos_bear[..., None],
-        ],
-        axis=-1,
-    )
-    return feats.reshape(n, j * TEAMMATE_SIZE)
+    return TEAMMATE.pack({
+        "offset": g / params.size,
+        "distance": (d / params.size)[..., None],
+        "heading_sin": sin_head[..., None],
+        "heading_cos": cos_head[..., None],
+        "bearing_sin": sin_bear[..., None],
+        "bearing_cos": cos_bear[..., None],
+    })  # fmt: skip
 
 
 def _target_block(state: EnvState, params) -> jax.Array:
-    """[N, 9] phase one-hot and what the team knows of the evader, zeros in search."""
+    """[N, 9] the target block (`TARGET`): phase one-hot, then what the team knows, zeros in search."""
     pos, known = known_target(state, params)
     gap = pos - state.pos
     dist = length(gap)
     sin_bear, cos_bear = relative_sin_cos(gap, state.heading)
     radius = suspected_radius(state, params) / (params.evader_speed * params.focus_timeout)
-    info = jnp.concatenate(
-        [
-            gap / params.size,
-            (dist / params.size)[:, None],
-            sin_bear[:, None],
-            cos_bear[:, None],
-            jnp.broadcast_to(radius, (params.n_agents, 1)),
-        ],
-        axis=-1,
-    )
-    onehot = jax.nn.one_hot(state.phase, 3)
-    return jnp.concatenate(
-        [jnp.broadcast_to(onehot, (params.n_agents, 3)), jnp.where(known, info, 0.0)], axis=-1
-    )
+    n = params.n_agents
+    info = KNOWN_TARGET.pack({
+        "target_offset": gap / params.size,
+        "target_distance": (dist / params.size)[:, None],
+        "target_bearing_sin": sin_bear[:, None],
+        "target_bearing_cos": cos_bear[:, None],
+        "suspected_radius": jnp.broadcast_to(radius, (n, 1)),
+    })  # fmt: skip
+    onehot = jnp.broadcast_to(jax.nn.one_hot(state.phase, 3), (n, 3))
+    # one select over the packed block: the same program as the training results were made with
+    return jnp.concatenate([onehot, jnp.where(known, info, 0.0)], axis=-1)
 
 
 def observations(state: EnvState, params) -> jax.Array:
-    """[N, O] local observation of every searcher."""
-    return jnp.concatenate(
-        [_self_features(state, params), _teammates(state, params), _target_block(state, params)],
-        axis=-1,
-    )
+    """[N, O] local observation of every searcher: self block, teammate blocks, target block (`ObsLayout`)."""
+    mates = _teammates(state, params)
+    return jnp.concatenate([_self_block(state, params), mates.reshape(mates.shape[0], -1),
+                            _target_block(state, params)], axis=-1)  # fmt: skip
 
 
 def global_state(state: EnvState, params) -> jax.Array:
     """[S] centralised critic input: every searcher's state plus the shared target information."""
     pos, known = known_target(state, params)
     radius = suspected_radius(state, params) / (params.evader_speed * params.focus_timeout)
-    parts = [
-        _self_features(state, params).reshape(-1),
-        jax.nn.one_hot(state.phase, 3),
-        jnp.where(known, 2.0 * pos / params.size - 1.0, 0.0),
-        known.astype(jnp.float32)[None],
-        radius[None],
-    ]
+    parts = {
+        "searchers": _self_block(state, params).reshape(-1),
+        "phase": jax.nn.one_hot(state.phase, 3),
+        "target_position": jnp.where(known, 2.0 * pos / params.size - 1.0, 0.0),
+        "target_known": known.astype(jnp.float32)[None],
+        "suspected_radius": radius[None],
+    }
     if params.privileged_critic:
-        parts.append(2.0 * state.target_pos[0] / params.size - 1.0)
-    return jnp.concatenate(parts)
+        parts["evader_position"] = 2.0 * state.target_pos[0] / params.size - 1.0
+    return global_layout(params).pack(parts)
 
 
 def graph_inputs(state: EnvState, params) -> GraphObs:
     """Node features for MHGAT-O (searchers + K nearest obstacles) and MHGAT-T (+ target)."""
     n, k, m = params.n_agents, params.obstacle_neighbours, state.obstacles.shape[0]
-    feats = _self_features(state, params)
+    own = self_layout(params.radar_rays)
+    feats = _self_block(state, params)
     if m > 0:
         dist = rect_distance(state.pos, state.obstacles)  # [N, M]
         kk = min(k, m)
@@ -162,20 +253,5 @@ def graph_inputs(state: EnvState, params) -> GraphObs:
     else:
         near, mask = jnp.zeros((n, k, 2)), jnp.zeros((k,), bool)
     pos, known = known_target(state, params)
-    target = jnp.zeros(feats.shape[-1]).at[:2].set(jnp.where(known, 2.0 * pos / params.size - 1.0, 0.0))
+    target = jnp.zeros(own.size).at[own.slice("position")].set(jnp.where(known, 2.0 * pos / params.size - 1.0, 0.0))
     return GraphObs(feats, near, jnp.broadcast_to(mask, (n, k)), target, known)
-
-
-class ObsLayout(NamedTuple):
-    """Where each block of an observation lives; used by hand-written controllers and tests."""
-
-    radar: slice
-    teammates: slice
-    target: slice
-
-    @staticmethod
-    def of(params) -> "ObsLayout":
-        """The layout for a parameter set."""
-        r = SELF_BASE + params.radar_rays
-        t = r + TEAMMATE_SIZE * params.n_teammates
-        return ObsLayout(slice(SELF_BASE, r), slice(r, t), slice(t, t + TARGET_SIZE))

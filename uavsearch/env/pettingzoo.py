@@ -24,7 +24,7 @@ from uavsearch.env.core import reset as core_reset
 from uavsearch.env.core import step_env
 from uavsearch.env.dynamics import scale_actions
 from uavsearch.env.observation import global_state, global_state_size, obs_size
-from uavsearch.env.scenarios import make
+from uavsearch.env.make import make
 
 OBS_BOUND = 1.5  # |obs| <= 1.45 always: distances / L reach sqrt(2), positions overshoot by a step
 
@@ -125,6 +125,6 @@ class UAVSearchParallelEnv(ParallelEnv):
         """Nothing to release."""
 
 
-def parallel_env(scenario: str = "S0", evader: str = "evasive", render_mode: str | None = None, **overrides):
+def parallel_env(scenario: str = "S0", evader: str | None = None, render_mode: str | None = None, **overrides):
     """Build the adapter for a named scenario (or map file) and evader strategy."""
     return UAVSearchParallelEnv(make(scenario, evader, **overrides), render_mode=render_mode)

@@ -11,6 +11,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
 from uavsearch.env import grid  # noqa: E402
+from uavsearch.env.phases import task_of  # noqa: E402
 from uavsearch.env.state import FOCUSED, PHASE_NAMES  # noqa: E402
 
 PHASE_COLOURS = ("tab:blue", "tab:green", "gold")  # search, track, focused
@@ -37,10 +38,9 @@ def draw_state(ax, state, params, history=None, show_grid: bool = True) -> None:
         draw_paths(ax, *history)
     h = np.asarray(state.heading)
     ax.quiver(pos[:, 0], pos[:, 1], np.cos(h), np.sin(h), color="black", scale=25, width=0.006)
-    seen = bool(state.seen) if params.task == "pursuit" else False
+    marked = np.asarray(task_of(params).marked(state))
     for i, t in enumerate(np.asarray(state.target_pos)):
-        found = seen or (params.task == "static_targets" and bool(state.found[i]))
-        ax.plot(*t, marker="*", ms=12, color="red" if found else "white", mec="red")
+        ax.plot(*t, marker="*", ms=12, color="red" if marked[i] else "white", mec="red")
     ax.set_title(f"t = {int(state.t) * params.dt:.0f} s   phase: {PHASE_NAMES[int(state.phase)]}", fontsize=9)
 
 

@@ -76,3 +76,18 @@ def warning_penalty(radar: jax.Array, params) -> jax.Array:
 def phase_reward(phase, search_r, track_r, focused_r) -> jax.Array:
     """Pick the term of the phase at the end of the step."""
     return jnp.select([phase == SEARCH, phase == TRACK, phase == FOCUSED], [search_r, track_r, focused_r])
+
+
+def team_reward(state, pos, heading, target_pos, new_area, union_area, phases, radar, params) -> jax.Array:
+    """The step's reward before the terminal terms: the phase's term (eq. 16-24) plus the warning (eq. 25).
+
+    Args:
+      state: the state at the step's start; pos [N, 2], heading [N]: the searchers after moving;
+      target_pos: [T, 2] the targets after moving; new_area, union_area: S_n and S_c of this step;
+      phases: the task stage's PhaseUpdate (phase, beta, loss time, S_s); radar: [N, R] returns now.
+    """
+    search_r = search_reward(new_area, union_area, state.union_area, params)
+    track_r = track_reward(pos, state.pos, heading, target_pos[0], state.target_pos[0], params)
+    focused_r = focused_reward(pos, state.pos, phases.last_known, phases.lost_steps * params.dt, phases.suspected_m2,
+                               phases.suspected_area, state.suspected_area, params)  # fmt: skip
+    return phase_reward(phases.phase, search_r, track_r, focused_r) + warning_penalty(radar, params)

@@ -1,8 +1,9 @@
-"""The paper's scenarios S0-S5 (§5.1, §5.4, Table 4) as named presets; one registry for all."""
+"""The paper's scenarios S0-S5 (§5.1, §5.4, Table 4) as named presets; one registry for all.
+
+`uavsearch.env.make` builds parameters from a preset or a map file.
+"""
 
 from __future__ import annotations
-
-import dataclasses
 
 from typing import Callable
 
@@ -73,32 +74,3 @@ SCENARIOS: dict[str, Callable[[str], EnvParams]] = {
     "S0": s0, "S1": s1, "S2": s2, "S3": s3, "S4": s4, "S5": s5,
 }  # fmt: skip
 EVADERS = ("random", "evasive")
-
-
-def make(scenario: str = "S0", evader: str = "evasive", **overrides) -> EnvParams:
-    """Build the parameters of a named scenario or of a YAML/JSON map file.
-
-    Args:
-      scenario: a name from SCENARIOS, or a path ending in .yaml/.yml/.json.
-      evader: "random" or "evasive".
-      overrides: EnvParams fields to change.
-    Returns:
-      validated EnvParams.
-    """
-    if evader not in EVADERS:
-        raise ValueError(f"evader={evader!r} is unknown; valid: {', '.join(EVADERS)}")
-    fields = {f.name for f in dataclasses.fields(EnvParams)}
-    for key, value in overrides.items():
-        if key not in fields:
-            raise ValueError(f"{key}={value!r}: {key!r} is not an EnvParams field")
-    if scenario in SCENARIOS:
-        params = SCENARIOS[scenario](evader)
-    elif scenario.endswith((".yaml", ".yml", ".json")):
-        from uavsearch.env.maps import load_map
-
-        params = load_map(scenario).replace(evader=evader)
-    else:
-        raise ValueError(
-            f"scenario={scenario!r} is unknown; valid: {', '.join(SCENARIOS)} or a .yaml/.json file"
-        )
-    return params.replace(**overrides) if overrides else params

@@ -1,10 +1,11 @@
 """Aggregate metrics of §5.3 from episode records: means, standard deviations, rate intervals.
 
 Conventions (documented in the README): task time is the success time, T_max for every
-failure; search time is the first detection, T_max if never; disappearance time is the total
-time unseen after the first detection (all losses added, an unresolved loss up to the episode's
-end) averaged over the episodes that had a loss. Standard deviations are sample (ddof = 1);
-rate intervals are Wilson score 95% intervals.
+failure; search time is the first detection, T_max if never; disappearance time (SPEC.md §3) is
+the time lost before a re-detection, added over an episode's resolved losses and averaged over
+the episodes that had one; a loss still open at the episode's end is not in it but in the
+unresolved-loss time, averaged over the episodes that ended with one. Standard deviations are
+sample (ddof = 1); rate intervals are Wilson score 95% intervals.
 """
 
 from __future__ import annotations
@@ -48,8 +49,11 @@ def per_episode(rec: EpisodeRecord, params) -> dict[str, np.ndarray]:
         "collision_departure": failed,
         "task_time": np.where(success, r["length"] * params.dt, t_max),
         "search_time": np.where(r["first_seen"] >= 0, r["first_seen"] * params.dt, t_max),
-        "disappearance_time": r["lost_steps"] * params.dt,
+        "disappearance_time": (r["lost_steps"] - r["open_loss_steps"]) * params.dt,
+        "unresolved_loss_time": r["open_loss_steps"] * params.dt,
         "had_loss": r["losses"] > 0,
+        "had_redetection": r["losses"] - (r["open_loss_steps"] > 0) > 0,
+        "ended_lost": r["open_loss_steps"] > 0,
     }
 
 
@@ -65,7 +69,11 @@ def aggregate(rec: EpisodeRecord, params) -> dict:
     f = int(m["collision_departure"].sum())
     out["collision_departure_rate"], out["collision_departure_ci95"] = f / n, list(wilson(f, n))
     out["search_time_mean"], out["search_time_std"] = _mean_std(m["search_time"])
-    lost = m["disappearance_time"][m["had_loss"]]
+    lost = m["disappearance_time"][m["had_redetection"]]
     out["disappearance_time_mean"], out["disappearance_time_std"] = _mean_std(lost)
+    unresolved = m["unresolved_loss_time"][m["ended_lost"]]
+    out["unresolved_loss_time_mean"], out["unresolved_loss_time_std"] = _mean_std(unresolved)
     out["episodes_with_loss"] = int(m["had_loss"].sum())
+    out["episodes_with_redetection"] = int(m["had_redetection"].sum())
+    out["episodes_with_unresolved_loss"] = int(m["ended_lost"].sum())
     return out

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from uavsearch.algorithms.policy import Policy
+from uavsearch.policy import Policy
 from uavsearch.env.core import reset, step_env
 from uavsearch.env.state import EnvState
 
@@ -25,8 +25,9 @@ class EpisodeRecord(NamedTuple):
     departure: jax.Array  # bool
     length: jax.Array  # int32 steps taken
     first_seen: jax.Array  # int32 step of the first detection, -1 if never
-    lost_steps: jax.Array  # int32 steps unseen after the first detection (all losses)
+    lost_steps: jax.Array  # int32 steps unseen after the first detection (all losses, the open one included)
     losses: jax.Array  # int32 number of losses
+    open_loss_steps: jax.Array  # int32 steps of a loss still unresolved at the episode's end (0 if none)
 
 
 class Trajectory(NamedTuple):
@@ -59,7 +60,7 @@ def _episode(key: jax.Array, policy: Policy, params, record: bool):
 
     final, traj = jax.lax.scan(body, carry0, jax.random.split(k_loop, params.max_steps))
     _, s, _, _, success, collision, departure = final
-    rec = EpisodeRecord(s.ret, success, collision, departure, s.t, s.first_seen, s.lost_total, s.losses)
+    rec = EpisodeRecord(s.ret, success, collision, departure, s.t, s.first_seen, s.lost_total, s.losses, s.lost_steps)
     return rec, (state, traj)
 
 

@@ -9,9 +9,10 @@ metrics.jsonl, so that the figure can be redrawn from what is committed.
 
 from __future__ import annotations
 
-import argparse
-import json
+import dataclasses
 import pathlib
+
+import tyro
 
 from uavsearch.algorithms.common.logger import copy_record, read
 from uavsearch.plotting.curves import learning_curves
@@ -38,12 +39,19 @@ def compare(runs: dict[str, pathlib.Path], out: pathlib.Path) -> str:
     return table
 
 
+@dataclasses.dataclass(frozen=True)
+class Args:
+    """Compare training runs' curves and final evaluations."""
+
+    runs: tuple[str, ...]
+    """NAME=RUN_DIR items"""
+    out: str
+    """where the comparison goes"""
+
+
 def main(argv=None) -> str:
     """Parse NAME=RUN_DIR pairs and compare."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--runs", nargs="+", required=True, metavar="NAME=RUN_DIR")
-    ap.add_argument("--out", required=True)
-    a = ap.parse_args(argv)
+    a = tyro.cli(Args, args=argv, prog="python -m uavsearch.experiments.compare_runs")
     runs = {}
     for item in a.runs:
         name, sep, path = item.partition("=")

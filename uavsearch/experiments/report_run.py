@@ -9,7 +9,7 @@ and copies of the run's config.json and metrics.jsonl.
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import pathlib
 import platform
@@ -17,10 +17,12 @@ import time
 
 import jax
 
+import tyro
+
 from uavsearch.algorithms.common.logger import copy_record, read
 from uavsearch.algorithms.registry import resolve
-from uavsearch.cli import RenderArgs, cmd_render
-from uavsearch.env.scenarios import make
+from uavsearch.env.make import make
+from uavsearch.episodes import render_policy
 from uavsearch.evaluation.metrics import aggregate
 from uavsearch.evaluation.rollout import evaluate
 from uavsearch.experiments.paper import reported
@@ -49,14 +51,23 @@ def _paper_cell(p: dict, name: str) -> str:
     return f"{v}" + (f" ± {s}" if s is not None else "")
 
 
+@dataclasses.dataclass(frozen=True)
+class Args:
+    """Report a finished training run beside the heuristic and the paper."""
+
+    run: str
+    """the run directory (config.json, metrics.jsonl, checkpoints/)"""
+    out: str
+    """where the report goes"""
+    episodes: int = 1000
+    """evaluation episodes per policy"""
+    seed: int = 0
+    """evaluation seed"""
+
+
 def main(argv=None) -> None:
     """Evaluate the run's best checkpoint and the heuristic, and write the report."""
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--run", required=True)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--episodes", type=int, default=1000)
-    ap.add_argument("--seed", type=int, default=0)
-    a = ap.parse_args(argv)
+    a = tyro.cli(Args, args=argv, prog="python -m uavsearch.experiments.report_run")
     run, out = pathlib.Path(a.run), pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     config = json.loads((run / "config.json").read_text())
@@ -73,7 +84,7 @@ def main(argv=None) -> None:
     learning_curves({algo: records}, out / "curves.png", f"{algo} on {scenario} ({evader}), seed {config['seed']}",
                     reference={"heuristic": results["heuristic"]["success_rate"]} | (
                         {"paper": paper["success"][0] / 100} if "success" in paper else {}))  # fmt: skip
-    cmd_render(RenderArgs(policy=str(run), scenario=scenario, evader=evader, seed=a.seed, out=str(out / "episode.gif")))
+    render_policy(str(run), out / "episode.gif", scenario, evader, a.seed)
     copy_record(run, out)
     train_cmd = (f"uavsearch train --algo {algo} --scenario {scenario} --evader {evader} --steps {config['steps']} "
                  f"--seed {config['seed']} --run-dir {a.run}")  # fmt: skip

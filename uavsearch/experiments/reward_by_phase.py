@@ -7,16 +7,18 @@ A step's reward is attributed to the phase at the end of the step (as the reward
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 from functools import partial
 
 import jax
 import jax.numpy as jnp
 
+import tyro
+
 from uavsearch.algorithms.registry import resolve
 from uavsearch.algorithms.common.config import parse_env_set
-from uavsearch.env.scenarios import make
+from uavsearch.env.make import make
 from uavsearch.env.state import PHASE_NAMES
 from uavsearch.evaluation.rollout import _episode
 from uavsearch.provenance import git_commit
@@ -35,32 +37,36 @@ def _split(key, policy, params, n):
     return jax.vmap(one)(jax.random.split(key, n))
 
 
+@dataclasses.dataclass(frozen=True)
+class Args:
+    """Where a policy's return comes from, phase by phase."""
+
+    policy: str
+    """policy name or run directory"""
+    scenario: str = "S0"
+    """scenario name S0-S5 or a .yaml/.json map file"""
+    evader: str | None = None
+    """evader strategy: random or evasive (default: the scenario's own)"""
+    episodes: int = 200
+    seed: int = 0
+    env_set: tuple[str, ...] = ()
+    """EnvParams changes KEY=VALUE, e.g. approach_reward=linear (rewards are counted under them)"""
+    out: str | None = None
+    """append the JSON line to this file"""
+
+
 def main(argv=None) -> dict:
     """Print (and return) the split."""
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--policy", required=True)
-    ap.add_argument("--scenario", default="S0")
-    ap.add_argument("--evader", default="evasive")
-    ap.add_argument("--episodes", type=int, default=200)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument(
-        "--env-set",
-        nargs="*",
-        default=None,
-        metavar="KEY=VALUE",
-        help="EnvParams changes, e.g. approach_reward=linear (rewards are counted under them)",
-    )
-    ap.add_argument("--out", default=None, help="append the JSON line to this file")
-    a = ap.parse_args(argv)
+    a = tyro.cli(Args, args=argv, prog="python -m uavsearch.experiments.reward_by_phase")
     params, policy = resolve(a.policy, make(a.scenario, a.evader, **parse_env_set(a.env_set or ())))
     reward, steps, success = _split(jax.random.PRNGKey(a.seed), policy, params, a.episodes)
     out = {"policy": a.policy, "episodes": a.episodes, "success_rate": float(success.mean()),
            "reward_per_episode": {PHASE_NAMES[i]: round(float(reward[:, i].mean()), 2) for i in range(3)},
            "steps_per_episode": {PHASE_NAMES[i]: round(float(steps[:, i].mean()), 1) for i in range(3)}}  # fmt: skip
     out["command"] = "python -m uavsearch.experiments.reward_by_phase " + " ".join(
-        f"--{k.replace('_', '-')} {' '.join(v) if isinstance(v, list) else v}"
+        f"--{k.replace('_', '-')} {' '.join(v) if isinstance(v, (list, tuple)) else v}"
         for k, v in vars(a).items()
-        if v is not None and k != "out"
+        if v is not None and v != () and k != "out"
     )
     out["commit"] = git_commit()
     print(json.dumps(out))

@@ -17,13 +17,15 @@ metrics.jsonl under runs/, so the figures can be redrawn from what is committed.
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import os
 import pathlib
 import platform
 import statistics
 import time
+
+import tyro
 
 from uavsearch.algorithms.common.logger import copy_record, read
 from uavsearch.algorithms.common.runner import RunDirError, train_unless_finished
@@ -137,18 +139,25 @@ def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], st
     return summary
 
 
+@dataclasses.dataclass(frozen=True)
+class Args:
+    """Train one algorithm under several reward settings and seeds, then tabulate."""
+
+    variants: tuple[str, ...]
+    """NAME=SETTINGS items (SETTINGS: comma-separated KEY=VALUE EnvParams changes)"""
+    out: str
+    """where the summary, table and curves go"""
+    algo: str = "mappo"
+    """a registered algorithm"""
+    seeds: tuple[int, ...] = (0, 1)
+    scenario: str = "S0"
+    evader: str | None = "evasive"
+    steps: int = 500_000
+    runs_dir: str = "runs/reward_screen"
+
 def main(argv=None) -> dict:
     """Parse the arguments and run the screen."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--algo", default="mappo", choices=sorted(TRAINERS))
-    ap.add_argument("--variants", nargs="+", required=True, metavar="NAME=SETTINGS")
-    ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
-    ap.add_argument("--scenario", default="S0")
-    ap.add_argument("--evader", default="evasive")
-    ap.add_argument("--steps", type=int, default=500_000)
-    ap.add_argument("--runs-dir", default="runs/reward_screen")
-    ap.add_argument("--out", required=True)
-    a = ap.parse_args(argv)
+    a = tyro.cli(Args, args=argv, prog="python -m uavsearch.experiments.reward_screen")
     try:
         variants = parse_variants(a.variants)
         summary = screen(a.algo, variants, a.seeds, a.steps, pathlib.Path(a.runs_dir), pathlib.Path(a.out),

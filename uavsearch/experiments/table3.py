@@ -9,9 +9,11 @@ markdown table: for every algorithm "ours" and "paper" columns, then the heurist
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import pathlib
+
+import tyro
 
 from uavsearch.experiments.report_run import ROWS, _cell, _paper_cell
 from uavsearch.provenance import git_commit
@@ -37,12 +39,19 @@ def table(reports: list[pathlib.Path]) -> str:
     return "\n".join(lines) + "\n"
 
 
+@dataclasses.dataclass(frozen=True)
+class Args:
+    """Table 3 from report directories."""
+
+    reports: tuple[str, ...]
+    """report directories written by report_run"""
+    out: str
+    """the markdown file to write"""
+
+
 def main(argv=None) -> str:
     """Write (and print) the table."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--reports", nargs="+", required=True)
-    ap.add_argument("--out", required=True)
-    a = ap.parse_args(argv)
+    a = tyro.cli(Args, args=argv, prog="python -m uavsearch.experiments.table3")
     reports = [pathlib.Path(r) for r in a.reports]
     for r in reports:
         if not (r / "metrics.json").exists():

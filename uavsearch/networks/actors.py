@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavsearch import rng
-from uavsearch.networks.flows import squashed_sample
+from uavsearch.networks.flows import LOG_STD_MAX, LOG_STD_MIN, gaussian_log_prob, squashed_sample
 from uavsearch.networks.mlp import MLP, DenseParams
 
 
@@ -33,6 +33,23 @@ class ActionDist(NamedTuple):
     def mode(self) -> jax.Array:
         """The deterministic action: the mean pushed through the flows and the squash."""
         return squashed_sample(jnp.zeros_like(self.mean), *self)[0]
+
+    def clamped_log_std(self) -> jax.Array:
+        """log-std clamped to [LOG_STD_MIN, LOG_STD_MAX], as every draw uses it."""
+        return jnp.clip(self.log_std, LOG_STD_MIN, LOG_STD_MAX)
+
+    def pre_squash_log_prob(self, u: jax.Array) -> jax.Array:
+        """Gaussian log-density of pre-squash samples u [..., D] (no flows, no squash), summed over D."""
+        return gaussian_log_prob(u, self.mean, self.clamped_log_std())
+
+    def pre_squash(self, eps: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """(u = mean + std eps, its Gaussian log-density) for standard-normal eps [..., D], before any flow.
+
+        With no flows, tanh(u) is the action, and in a ratio of two densities of the same u the
+        squash's Jacobian cancels: what PPO needs.
+        """
+        u = self.mean + jnp.exp(self.clamped_log_std()) * eps
+        return u, self.pre_squash_log_prob(u)
 
 
 def dense_heads(h: jax.Array, widths: dict[str, int]) -> list[jax.Array]:

@@ -10,12 +10,12 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env.observation import GraphObs
+from uavsearch.env.observation import GraphObs, self_layout
 from uavsearch.networks.dropout import HashDropout
 from uavsearch.networks.gat import GAT
 from uavsearch.networks.mlp import MLP
 
-SEARCHER_O = (0, 1, 3, 4)  # MHGAT-O searcher node: position and heading (sin, cos)
+SEARCHER_O = ("position", "heading_sin", "heading_cos")  # MHGAT-O searcher node features, by name
 
 
 def _batch_last(x: jax.Array, event_ndim: int) -> jax.Array:
@@ -36,8 +36,9 @@ def obstacle_graph(graph: GraphObs) -> dict:
     Searcher nodes are [4, N, ...] (position, heading sin and cos), the queries; obstacle nodes
     [2, N, K, ...] are (x, y), standing for (x, y, 0, 0): `GAT` counts their missing features as zero.
     """
+    own = self_layout(graph.searchers.shape[-1] - self_layout(0).size)
     searchers = _node_features(graph.searchers, 1)
-    searchers = jnp.concatenate([searchers[i : i + 1] for i in SEARCHER_O])  # slices, not a gather
+    searchers = jnp.concatenate([searchers[own.slice(name)] for name in SEARCHER_O])  # slices, not a gather
     obstacles = _node_features(graph.obstacles, 2)
     n = searchers.shape[1]
     return {"nodes": searchers, "mask": jnp.ones(searchers.shape[1:], bool), "queries": n,

@@ -10,9 +10,9 @@ The queries are the first Q shared nodes (the searchers): the MHGAT critic only 
 
 Arrays are feature- and node-major with the batch axes last: on the CPU every elementwise op and
 every reduction over neighbours, heads or features then runs along the batch, the one long axis,
-instead of along axes of 2 to 16. With the critic's first layers on their input parts
-(`networks/mlp.py`), NGASAC's whole update took about a quarter less time than with the batch
-first (benchmarks/update_latency.py against the previous commit, paired in one process).
+instead of along axes of 2 to 16; with the critic's first layers on their input parts
+(`networks/mlp.py`) that makes NGASAC's update faster than a batch-first layout
+(`python benchmarks/update_latency.py` times it).
 """
 
 from __future__ import annotations

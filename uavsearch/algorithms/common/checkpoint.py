@@ -45,3 +45,8 @@ def load(path: pathlib.Path, template) -> tuple[object, dict[str, np.ndarray], d
     extra = {k[len("extra_"):]: v for k, v in arrays.items() if k.startswith("extra_")}
     meta = json.loads((path / "meta.json").read_text()) if (path / "meta.json").exists() else {}
     return jax.tree.unflatten(treedef, restored), extra, meta
+
+
+def without_replay(state):
+    """A training state as checkpoints/last holds its tree: the replay (if any) is saved apart, compacted."""
+    return state._replace(replay=None) if hasattr(state, "replay") else state

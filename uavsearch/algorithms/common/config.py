@@ -7,6 +7,8 @@ docstrings) into `uavsearch train` options.
 from __future__ import annotations
 
 import dataclasses
+import typing
+from typing import ClassVar
 
 
 def parse_env_set(items) -> dict:
@@ -22,15 +24,29 @@ def parse_env_set(items) -> dict:
     return out
 
 
+def _rule_errors(config, names, test, rule: str) -> list[str]:
+    """'name=value must ...' for every field among `names` whose value fails `test`."""
+    return [f"{n}={getattr(config, n)!r} must {rule}" for n in names if not test(getattr(config, n))]
+
+
 @dataclasses.dataclass(frozen=True)
 class RunConfig:
-    """Fields of every trainer; the subclass sets `algo` and adds its own."""
+    """Fields of every trainer; the subclass sets `algo` (a Literal of its names) and adds its own.
+
+    `validate()` is the one check of every config: it names every bad field with its value. A
+    subclass lists its fields under the rules below (`POSITIVE`, `NONNEGATIVE`, `UNIT`) and adds
+    checks that span several fields in `errors()`.
+    """
+
+    POSITIVE: ClassVar[tuple[str, ...]] = ("steps", "hidden", "eval_every", "eval_episodes")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ()
+    UNIT: ClassVar[tuple[str, ...]] = ("gamma", "lr_final_fraction")  # in [0, 1]
 
     algo: str = ""
     scenario: str = "S0"
     """scenario name S0-S5 or a .yaml/.json map file"""
-    evader: str = "evasive"
-    """evader strategy: random or evasive"""
+    evader: str | None = None
+    """evader strategy: random or evasive (default: the scenario's own; evasive for S0-S5)"""
     env_set: tuple[str, ...] = ()
     """KEY=VALUE changes to the scenario's EnvParams, e.g. approach_reward=linear"""
     steps: int = 500_000
@@ -47,24 +63,38 @@ class RunConfig:
     eval_every: int = 10_000
     eval_episodes: int = 50
 
+    def __post_init__(self):
+        """env_set as a tuple however it was given (JSON gives a list): configs stay hashable."""
+        object.__setattr__(self, "env_set", tuple(self.env_set))
+
     def env_overrides(self) -> dict:
         """env_set as EnvParams keyword arguments."""
         return parse_env_set(self.env_set)
 
-    def check(self, algos, positive=(), unit=(), rates=()):
-        """Raise a ValueError naming the first bad field; `unit` fields lie in [0, 1], `rates` are > 0."""
-        if self.algo not in algos:
-            raise ValueError(f"algo={self.algo!r} is unknown; valid: {', '.join(algos)}")
-        for name in ("steps", "hidden", "eval_every", "eval_episodes", *positive):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name}={getattr(self, name)!r} must be > 0")
-        self.env_overrides()
-        for name in ("gamma", "lr_final_fraction", *unit):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name}={getattr(self, name)!r} must lie in [0, 1]")
-        for name in rates:
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name}={getattr(self, name)!r} must be > 0")
+    def make_env_params(self):
+        """The environment this config trains in: its scenario and evader with the env_set changes."""
+        from uavsearch.env.make import make
+
+        return make(self.scenario, self.evader, **self.env_overrides())
+
+    def errors(self) -> list[str]:
+        """Every bad field with its value ([] when the config is valid)."""
+        algos = typing.get_args(typing.get_type_hints(type(self))["algo"])
+        out = [] if self.algo in algos else [f"algo={self.algo!r} is unknown; valid: {', '.join(algos)}"]
+        out += _rule_errors(self, self.POSITIVE, lambda v: v > 0, "be > 0")
+        out += _rule_errors(self, self.NONNEGATIVE, lambda v: v >= 0, "be >= 0")
+        out += _rule_errors(self, self.UNIT, lambda v: 0.0 <= v <= 1.0, "lie in [0, 1]")
+        try:
+            self.env_overrides()
+        except ValueError as e:
+            out.append(str(e))
+        return out
+
+    def validate(self):
+        """The config itself, or a ValueError naming every bad field with its value."""
+        errors = self.errors()
+        if errors:
+            raise ValueError("; ".join(errors))
         return self
 
 
@@ -72,15 +102,18 @@ class RunConfig:
 class OffPolicyConfig(RunConfig):
     """Fields of the trainers on the shared off-policy loop (the SAC family, MADDPG): Table 2's values."""
 
+    POSITIVE: ClassVar[tuple[str, ...]] = (*RunConfig.POSITIVE, "buffer_size", "batch_size", "lr_actor", "lr_critic")
+    UNIT: ClassVar[tuple[str, ...]] = (*RunConfig.UNIT, "tau")
+
     buffer_size: int = 500_000
     batch_size: int = 256
     tau: float = 0.01
     lr_actor: float = 1e-4
     lr_critic: float = 1e-3
 
-    def check(self, algos, positive=(), unit=(), rates=()):
-        """RunConfig's checks with the replay, target and rate fields, and a batch that fits the buffer."""
-        super().check(algos, ("buffer_size", "batch_size", *positive), ("tau", *unit), ("lr_actor", "lr_critic", *rates))
+    def errors(self) -> list[str]:
+        """RunConfig's checks, and a batch that fits the buffer."""
+        out = super().errors()
         if self.batch_size > self.buffer_size:
-            raise ValueError(f"batch_size={self.batch_size} must not exceed buffer_size={self.buffer_size}")
-        return self
+            out.append(f"batch_size={self.batch_size!r} must not exceed buffer_size={self.buffer_size!r}")
+        return out

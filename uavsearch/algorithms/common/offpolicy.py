@@ -29,15 +29,17 @@ class OffPolicyState(NamedTuple):
     norm: RunningNorm
     env: Any
     obs: jax.Array  # [N, O]
-    graph: Any
+    graph: Any  # GraphObs of the current step, or None when the learner does not read it
     key: jax.Array
     step: jax.Array  # int32 environment steps taken
 
 
-def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable, learn: Callable):
+def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable, learn: Callable, uses_graph: bool):
     """(init, run, update) of an off-policy algorithm.
 
-    init_learner(key, obs [N, O], graph) -> learner;
+    uses_graph: whether the learner reads the graph inputs (GraphObs); if not, they are neither
+    carried nor stored (None in the state and in every Transition), so replay holds only what is read.
+    init_learner(key, obs [N, O], graph or None) -> learner;
     explore(key, learner, obs [N, O] normalised) -> actions [N, 2] in [-1, 1];
     learn(learner, batch: Transition with normalised obs, key) -> (learner, metrics dict).
     """
@@ -48,7 +50,7 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
         """A fresh run: learner, an empty replay and the first episode."""
         k_env, k_learner, k_run = jax.random.split(key, 3)
         obs, env_state = reset(k_env, env_params)
-        _, graph = critic_inputs(env_state, env_params)
+        graph = critic_inputs(env_state, env_params)[1] if uses_graph else None
         example = Transition(
             obs, jnp.zeros((env_params.n_agents, 2)), jnp.zeros(()), jnp.zeros((), bool), obs, graph, graph
         )
@@ -78,9 +80,10 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
         obs, env_state, reward, term, trunc, info = step(
             k_env, ts.env, scale_actions(action, env_params), env_params
         )
-        tr = Transition(ts.obs, action, reward, term, info["final_obs"], ts.graph, info["final_graph"])
+        graph, final_graph = (info["graph"], info["final_graph"]) if uses_graph else (None, None)
+        tr = Transition(ts.obs, action, reward, term, info["final_obs"], ts.graph, final_graph)
         ts = ts._replace(replay=replay.add(ts.replay, tr), norm=ts.norm.update(ts.obs) if config.normalize_obs else ts.norm,
-                         env=env_state, obs=obs, graph=info["graph"], key=key, step=ts.step + 1)  # fmt: skip
+                         env=env_state, obs=obs, graph=graph, key=key, step=ts.step + 1)  # fmt: skip
         ts, metrics = jax.lax.cond(replay.can_sample(ts.replay), update, skip, ts, k_upd)
         return ts, {**metrics, **episode_metrics(reward, term | trunc, info)}
 

@@ -22,18 +22,30 @@ class Transition(NamedTuple):
     reward: jax.Array  # []
     terminated: jax.Array  # [] bool: stops bootstrapping (truncation does not)
     next_obs: jax.Array  # the true next observation, also at an episode's end
-    graph: GraphObs
-    next_graph: GraphObs
+    graph: GraphObs | None  # None for learners that do not read the graph inputs
+    next_graph: GraphObs | None
 
 
 def make_replay(capacity: int, batch_size: int):
     """A uniform replay of single transitions that can be sampled once it holds `batch_size` of them.
 
     Flashbax's item buffer, with its `sample` replaced by `sample_items`: the same batch for the
-    same key, drawn without jax.random's rolled loops.
+    same key, drawn without jax.random's rolled loops; and its write index strongly typed.
     """
     buffer = fbx.make_item_buffer(max_length=capacity, min_length=batch_size, sample_batch_size=batch_size)
-    return buffer.replace(sample=lambda state, key: TrajectoryBufferSample(experience=sample_items(state, key, batch_size)))
+
+    def init(example):
+        """An empty buffer for items shaped like `example`."""
+        # Flashbax's write index starts weak-typed; a checkpoint gives it back strong, and the resumed
+        # run loop would compile again: keep it strong from the start (the same int32 values)
+        state = buffer.init(example)
+        return state.replace(current_index=jnp.asarray(state.current_index, jnp.int32))
+
+    def sample(state, key):
+        """A batch of items, as Flashbax's sample returns it."""
+        return TrajectoryBufferSample(experience=sample_items(state, key, batch_size))
+
+    return buffer.replace(init=init, sample=sample)
 
 
 def sample_items(state, key: jax.Array, batch_size: int):

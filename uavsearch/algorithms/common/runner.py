@@ -19,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavsearch.algorithms.common import checkpoint, replay
+from uavsearch.algorithms.common.checkpoint import without_replay
 from uavsearch.algorithms.common.logger import MetricsLogger
 from uavsearch.algorithms.common.trainer import jit_run
 from uavsearch.evaluation.metrics import aggregate
@@ -86,11 +87,6 @@ def _summary(m: dict) -> dict:
         if k.startswith("losses/") and updated.any():
             out[k] = float(v[updated].mean())
     return out
-
-
-def without_replay(state):
-    """The state as checkpoints/last holds its tree: the replay (if any) is saved apart, compacted."""
-    return state._replace(replay=None) if hasattr(state, "replay") else state
 
 
 def _save_last(run_dir, state, step, wall, best, commits, finished=False):

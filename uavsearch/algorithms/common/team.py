@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavsearch.algorithms.common.normalizer import RunningNorm
-from uavsearch.algorithms.policy import Policy, stateless
+from uavsearch.policy import Policy, stateless
 from uavsearch.env.dynamics import scale_actions
 
 

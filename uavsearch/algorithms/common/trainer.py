@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Any, NamedTuple
 
 import jax
@@ -28,14 +29,21 @@ class Trainer(NamedTuple):
     compiler_options: dict | None = None
 
 
+def memoized(make_trainer):
+    """`make_trainer(config, env_params=None)` cached on its arguments (frozen, hashable): an equal
+    config gets the same Trainer, whose functions are then the same Python objects, so that jax.jit
+    compiles each of them once per process however many runs, resumes or evaluations use it."""
+    return functools.cache(make_trainer)
+
+
 def library_dots_only() -> dict:
     """XLA options that leave only dots to the CPU's library (YNNPACK) fusions; {} off the CPU.
 
     By default XLA:CPU also hands reductions to YNNPACK. That is what makes the environment fast,
     but on the SAC critics' tiny [batch, searchers, neighbours, heads] attention tensors those
-    library reductions are slower than XLA's own loops: NGASAC's update takes about 28% less
-    time without them (benchmarks/update_latency.py times both), while 1024 environments stepped
-    together ran about 3.5x slower (uavsearch/bench/xla_options.py), so only the SAC family,
+    library reductions are slower than XLA's own loops (benchmarks/update_latency.py times the
+    update both ways), while environments stepped together run several times slower without
+    them (uavsearch/bench/xla_options.py), so only the SAC family,
     whose update dominates a training step, asks for this. Results differ from XLA's default
     only by floating-point rounding (tested).
     """

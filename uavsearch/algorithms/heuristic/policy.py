@@ -19,9 +19,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from uavsearch.algorithms.policy import Policy
+from uavsearch.policy import Policy
 from uavsearch.env.geometry import wrap_angle
-from uavsearch.env.observation import TEAMMATE_SIZE, ObsLayout
+from uavsearch.env.observation import ObsLayout
 from uavsearch.env.state import FOCUSED, TRACK
 
 
@@ -120,13 +120,12 @@ def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:
 
     def act(key, obs, ring_mode):
         del key
-        pos = (obs[:, 0:2] + 1.0) * size / 2
-        heading = jnp.arctan2(obs[:, 3], obs[:, 4])
-        radar = obs[:, layout.radar] * params.radar_range
-        tgt = obs[:, layout.target]
-        phase = jnp.argmax(tgt[0, :3])
-        gap = tgt[:, 3:5] * size  # world-frame offset to the evader (track) or beta (focused)
-        mates = obs[:, layout.teammates].reshape(n, -1, TEAMMATE_SIZE)[..., 0:2] * size  # [N, J, 2]
+        pos = (layout.read(obs, "position") + 1.0) * size / 2
+        heading = jnp.arctan2(layout.read(obs, "heading_sin")[:, 0], layout.read(obs, "heading_cos")[:, 0])
+        radar = layout.read(obs, "radar") * params.radar_range
+        phase = jnp.argmax(layout.read(obs, "phase")[0])
+        gap = layout.read(obs, "target_offset") * size  # world-frame offset to the evader (track) or beta (focused)
+        mates = layout.read_teammates(obs, "offset") * size  # [N, J, 2]
 
         # search: ray until the ring's far side, then the ring
         proj = jnp.sum((pos - c0) * rays, -1)
@@ -144,7 +143,7 @@ def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:
         q_track = jnp.where((nearest == 0)[:, None], target, target + lead)
 
         # focused: rim points of the suspected disc, in a cone around the escape line
-        radius = tgt[:, 8] * focus_max
+        radius = layout.read(obs, "suspected_radius")[:, 0] * focus_max
         q_focus = target + radius[:, None] * _rot(_unit(target - (pos + jnp.mean(team, 1))), cone)
 
         q = jnp.select([phase == TRACK, phase == FOCUSED], [q_track, q_focus], q_search)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
+from typing import ClassVar, Literal
 
 from uavsearch.algorithms.common.config import OffPolicyConfig
 
@@ -16,14 +16,9 @@ class MADDPGConfig(OffPolicyConfig):
     so that the comparison changes the algorithm only.
     """
 
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("noise_std",)
+
     algo: Literal["maddpg"] = "maddpg"
     """maddpg"""
     noise_std: float = 0.1
     """std of the Gaussian exploration noise on actions in [-1, 1] (choice)"""
-
-    def validate(self) -> "MADDPGConfig":
-        """Raise a ValueError naming the first bad field."""
-        self.check(("maddpg",))
-        if self.noise_std < 0:
-            raise ValueError(f"noise_std={self.noise_std!r} must be >= 0")
-        return self

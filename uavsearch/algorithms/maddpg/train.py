@@ -17,10 +17,9 @@ from uavsearch import rng
 from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy
 from uavsearch.algorithms.common.replay import Transition
 from uavsearch.algorithms.common.team import TeamPolicy, apply_actors, init_actors
-from uavsearch.algorithms.common.trainer import Trainer, adam, pure_train
+from uavsearch.algorithms.common.trainer import Trainer, adam, memoized, pure_train
 from uavsearch.algorithms.maddpg import losses
 from uavsearch.algorithms.maddpg.config import MADDPGConfig
-from uavsearch.env.scenarios import make
 from uavsearch.networks.actors import TanhActor
 from uavsearch.networks.critics import MLPCritic
 
@@ -41,10 +40,11 @@ def make_actor(config) -> TanhActor:
     return TanhActor(hidden=config.hidden)
 
 
+@memoized
 def make_trainer(config: MADDPGConfig, env_params=None) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
     config = config.validate()
-    env_params = env_params or make(config.scenario, config.evader, **config.env_overrides())
+    env_params = env_params or config.make_env_params()
     actor_mod, critic_mod, shared = make_actor(config), MLPCritic(hidden=config.hidden), config.share_actor
     updates = config.steps - config.batch_size + 1
     opt_actor, opt_critic = adam(config.lr_actor, config, updates), adam(config.lr_critic, config, updates)
@@ -92,7 +92,7 @@ def make_trainer(config: MADDPGConfig, env_params=None) -> Trainer:
                            opt_critic_state)  # fmt: skip
         return ln, {"losses/q": q_loss, "losses/actor": pi_loss, "losses/q_mean": jnp.mean(pred)}
 
-    init, run, update = make_offpolicy(config, env_params, init_learner, explore, learn)
+    init, run, update = make_offpolicy(config, env_params, init_learner, explore, learn, uses_graph=False)
     policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
     return Trainer(init, run, update, actor_weights, policy, config, env_params)
 

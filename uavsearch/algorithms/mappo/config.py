@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
+from typing import ClassVar, Literal
 
 from uavsearch.algorithms.common.config import RunConfig
 
@@ -11,6 +11,11 @@ from uavsearch.algorithms.common.config import RunConfig
 @dataclasses.dataclass(frozen=True)
 class MAPPOConfig(RunConfig):
     """MAPPO: squashed-Gaussian actors per searcher, a value on the global state, GAE, clipped surrogate."""
+
+    POSITIVE: ClassVar[tuple[str, ...]] = (*RunConfig.POSITIVE, "num_envs", "rollout_steps", "epochs", "minibatches",
+                                           "max_grad_norm", "lr_actor", "lr_critic")  # fmt: skip
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("entropy_coef",)
+    UNIT: ClassVar[tuple[str, ...]] = (*RunConfig.UNIT, "clip", "value_clip", "gae_lambda")
 
     algo: Literal["mappo"] = "mappo"
     """mappo"""
@@ -34,16 +39,14 @@ class MAPPOConfig(RunConfig):
         """Environment steps per iteration."""
         return self.num_envs * self.rollout_steps
 
-    def validate(self) -> "MAPPOConfig":
-        """Raise a ValueError naming the first bad field."""
-        self.check(("mappo",), positive=("num_envs", "rollout_steps", "epochs", "minibatches", "max_grad_norm"),
-                   unit=("clip", "value_clip", "gae_lambda"), rates=("lr_actor", "lr_critic"))  # fmt: skip
-        if self.entropy_coef < 0:
-            raise ValueError(f"entropy_coef={self.entropy_coef!r} must be >= 0")
+    def errors(self) -> list[str]:
+        """RunConfig's checks, and a budget and evaluation period that split into whole iterations."""
+        out = super().errors()
+        if self.num_envs <= 0 or self.rollout_steps <= 0 or self.minibatches <= 0:
+            return out
         for name in ("steps", "eval_every"):
             if getattr(self, name) % self.batch_steps:
-                raise ValueError(f"{name}={getattr(self, name)!r} must be a multiple of num_envs * rollout_steps "
-                                 f"= {self.batch_steps}")  # fmt: skip
+                out.append(f"{name}={getattr(self, name)!r} must be a multiple of num_envs * rollout_steps = {self.batch_steps}")
         if self.batch_steps % self.minibatches:
-            raise ValueError(f"minibatches={self.minibatches!r} must divide num_envs * rollout_steps = {self.batch_steps}")
-        return self
+            out.append(f"minibatches={self.minibatches!r} must divide num_envs * rollout_steps = {self.batch_steps}")
+        return out

@@ -17,14 +17,12 @@ import optax
 from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm
 from uavsearch.algorithms.common.team import ActorWeights, TeamPolicy, apply_actors, init_actors
-from uavsearch.algorithms.common.trainer import Trainer, adam, episode_metrics, pure_train
+from uavsearch.algorithms.common.trainer import Trainer, adam, episode_metrics, memoized, pure_train
 from uavsearch.algorithms.mappo import losses
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.env.core import critic_inputs, reset, step
 from uavsearch.env.dynamics import scale_actions
-from uavsearch.env.scenarios import make
 from uavsearch.networks.actors import Actor
-from uavsearch.networks.flows import LOG_STD_MAX, LOG_STD_MIN, gaussian_log_prob
 from uavsearch.networks.mlp import MLP
 
 
@@ -61,21 +59,11 @@ def make_actor(config) -> Actor:
     return Actor(hidden=config.hidden, flows=0)
 
 
-def _log_prob(dist, u):
-    """The Gaussian log-density per searcher of pre-squash actions u (log-std clamped as when sampling)."""
-    return gaussian_log_prob(u, dist.mean, jnp.clip(dist.log_std, LOG_STD_MIN, LOG_STD_MAX))
-
-
-def _pre_squash(dist, eps):
-    """u = mean + std eps and its Gaussian log-density per searcher."""
-    u = dist.mean + jnp.exp(jnp.clip(dist.log_std, LOG_STD_MIN, LOG_STD_MAX)) * eps
-    return u, _log_prob(dist, u)
-
-
+@memoized
 def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
     config = config.validate()
-    env_params = env_params or make(config.scenario, config.evader, **config.env_overrides())
+    env_params = env_params or config.make_env_params()
     actor_mod, critic_mod, shared = make_actor(config), MLP((config.hidden, config.hidden), out=1), config.share_actor
     e, t_len = config.num_envs, config.rollout_steps
     n_updates = config.steps // config.batch_steps * config.epochs * config.minibatches
@@ -103,7 +91,7 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         key, k_act, k_env = rng.split(ts.key, 3)
         obs_n, g_n = norm_obs(ts.norm, ts.obs), norm_obs(ts.gnorm, ts.gstate)
         dist = apply_actors(actor_mod, ts.actor, obs_n, shared)
-        u, logp = _pre_squash(dist, rng.normal(k_act, dist.mean.shape))
+        u, logp = dist.pre_squash(rng.normal(k_act, dist.mean.shape))
         v = value(ts.critic, g_n)
         obs, env_state, reward, term, trunc, info = env_step(rng.split(k_env, e), ts.env,
                                                              scale_actions(jnp.tanh(u), env_params))  # fmt: skip
@@ -123,7 +111,7 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         def loss_fn(params, mb: Rollout, key):
             actor, critic = params
             dist = apply_actors(actor_mod, actor, mb.obs, shared)
-            logp = _log_prob(dist, mb.u)
+            logp = dist.pre_squash_log_prob(mb.u)
             adv = (mb.advantage - mb.advantage.mean()) / (mb.advantage.std() + 1e-8)
             pi = losses.surrogate_loss(logp, mb.logp, adv, config.clip)
             ent = jnp.mean(losses.squashed_entropy(key, dist))

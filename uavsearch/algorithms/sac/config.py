@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
+from typing import ClassVar, Literal
 
 from uavsearch.algorithms.common.config import OffPolicyConfig
 
@@ -21,6 +21,10 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
 class SACConfig(OffPolicyConfig):
     """NGASAC and its variants (one gradient update per environment step once a batch is stored)."""
 
+    POSITIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.POSITIVE, "heads", "gat_features", "lr_alpha", "init_alpha")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("flows",)
+    UNIT: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.UNIT, "dropout")
+
     algo: Algo = "ngasac"
     """ngasac | ablation1 (no flows) | ablation2 (no MHGAT) | masac (neither)"""
     lr_alpha: float = 1e-3
@@ -29,7 +33,7 @@ class SACConfig(OffPolicyConfig):
     heads: int = 2
     """attention heads of MHGAT-O and of MHGAT-T"""
     gat_features: int = 8
-    """output features per head (choice: 8 trains ~30% faster than 16 on XLA:CPU, see the README)"""
+    """output features per head (choice: 8 trains faster than 16 on XLA:CPU; the README gives the measurement)"""
     dropout: float = 0.01
     init_alpha: float = 1.0
     """initial temperature (choice)"""
@@ -43,10 +47,3 @@ class SACConfig(OffPolicyConfig):
     def use_graph(self) -> bool:
         """Whether the critic is the MHGAT critic."""
         return VARIANTS[self.algo][1]
-
-    def validate(self) -> "SACConfig":
-        """Raise a ValueError naming the first bad field."""
-        self.check(VARIANTS, positive=("heads", "gat_features"), unit=("dropout",), rates=("lr_alpha", "init_alpha"))
-        if self.flows < 0:
-            raise ValueError(f"flows={self.flows!r} must be >= 0")
-        return self

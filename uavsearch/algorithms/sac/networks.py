@@ -44,8 +44,8 @@ class Networks(NamedTuple):
         """Reparameterised team actions [..., N, D] in [-1, 1] and the joint log-density [...].
 
         The heads, flows and log-densities stay agent-major ([N, ..., D]) and only the actions move
-        back: with every head moved to [..., N, D] instead, MASAC's update took about 4% longer and
-        NGASAC's about 2% (paired, in one process). The normal draws are those of the [..., N, D] layout.
+        back, which saves transposed copies of every head (benchmarks/update_latency.py). The normal
+        draws are those of the [..., N, D] layout.
         """
         dist = apply_actors(self.actor, actor_params, obs, self.share_actor, agent_major=True)
         eps = jnp.moveaxis(rng.normal(key, obs.shape[:-1] + (self.actor.action_dim,)), -2, 0)

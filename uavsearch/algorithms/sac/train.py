@@ -17,13 +17,12 @@ import optax
 
 from uavsearch import rng
 from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy
-from uavsearch.algorithms.common.trainer import Trainer, adam, library_dots_only, pure_train
+from uavsearch.algorithms.common.trainer import Trainer, adam, library_dots_only, memoized, pure_train
 from uavsearch.algorithms.common.replay import Transition
 from uavsearch.algorithms.common.team import TeamPolicy
 from uavsearch.algorithms.sac import losses
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.networks import make_actor, make_networks
-from uavsearch.env.scenarios import make
 
 
 class SACLearner(NamedTuple):
@@ -38,10 +37,11 @@ class SACLearner(NamedTuple):
     opt_alpha: Any
 
 
+@memoized
 def make_trainer(config: SACConfig, env_params=None) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
     config = config.validate()
-    env_params = env_params or make(config.scenario, config.evader, **config.env_overrides())
+    env_params = env_params or config.make_env_params()
     nets = make_networks(config)
     updates = config.steps - config.batch_size + 1
     opt_actor = adam(config.lr_actor, config, updates)
@@ -92,7 +92,7 @@ def make_trainer(config: SACConfig, env_params=None) -> Trainer:
                    "losses/alpha_value": alpha, "losses/entropy": -jnp.mean(logp)}  # fmt: skip
         return ln, metrics
 
-    init, run, update = make_offpolicy(config, env_params, init_learner, explore, learn)
+    init, run, update = make_offpolicy(config, env_params, init_learner, explore, learn, uses_graph=config.use_graph)
     policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
     return Trainer(init, run, update, actor_weights, policy, config, env_params, library_dots_only())
 

@@ -1,0 +1,42 @@
+"""`make`: the parameters of a named scenario or of a YAML/JSON map file, with overrides.
+
+It sits above both sources: `scenarios.py` holds the presets and `maps.py` reads files (a file
+may start from a preset), and neither imports this module.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from uavsearch.env.maps import load_map
+from uavsearch.env.params import EnvParams
+from uavsearch.env.scenarios import EVADERS, SCENARIOS
+
+
+def make(scenario: str = "S0", evader: str | None = None, **overrides) -> EnvParams:
+    """Build the parameters of a named scenario or of a YAML/JSON map file.
+
+    Args:
+      scenario: a name from SCENARIOS, or a path ending in .yaml/.yml/.json.
+      evader: "random" or "evasive"; None keeps the scenario's own (a map file's `evader:`, else
+        the presets' "evasive").
+      overrides: EnvParams fields to change.
+    Returns:
+      validated EnvParams.
+    """
+    if evader is not None and evader not in EVADERS:
+        raise ValueError(f"evader={evader!r} is unknown; valid: {', '.join(EVADERS)}")
+    fields = {f.name for f in dataclasses.fields(EnvParams)}
+    for key, value in overrides.items():
+        if key not in fields:
+            raise ValueError(f"{key}={value!r}: {key!r} is not an EnvParams field")
+    if scenario in SCENARIOS:
+        params = SCENARIOS[scenario]() if evader is None else SCENARIOS[scenario](evader)
+    elif scenario.endswith((".yaml", ".yml", ".json")):
+        params = load_map(scenario)
+        params = params if evader is None else params.replace(evader=evader)
+    else:
+        raise ValueError(
+            f"scenario={scenario!r} is unknown; valid: {', '.join(SCENARIOS)} or a .yaml/.json file"
+        )
+    return params.replace(**overrides) if overrides else params
