@@ -59,6 +59,12 @@ def _merged_fields(configs: dict[str, type]) -> dict[str, dict]:
     return merged
 
 
+def _shared_default(entry: dict):
+    """The default every algorithm with this option agrees on, or _UNSET where they differ."""
+    values = list(entry["defaults"].values())
+    return values[0] if all(v == values[0] for v in values) else _UNSET
+
+
 def train_args_class(configs: dict[str, type]) -> type:
     """The `train` arguments: `--algo`, every algorithm's options, then the run's own."""
     names = tuple(configs)
@@ -67,9 +73,8 @@ def train_args_class(configs: dict[str, type]) -> type:
     for name, e in _merged_fields(configs).items():
         if name == "algo":
             continue
-        defaults = e["defaults"]
-        values = list(defaults.values())
-        same = all(v == values[0] for v in values)
+        defaults, default = e["defaults"], _shared_default(e)
+        same = len({repr(v) for v in defaults.values()}) == 1
         notes = []
         if len(defaults) < len(configs):
             notes.append("only " + ", ".join(defaults))
@@ -80,7 +85,7 @@ def train_args_class(configs: dict[str, type]) -> type:
             notes.append("None = the algorithm's default: " + "; ".join(f"{v} for {', '.join(a)}" for v, a in by_value.items()))
         text = e["help"] + (f" ({'; '.join(notes)})" if notes else "")
         kind = e["type"] if same else e["type"] | None
-        specs.append((name, Annotated[kind, tyro.conf.arg(help=text)], dataclasses.field(default=values[0] if same else _UNSET)))
+        specs.append((name, Annotated[kind, tyro.conf.arg(help=text)], dataclasses.field(default=default)))
     docs, hints = field_docs(RunArgs), typing.get_type_hints(RunArgs)
     for f in dataclasses.fields(RunArgs):
         specs.append((f.name, Annotated[hints[f.name], tyro.conf.arg(help=docs[f.name])], dataclasses.field(default=f.default)))
@@ -98,9 +103,7 @@ def config_of(args, configs: dict[str, type]):
     merged = _merged_fields(configs)
     chosen = {}
     for name, e in merged.items():
-        value = getattr(args, name)
-        values = list(e["defaults"].values())
-        default = values[0] if all(v == values[0] for v in values) else _UNSET
+        value, default = getattr(args, name), _shared_default(e)
         if name not in own:
             if value != default:
                 raise ValueError(f"--{name.replace('_', '-')}={value!r} applies to {', '.join(e['defaults'])}, "
