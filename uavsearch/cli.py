@@ -125,11 +125,10 @@ def cmd_evaluate(a: EvaluateArgs) -> dict:
     from uavsearch.episodes import evaluate_policy
 
     try:
-        result = evaluate_policy(a.policy, a.scenario, a.evader, a.episodes, a.seed, a.out)
+        metrics, meta = evaluate_policy(a.policy, a.scenario, a.evader, a.episodes, a.seed, a.out)
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
-    metrics = {k: v for k, v in result.items() if k != "meta"}
-    _metrics_table(metrics, f"{a.policy} on {a.scenario} ({result['meta']['evader']}), seed {a.seed}")
+    _metrics_table(metrics, f"{a.policy} on {a.scenario} ({meta['evader']}), seed {a.seed}")
     return metrics
 
 

@@ -13,6 +13,8 @@ import pathlib
 import platform
 import time
 
+import tyro
+
 from uavsearch.algorithms.common.logger import read
 from uavsearch.algorithms.common.runner import RunDirError, train_unless_finished
 from uavsearch.algorithms.sac.config import SACConfig
@@ -20,8 +22,6 @@ from uavsearch.algorithms.sac.train import make_trainer
 from uavsearch.episodes import evaluate_policy, render_policy
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
-
-import tyro
 
 KEYS = ("success_rate", "reward_mean", "task_time_mean", "collision_departure_rate", "search_time_mean",
         "disappearance_time_mean")  # fmt: skip
@@ -71,8 +71,7 @@ def main(argv=None) -> None:
     for evader in ("random", "evasive"):
         for policy in policies:
             name = str(run_dir) if policy == "ngasac" else policy
-            m = evaluate_policy(name, "S0", evader, a.episodes, a.seed)
-            results[f"{policy}/{evader}"] = {k: v for k, v in m.items() if k != "meta"}
+            results[f"{policy}/{evader}"] = evaluate_policy(name, "S0", evader, a.episodes, a.seed)[0]
     render_policy("heuristic", out / "heuristic.gif", "S0", "evasive", a.seed)
     if a.train_steps > 0:
         render_policy(str(run_dir), out / "episode.gif", "S0", "evasive", a.seed)

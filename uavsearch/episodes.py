@@ -22,8 +22,8 @@ def setup(policy: str, scenario: str, evader: str | None):
 
 
 def evaluate_policy(policy: str, scenario: str = "S0", evader: str | None = None, episodes: int = 1000, seed: int = 0,
-                    out: str | pathlib.Path | None = None) -> dict:  # fmt: skip
-    """The metrics of `episodes` episodes (one vmapped rollout), with a `meta` entry; also written to `out` as JSON."""
+                    out: str | pathlib.Path | None = None) -> tuple[dict, dict]:  # fmt: skip
+    """(metrics, meta) of `episodes` episodes (one vmapped rollout); with `out`, both are written there as JSON."""
     from uavsearch.evaluation.metrics import aggregate
     from uavsearch.evaluation.rollout import evaluate
 
@@ -38,7 +38,7 @@ def evaluate_policy(policy: str, scenario: str = "S0", evader: str | None = None
         path = pathlib.Path(out)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps({**metrics, "meta": meta}, indent=2) + "\n")
-    return {**metrics, "meta": meta}
+    return metrics, meta
 
 
 def render_policy(policy: str, out: str | pathlib.Path, scenario: str = "S0", evader: str | None = None, seed: int = 0,

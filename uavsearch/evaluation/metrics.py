@@ -43,6 +43,7 @@ def per_episode(rec: EpisodeRecord, params) -> dict[str, np.ndarray]:
     t_max = params.max_steps * params.dt
     success = r["success"].astype(bool)
     failed = (r["collision"] | r["departure"]).astype(bool)
+    ended_lost = r["open_loss_steps"] > 0
     return {
         "reward": r["ret"].astype(np.float64),
         "success": success,
@@ -52,8 +53,8 @@ def per_episode(rec: EpisodeRecord, params) -> dict[str, np.ndarray]:
         "disappearance_time": (r["lost_steps"] - r["open_loss_steps"]) * params.dt,
         "unresolved_loss_time": r["open_loss_steps"] * params.dt,
         "had_loss": r["losses"] > 0,
-        "had_redetection": r["losses"] - (r["open_loss_steps"] > 0) > 0,
-        "ended_lost": r["open_loss_steps"] > 0,
+        "had_redetection": r["losses"] - ended_lost > 0,
+        "ended_lost": ended_lost,
     }
 
 

@@ -15,16 +15,10 @@ import pathlib
 import platform
 import time
 
-import jax
-
 import tyro
 
 from uavsearch.algorithms.common.logger import copy_record, read
-from uavsearch.algorithms.registry import resolve
-from uavsearch.env.make import make
-from uavsearch.episodes import render_policy
-from uavsearch.evaluation.metrics import aggregate
-from uavsearch.evaluation.rollout import evaluate
+from uavsearch.episodes import evaluate_policy, render_policy
 from uavsearch.experiments.paper import reported
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
@@ -73,12 +67,12 @@ def main(argv=None) -> None:
     config = json.loads((run / "config.json").read_text())
     last = json.loads((run / "checkpoints" / "last" / "meta.json").read_text())
     best = json.loads((run / "checkpoints" / "best" / "meta.json").read_text())
-    algo, scenario, evader = config["algo"], config["scenario"], config["evader"]
+    algo, scenario, asked = config["algo"], config["scenario"], config.get("evader")
     t0 = time.perf_counter()
     results = {}
     for name in (str(run), "heuristic"):
-        params, policy = resolve(name, make(scenario, evader))
-        results[algo if name == str(run) else name] = aggregate(evaluate(jax.random.PRNGKey(a.seed), policy, params, a.episodes), params)
+        results[algo if name == str(run) else name], evaluated = evaluate_policy(name, scenario, asked, a.episodes, a.seed)
+    evader = evaluated["evader"]  # the one the run trained against: its own, or the scenario's when it named none
     paper = reported(algo, evader)
     records = read(run)
     learning_curves({algo: records}, out / "curves.png", f"{algo} on {scenario} ({evader}), seed {config['seed']}",
@@ -86,7 +80,8 @@ def main(argv=None) -> None:
                         {"paper": paper["success"][0] / 100} if "success" in paper else {}))  # fmt: skip
     render_policy(str(run), out / "episode.gif", scenario, evader, a.seed)
     copy_record(run, out)
-    train_cmd = (f"uavsearch train --algo {algo} --scenario {scenario} --evader {evader} --steps {config['steps']} "
+    evader_opt = f" --evader {asked}" if asked else ""
+    train_cmd = (f"uavsearch train --algo {algo} --scenario {scenario}{evader_opt} --steps {config['steps']} "
                  f"--seed {config['seed']} --run-dir {a.run}")  # fmt: skip
     env_set = config.get("env_set") or []
     if env_set:

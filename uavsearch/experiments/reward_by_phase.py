@@ -13,7 +13,6 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
-
 import tyro
 
 from uavsearch.algorithms.registry import resolve

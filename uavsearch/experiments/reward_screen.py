@@ -151,7 +151,7 @@ class Args:
     """a registered algorithm"""
     seeds: tuple[int, ...] = (0, 1)
     scenario: str = "S0"
-    evader: str | None = "evasive"
+    evader: str = "evasive"
     steps: int = 500_000
     runs_dir: str = "runs/reward_screen"
 
