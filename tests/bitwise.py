@@ -5,7 +5,9 @@
 leaf's dtype, shape and bytes, in pytree order. What a recorded change was meant to alter (the
 replay's graph leaves for critics that do not read them, the disappearance-time split) is left
 out of the digests: the replay is digested by its transition fields (and the loop's current graph
-input is left out), episode records without their loss-time field.
+input is left out), episode records without their loss-time field, MAPPO's state without the return
+statistics of value normalisation. Later defaults that change results (the aligned reward, value
+normalisation) are pinned back to the recorded ones (`LEGACY_ENV`, `tests.helpers.TINY_LEGACY`).
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ PATH = pathlib.Path(__file__).parent / "data" / "bitwise.json"
 ENV_CASES = (("S0", "evasive"), ("S3", "random"), ("S4", "random"), ("S5", "evasive"))
 HEURISTIC_CASES = (("S0", "evasive"), ("S4", "random"))
 ENV_STEPS, ENV_COUNT, EPISODES = 300, 4, 32
+# the defaults the digests were recorded under, where a later default differs (the reading of the reward)
+LEGACY_ENV = {"reward": "paper"}
 
 
 def digest(tree) -> str:
@@ -41,7 +45,7 @@ def env_rollout(scenario: str, evader: str):
     """Everything `step` returns over ENV_STEPS vmapped auto-resetting steps with uniform random actions."""
     from uavsearch.env import make, reset, step
 
-    params = make(scenario, evader)
+    params = make(scenario, evader, **LEGACY_ENV)
     bound = jnp.array([params.accel_max, params.turn_rate_max])
 
     def run(key):
@@ -65,7 +69,7 @@ def heuristic_episodes(scenario: str, evader: str):
     from uavsearch.env import make
     from uavsearch.evaluation.rollout import evaluate
 
-    params = make(scenario, evader)
+    params = make(scenario, evader, **LEGACY_ENV)
     rec = evaluate(jax.random.PRNGKey(3), make_heuristic(params), params, EPISODES)
     return {k: v for k, v in rec._asdict().items() if k in ("ret", "success", "collision", "departure", "length",
                                                             "first_seen", "losses")}  # fmt: skip
@@ -93,6 +97,8 @@ def training_digests(trainer, run_dir, records) -> dict:
         exp = state.replay.experience
         replay = (exp.obs, exp.action, exp.reward, exp.terminated, exp.next_obs)
         state = state._replace(replay=None, graph=None)
+    if hasattr(state, "vnorm"):  # MAPPO's return statistics came later (unused, and untouched, without value_norm)
+        state = state._replace(vnorm=None)
     rows = [{k: v for k, v in sorted(r.items()) if k != "train/steps_per_s"} for r in records]
     return {"state": digest(state), "replay": digest(replay), "metrics": hashlib.sha256(json.dumps(rows).encode()).hexdigest()}
 

@@ -64,6 +64,8 @@ def leaves_equal(a, b) -> bool:
 TINY_FIELDS = {"buffer_size": 400, "batch_size": 16, "hidden": 16, "gat_features": 4, "eval_episodes": 2,
                "num_envs": 4, "rollout_steps": 20, "epochs": 2, "minibatches": 2}  # fmt: skip
 TINY_BUDGET = {"mappo": (4000, 2000)}  # algo -> (steps, eval_every); others (216, 108)
+# the tiny runs keep the defaults their digests were recorded under (tests/bitwise.py)
+TINY_LEGACY = {"value_norm": False}
 
 
 def tiny_config(algo: str):
@@ -75,8 +77,11 @@ def tiny_config(algo: str):
     cls = TRAINERS[algo][0]
     names = {f.name for f in dataclasses.fields(cls)}
     steps, every = TINY_BUDGET.get(algo, (216, 108))
-    fields = {k: v for k, v in TINY_FIELDS.items() if k in names}
-    return cls(algo=algo, steps=steps, eval_every=every, **fields)
+    from tests.bitwise import LEGACY_ENV
+
+    fields = {k: v for k, v in {**TINY_FIELDS, **TINY_LEGACY}.items() if k in names}
+    env_set = tuple(f"{k}={v}" for k, v in LEGACY_ENV.items())
+    return cls(algo=algo, steps=steps, eval_every=every, env_set=env_set, **fields)
 
 
 def tiny_trainer(algo: str):

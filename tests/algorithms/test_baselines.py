@@ -118,3 +118,19 @@ def test_mappo_budget_must_split_into_iterations():
 def test_mappo_learns_clearly_above_random_on_a_reduced_budget():
     """100,000 environment steps of MAPPO on S0 against the evasive evader (a few seconds of training)."""
     assert_learns_clearly_above_random(make_mappo_trainer(MAPPOConfig(steps=100_000)))
+
+
+def test_mappo_value_learns_standardised_returns():
+    """With value_norm (the default) the return statistics take every iteration's returns, and
+    standardize / unstandardize invert each other with them."""
+    from uavsearch.algorithms.common.normalizer import RunningNorm, standardize, unstandardize
+
+    returns = jnp.array([[3.0], [5.0], [10.0], [-2.0]])
+    norm = RunningNorm.create(1).update(returns)
+    z = standardize(norm, returns)
+    np.testing.assert_allclose([float(z.mean()), float(z.std())], [0.0, 1.0], atol=1e-5)
+    np.testing.assert_allclose(unstandardize(norm, z), returns, rtol=1e-5)
+    assert TINY_PPO.value_norm
+    state, _ = jax.jit(make_mappo_train(TINY_PPO))(jax.random.PRNGKey(0))
+    assert int(state.vnorm.count) == TINY_PPO.steps  # one return per team step, three iterations of 80
+    assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves(state.critic))

@@ -124,3 +124,15 @@ def test_the_trainers_compiler_options_change_only_rounding():
     default = jax.jit(trainer.update)(state, key)
     for a, b in zip(jax.tree.leaves(ours), jax.tree.leaves(default)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-5)
+
+
+def test_env_set_values_are_read_as_the_fields_types():
+    from uavsearch.algorithms.common.config import parse_env_set
+
+    got = parse_env_set(("c2=1e30", "obs_time=true", "max_steps=70", "reward=paper", "observed_teammates=none"))
+    assert got == {"c2": 1e30, "obs_time": True, "max_steps": 70, "reward": "paper", "observed_teammates": None}
+    assert isinstance(got["c2"], float) and isinstance(got["max_steps"], int)
+    for item, message in (("c2=lots", "c2='lots' must be a number"), ("reward=papr", "must be one of 'paper', 'aligned'"),
+                          ("obs_time=maybe", "must be true or false"), ("max_steps=1.5", "must be an integer")):
+        with pytest.raises(ValueError, match=message):
+            SACConfig(env_set=(item,)).validate()

@@ -45,3 +45,11 @@ def test_heading_wraps_to_minus_pi_pi():
 
 def test_normalised_actions_scale_to_table_1():
     np.testing.assert_allclose(scale_actions(jnp.array([[1.0, -1.0], [0.5, 2.0]]), P), [[1.0, -math.pi / 3], [0.5, math.pi / 3]], atol=1e-6)
+
+
+def test_thrust_parameterisation_puts_full_thrust_at_the_zero_action():
+    u = jnp.array([[0.0, 0.0], [-1.0, 0.5], [-0.5, -1.0], [-0.25, 0.0], [0.7, 0.0]])
+    np.testing.assert_allclose(scale_actions(u, P)[:, 0], [0.0, -1.0, -0.5, -0.25, 0.7])  # symmetric: a_v = u
+    thrust = np.asarray(scale_actions(u, P.replace(accel_action="thrust")))
+    np.testing.assert_allclose(thrust[:, 0], [1.0, -1.0, 0.0, 0.5, 1.0])  # a_v = clip(1 + 2u, -1, 1)
+    np.testing.assert_allclose(thrust[:, 1], np.asarray(u[:, 1]) * P.turn_rate_max, rtol=1e-6)

@@ -92,3 +92,24 @@ def test_unknown_feature_and_bad_pack_are_named():
         self_layout(16).slice("altitude")
     with pytest.raises(ValueError, match=r"feature 'distance' has width 2, the layout says 1"):
         TEAMMATE.pack({n: jnp.zeros((2,)) for n in TEAMMATE.names})
+
+
+def test_extras_are_off_by_default_and_read_back_by_name_when_on():
+    assert ObsLayout.of(P).size == 44 and "time_fraction" not in global_layout(P).names
+    p = P.replace(obs_time=True, obs_detection=True, obs_since_loss=True, obs_evader_heading=True)
+    s = state_with(p, pos=POS, heading=HEADING, speed=SPEED, radar=RADAR, t=70, detect_steps=4, lost_steps=0,
+                   first_seen=60, phase=TRACK, target_heading=[0.3], target_pos=[[150.0, 250.0]])  # fmt: skip
+    layout = ObsLayout.of(p)
+    obs = np.asarray(observations(s, p))
+    assert obs.shape == (3, 44 + 5) and np.array_equal(obs[:, :44], np.asarray(observations(s, P)))
+    np.testing.assert_allclose(layout.read(obs, "time_fraction")[:, 0], [0.5] * 3, atol=1e-6)
+    np.testing.assert_allclose(layout.read(obs, "detection_progress")[:, 0], [0.4] * 3, atol=1e-6)
+    np.testing.assert_allclose(layout.read(obs, "time_since_loss")[:, 0], [0.0] * 3, atol=1e-6)
+    np.testing.assert_allclose(layout.read(obs, "evader_heading")[0], [math.sin(0.3), math.cos(0.3)], atol=1e-6)
+    g = np.asarray(global_state(s, p))
+    np.testing.assert_allclose(global_layout(p).read(g, "time_fraction"), [0.5], atol=1e-6)
+    # lost for 14 steps, focused: the heading is hidden, the time since the loss is 14 / 140
+    lost = s._replace(phase=jnp.int32(FOCUSED), lost_steps=jnp.int32(14), detect_steps=jnp.int32(0))
+    obs = np.asarray(observations(lost, p))
+    np.testing.assert_allclose(layout.read(obs, "time_since_loss")[:, 0], [0.1] * 3, atol=1e-6)
+    assert np.all(layout.read(obs, "evader_heading") == 0.0) and np.all(layout.read(obs, "detection_progress") == 0.0)

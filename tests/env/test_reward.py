@@ -1,4 +1,4 @@
-"""Each reward term of eq. 16-25 on constructed inputs, with the value worked out by hand."""
+"""Each reward term of eq. 16-25 (the paper's reading) on constructed inputs, with the value worked out by hand."""
 
 import math
 
@@ -14,7 +14,7 @@ from uavsearch.env.reward import focused_reward, search_reward, track_reward, wa
 
 from tests.helpers import STEP_ENV, state_with
 
-P = EnvParams()
+P = EnvParams(reward="paper")
 
 
 def test_search_reward_eq_16_18():
@@ -91,7 +91,7 @@ def test_warning_penalty_eq_25():
 
 def test_step_reward_in_search_phase_matches_independent_count():
     """The whole step's reward in the search phase: S_n and S_c by brute force, no warning."""
-    p = EnvParams()  # no obstacles
+    p = P  # no obstacles
     pos = np.array([[500.0, 500.0], [520.0, 500.0], [500.0, 520.0]])
     state = state_with(p, pos=pos, heading=[0.0, 0.0, 0.0], speed=[10.0, 10.0, 10.0],
                        target_pos=[[950.0, 60.0]], radar=np.full((3, 16), 100.0))  # fmt: skip
@@ -111,6 +111,6 @@ def test_step_reward_in_search_phase_matches_independent_count():
 
 @pytest.mark.parametrize("unit,scale", [("cell", 1.0), ("m2", 100.0)])
 def test_area_unit(unit, scale):
-    p = EnvParams(area_unit=unit)
+    p = EnvParams(area_unit=unit, reward="paper")
     _, s = reset(jax.random.PRNGKey(0), p)
     assert math.isclose(float(s.union_area), float(grid.count(s.explored)) * scale)

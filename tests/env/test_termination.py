@@ -23,7 +23,7 @@ def test_obstacle_collision(s0):
     # S0's first square spans 215..285; a searcher at x = 205 heading east reaches its face
     _, s, r, term, trunc, info = _one(s0, pos=[[205.0, 250.0], [80.0, 100.0], [100.0, 80.0]], heading=[0.0, 0.0, 0.0])
     assert bool(term) and not bool(trunc) and bool(info["collision"]) and not bool(info["departure"])
-    assert float(r) < -9.0  # r_fall = -10 plus small shaping terms
+    assert float(r) < -99.0  # crash_reward = -100 plus small shaping terms
 
 
 def test_no_collision_one_step_short(s0):
@@ -46,7 +46,7 @@ def test_departure():
 
 
 def test_success_after_exactly_ten_seconds_of_detection():
-    p = EnvParams()
+    p = EnvParams(reward="paper")
     s = state_with(p, target_pos=[[150.0, 150.0]])
     for k in range(1, 11):
         prev = s._replace(target_pos=jnp.asarray(s.pos[0:1] + 60.0))  # well inside the 200 m disc
@@ -61,7 +61,7 @@ def test_success_after_exactly_ten_seconds_of_detection():
 
 
 def test_timeout_truncates_with_the_fall_penalty():
-    p = EnvParams()
+    p = EnvParams(reward="paper")
     base = state_with(p, target_pos=FAR)
     _, _, r_mid, _, _, _ = STEP_ENV(jax.random.PRNGKey(0), base._replace(t=jnp.int32(100)), jnp.zeros((3, 2)), p)
     _, s, r, term, trunc, _ = STEP_ENV(jax.random.PRNGKey(0), base._replace(t=jnp.int32(139)), jnp.zeros((3, 2)), p)

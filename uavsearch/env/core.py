@@ -23,7 +23,7 @@ from uavsearch.env.geometry import inside_area, inside_rects, length, radar
 from uavsearch.env.observation import global_state, graph_inputs, observations
 from uavsearch.env.obstacles import layout
 from uavsearch.env.phases import task_of
-from uavsearch.env.reward import team_reward
+from uavsearch.env.reward import aligned_reward, team_reward
 from uavsearch.env.state import SEARCH, EnvState
 
 
@@ -100,14 +100,19 @@ def _failures(pos: jax.Array, obstacles: jax.Array, params):
     return collided, departed
 
 
-def _terminate(reward, success, collided, departed, t_now, params):
-    """(reward with the terminal terms, success, terminated, truncated): success needs no failure."""
+def _outcome(success, collided, departed, t_now, params):
+    """(success, fell, terminated, truncated) of a step: success needs no failure; a timeout truncates."""
     fell = collided | departed
     success = success & ~fell
     terminated = fell | success
     truncated = (t_now >= params.max_steps) & ~terminated
+    return success, fell, terminated, truncated
+
+
+def _paper_terminal(reward, success, fell, truncated, params) -> jax.Array:
+    """The paper's reading: r_success on success, r_fall on a failure or a timeout."""
     reward = reward + jnp.where(success, params.r_success, 0.0) + jnp.where(fell | truncated, params.r_fall, 0.0)
-    return reward.astype(jnp.float32), success, terminated, truncated
+    return reward.astype(jnp.float32)
 
 
 class Sensed(NamedTuple):
@@ -141,16 +146,15 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
     """Advance one step without resetting. Returns (obs, state, reward, terminated, truncated, info).
 
     A pipeline: move (searchers, then the task's targets) -> sense -> phase (the task stage,
-    env/phases.py) -> reward (env/reward.py) -> terminate.
+    env/phases.py) -> outcome -> reward (env/reward.py, in the reading `params.reward` names).
     """
     task = task_of(params)
     pos, heading, speed = move_searchers(state.pos, state.heading, state.speed, actions, params)
     target_pos, target_heading = task.move(key, state, params)
     sensed = _sense(state, pos, heading, target_pos, params)
     ph = task.update(state, target_pos, sensed.seen_each, sensed.covered, params)
-    reward = team_reward(state, pos, heading, target_pos, sensed.new_area, sensed.union_area, ph, sensed.radar, params)
     t_now = state.t + 1
-    reward, success, terminated, truncated = _terminate(reward, ph.success, sensed.collided, sensed.departed, t_now, params)
+    success, fell, terminated, truncated = _outcome(ph.success, sensed.collided, sensed.departed, t_now, params)
     new_state = state._replace(
         pos=pos, heading=heading, speed=speed, radar=sensed.radar, target_pos=target_pos,
         target_heading=target_heading, found=ph.found, explored=state.explored | sensed.covered,
@@ -159,8 +163,15 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
         phase=ph.phase, seen=ph.seen, last_known=ph.last_known, lost_steps=ph.lost_steps,
         detect_steps=ph.detect_steps, t=t_now, first_seen=jnp.where((state.first_seen < 0) & ph.seen, t_now, state.first_seen),
         lost_total=state.lost_total + (ph.ever & ~ph.seen).astype(jnp.int32),
-        losses=state.losses + (state.seen & ~ph.seen).astype(jnp.int32), ret=state.ret + reward,
+        losses=state.losses + (state.seen & ~ph.seen).astype(jnp.int32),
     )  # fmt: skip
+    if params.reward == "paper":
+        reward = team_reward(state, pos, heading, target_pos, sensed.new_area, sensed.union_area, ph, sensed.radar, params)
+        reward = _paper_terminal(reward, success, fell, truncated, params)
+    else:
+        reward = aligned_reward(state, new_state, task.progress(state, params), task.progress(new_state, params),
+                                sensed.radar, (success, fell, truncated), params)  # fmt: skip
+    new_state = new_state._replace(ret=state.ret + reward)
     info = {"success": success, "collision": sensed.collided, "departure": sensed.departed,
             "global_state": global_state(new_state, params), "graph": graph_inputs(new_state, params)}  # fmt: skip
     return observations(new_state, params), new_state, reward, terminated, truncated, info

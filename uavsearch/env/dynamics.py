@@ -15,9 +15,16 @@ def clip_actions(actions: jax.Array, params) -> jax.Array:
 
 
 def scale_actions(unit_actions: jax.Array, params) -> jax.Array:
-    """Map actions in [-1, 1]^2 to physical units (a_v, a_theta)."""
+    """Map actions u in [-1, 1]^2 to physical units (a_v, a_theta), as `params.accel_action` says.
+
+    "symmetric": a_v = u_v accel_max. "thrust": a_v = accel_max clip(1 + 2 u_v, -1, 1), so the zero
+    action (a Gaussian actor's start) holds full speed, which tracking a faster evader needs.
+    """
     bound = jnp.array([params.accel_max, params.turn_rate_max], dtype=jnp.float32)
-    return jnp.clip(unit_actions, -1.0, 1.0) * bound
+    u = jnp.clip(unit_actions, -1.0, 1.0)
+    if params.accel_action == "thrust":
+        u = u.at[..., 0].set(jnp.clip(1.0 + 2.0 * u[..., 0], -1.0, 1.0))
+    return u * bound
 
 
 def move_searchers(pos, heading, speed, actions, params):

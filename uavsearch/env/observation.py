@@ -71,6 +71,14 @@ TEAMMATE = Layout.of(("offset", 2), ("distance", 1), ("heading_sin", 1), ("headi
 KNOWN_TARGET = Layout.of(("target_offset", 2), ("target_distance", 1), ("target_bearing_sin", 1),
                          ("target_bearing_cos", 1), ("suspected_radius", 1))  # fmt: skip
 TARGET = Layout.of(("phase", 3), *zip(KNOWN_TARGET.names, KNOWN_TARGET.widths))  # the phase one-hot first
+# optional team-wide features after the target block, each switched on by its EnvParams flag
+EXTRAS = (("obs_time", "time_fraction", 1), ("obs_detection", "detection_progress", 1),
+          ("obs_since_loss", "time_since_loss", 1), ("obs_evader_heading", "evader_heading", 2))  # fmt: skip
+
+
+def extras_layout(params) -> Layout:
+    """The optional features a parameter set switches on (empty by default)."""
+    return Layout.of(*((name, width) for flag, name, width in EXTRAS if getattr(params, flag)))
 
 
 class ObsLayout(NamedTuple):
@@ -84,7 +92,9 @@ class ObsLayout(NamedTuple):
         """The layout for a parameter set."""
         own = self_layout(params.radar_rays)
         mates = tuple((f"teammate_{j}", TEAMMATE.size) for j in range(params.n_teammates))
-        feats = tuple(zip(own.names, own.widths)) + mates + tuple(zip(TARGET.names, TARGET.widths))
+        extras = extras_layout(params)
+        feats = (tuple(zip(own.names, own.widths)) + mates + tuple(zip(TARGET.names, TARGET.widths))
+                 + tuple(zip(extras.names, extras.widths)))  # fmt: skip
         return ObsLayout(Layout.of(*feats), params.n_teammates)
 
     @property
@@ -114,7 +124,8 @@ def global_layout(params) -> Layout:
              ("target_position", 2), ("target_known", 1), ("suspected_radius", 1)]  # fmt: skip
     if params.privileged_critic:
         feats.append(("evader_position", 2))  # the hidden true position: only with privileged_critic
-    return Layout.of(*feats)
+    extras = extras_layout(params)
+    return Layout.of(*feats, *zip(extras.names, extras.widths))
 
 
 class GraphObs(NamedTuple):
@@ -214,11 +225,27 @@ def _target_block(state: EnvState, params) -> jax.Array:
     return jnp.concatenate([onehot, jnp.where(known, info, 0.0)], axis=-1)
 
 
+def _extras(state: EnvState, params) -> dict:
+    """The optional features by name ([width] each), as `extras_layout` lists them."""
+    evader = jnp.stack([jnp.sin(state.target_heading[0]), jnp.cos(state.target_heading[0])])
+    since_loss = jnp.where(state.first_seen >= 0, state.lost_steps, 0)
+    every = {
+        "time_fraction": (state.t / params.max_steps)[None],
+        "detection_progress": jnp.minimum(state.detect_steps / params.monitor_steps, 1.0)[None],
+        "time_since_loss": jnp.minimum(since_loss / params.max_steps, 1.0)[None],
+        "evader_heading": jnp.where(state.phase == TRACK, evader, 0.0),
+    }
+    return {name: every[name].astype(jnp.float32) for name in extras_layout(params).names}
+
+
 def observations(state: EnvState, params) -> jax.Array:
-    """[N, O] local observation of every searcher: self block, teammate blocks, target block (`ObsLayout`)."""
+    """[N, O] local observation of every searcher: self block, teammate blocks, target block, extras (`ObsLayout`)."""
     mates = _teammates(state, params)
-    return jnp.concatenate([_self_block(state, params), mates.reshape(mates.shape[0], -1),
-                            _target_block(state, params)], axis=-1)  # fmt: skip
+    parts = [_self_block(state, params), mates.reshape(mates.shape[0], -1), _target_block(state, params)]
+    extras = extras_layout(params)
+    if extras.names:  # static: without extras the program is the one the recorded results were made with
+        parts.append(jnp.broadcast_to(extras.pack(_extras(state, params)), (params.n_agents, extras.size)))
+    return jnp.concatenate(parts, axis=-1)
 
 
 def global_state(state: EnvState, params) -> jax.Array:
@@ -234,7 +261,7 @@ def global_state(state: EnvState, params) -> jax.Array:
     }
     if params.privileged_critic:
         parts["evader_position"] = 2.0 * state.target_pos[0] / params.size - 1.0
-    return global_layout(params).pack(parts)
+    return global_layout(params).pack({**parts, **_extras(state, params)})
 
 
 def graph_inputs(state: EnvState, params) -> GraphObs:

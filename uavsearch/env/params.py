@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
+import typing
 from typing import Literal
 
 Rect = tuple[float, float, float, float]
@@ -67,7 +69,12 @@ class EnvParams:
     cell_size: float = 10.0  # m
     visit_count_bits: int = 4  # a visit = a cell entering the field of view; saturates at 2**bits - 1
     area_unit: Literal["cell", "m2"] = "cell"
-    # --- rewards (Table 2) ---
+    # --- rewards ---
+    # which reading pays the team: "aligned" (the default: terminal outcomes plus potential-based
+    # shaping, fields shaping_* and *_reward below) or "paper" (eq. 16-25 with Table 2's constants,
+    # c1-c5, r_success, r_fall, tracking_sign, approach_reward, area_unit); c6's warning is in both
+    reward: Literal["paper", "aligned"] = "aligned"
+    # --- the paper's reading (Table 2) ---
     c1: float = 1e4
     c2: float = 1.5e5
     c3: float = 100.0
@@ -81,10 +88,28 @@ class EnvParams:
     # ("difference": C3/d_new - C3/d_prev; "linear": C3/R (d_prev - d_new)/(v_max dt)); neither can be
     # farmed by a loop through beta (see the README)
     approach_reward: Literal["paper", "difference", "linear"] = "paper"
+    # --- the aligned reading (choice; env/reward.py): r = outcome + gamma Phi(s') - Phi(s), Phi = 0 once terminated ---
+    success_reward: float = 100.0  # on success
+    crash_reward: float = -100.0  # on a collision or departure
+    timeout_reward: float = 0.0  # on truncation at max_steps
+    shaping_gamma: float = 0.95  # the gamma of the potential difference (the learners' discount)
+    shaping_explore: float = 10.0  # Phi += w * explored free area / free area
+    shaping_approach: float = 10.0  # Phi += w * sum_i (1 - min(d_i, size / 2) / (size / 2)), d_i to the estimate
+    shaping_detect: float = 10.0  # Phi += w * detect_steps / monitor_steps
+    shaping_cover: float = 0.0  # Phi += w * covered share of the suspected disc while focused
+    # --- action parameterisation (applied wherever unit actions become physical, training and evaluation) ---
+    # "symmetric": a_v = u * accel_max (zero action = constant speed); "thrust": a_v = accel_max *
+    # clip(1 + 2u, -1, 1) (zero action = full thrust, u = -1 full brake)
+    accel_action: Literal["symmetric", "thrust"] = "symmetric"
     # --- observation and critic ---
     observed_teammates: int | None = None  # None = N - 1
     obstacle_neighbours: int = 3  # K nearest obstacles per searcher for MHGAT-O
     privileged_critic: bool = False
+    # observation extras (each appends named features to the observation and the global state)
+    obs_time: bool = False  # t / max_steps
+    obs_detection: bool = False  # detect_steps / monitor_steps, the progress towards success
+    obs_since_loss: bool = False  # steps since the evader was last seen / max_steps (0 before the first detection)
+    obs_evader_heading: bool = False  # beyond the paper's observation: the evader's heading (sin, cos) while tracked
 
     @property
     def n_agents(self) -> int:
@@ -161,6 +186,14 @@ def validate(p: EnvParams) -> EnvParams:
         raise ValueError(f"task={p.task!r} must be 'pursuit' or 'static_targets'")
     if p.task == "pursuit" and p.n_targets != 1:
         raise ValueError(f"n_targets={p.n_targets!r} must be 1 for task 'pursuit'")
+    for name, allowed in (("reward", ("paper", "aligned")), ("accel_action", ("symmetric", "thrust"))):
+        if getattr(p, name) not in allowed:
+            raise ValueError(f"{name}={getattr(p, name)!r} must be one of {', '.join(map(repr, allowed))}")
+    if not 0.0 < p.shaping_gamma <= 1.0:
+        raise ValueError(f"shaping_gamma={p.shaping_gamma!r} must lie in (0, 1]")
+    for name in ("shaping_explore", "shaping_approach", "shaping_detect", "shaping_cover"):
+        if not getattr(p, name) >= 0:
+            raise ValueError(f"{name}={getattr(p, name)!r} must be >= 0")
     if p.approach_reward not in ("paper", "difference", "linear"):
         raise ValueError(f"approach_reward={p.approach_reward!r} must be 'paper', 'difference' or 'linear'")
     if p.area_unit not in ("cell", "m2"):
@@ -186,3 +219,56 @@ def validate(p: EnvParams) -> EnvParams:
             if _point_in_rect(s, r):
                 raise ValueError(f"starts[{k}]={s!r} lies inside obstacles[{i}]={r!r}")
     return p
+
+
+_TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
+
+
+def _typed(key: str, text: str, hint):
+    """`text` read as the declared type `hint` of field `key` (ValueError naming both on a bad value)."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is Literal:
+        if text not in args:
+            raise ValueError(f"env_set {key}={text!r} must be one of {', '.join(map(repr, args))}")
+        return text
+    if origin in (typing.Union, types.UnionType) and type(None) in args:
+        if text.lower() in ("none", "null"):
+            return None
+        (rest,) = [a for a in args if a is not type(None)]
+        return _typed(key, text, rest)
+    if hint is bool:
+        if text.lower() not in _TRUE + _FALSE:
+            raise ValueError(f"env_set {key}={text!r} must be true or false")
+        return text.lower() in _TRUE
+    if hint in (int, float):
+        try:
+            number = float(text)
+        except ValueError:
+            raise ValueError(f"env_set {key}={text!r} must be a number ({hint.__name__})") from None
+        if hint is int:
+            if not number.is_integer():
+                raise ValueError(f"env_set {key}={text!r} must be an integer")
+            return int(number)
+        return number
+    import yaml  # tuples (starts, obstacles) and nested dataclasses: read as YAML, checked by `validate`
+
+    value = yaml.safe_load(text)
+    return tuple(tuple(v) if isinstance(v, list) else v for v in value) if isinstance(value, list) else value
+
+
+def parse_overrides(items) -> dict:
+    """['key=value', ...] -> EnvParams keyword arguments, each value read as its field's declared type.
+
+    A ValueError names the item: a missing '=', an unknown field (with the valid ones), or a value
+    that its type does not accept (`c2=1e30` is a float, `reward=papr` is refused with the choices).
+    """
+    hints = typing.get_type_hints(EnvParams)
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"env_set item {item!r} must look like KEY=VALUE")
+        if key not in hints:
+            raise ValueError(f"env_set item {item!r}: {key!r} is not an EnvParams field; valid: {', '.join(hints)}")
+        out[key] = _typed(key, text, hints[key])
+    return out

@@ -4,7 +4,9 @@
 - `move(key, state, params) -> (target_pos [T, 2], target_heading [T])`;
 - `update(state, target_pos [T, 2], seen_each [T], covered [W, G], params) -> PhaseUpdate`: the
   phase fields of the next state (targets already moved) and what the reward needs of them;
-- `marked(state) -> [T] bool`: the targets a rendered frame shows as found.
+- `marked(state) -> [T] bool`: the targets a rendered frame shows as found;
+- `progress(state, params) -> []` in [0, 1]: how far the team is towards success (the aligned
+  reward's progress potential): the detection streak over T_s, or the share of targets found.
 Pursuit (S0-S4) runs the phase machine of §4.1, Figure 4: search until the evader is first
 seen; track while it is inside some sensing disc; focused once it is lost, around the suspected
 disc centred on its last known position beta with radius v_e (t - t_lost), until `focus_timeout`
@@ -47,6 +49,7 @@ class Task(NamedTuple):
     move: Callable
     update: Callable
     marked: Callable  # state -> [T] bool: the targets a rendered frame fills in
+    progress: Callable  # (state, params) -> [] float in [0, 1], towards the success condition
 
 
 def _seen_now(state: EnvState) -> jax.Array:
@@ -121,8 +124,19 @@ def _static(key, state: EnvState, params):
     return state.target_pos, state.target_heading
 
 
-TASKS: dict[str, Task] = {"pursuit": Task(_move_evader, pursuit, _seen_now),
-                          "static_targets": Task(_static, static_targets, _found)}
+def _streak(state: EnvState, params) -> jax.Array:
+    """Pursuit's progress: the detection streak as a share of T_s."""
+    return jnp.minimum(state.detect_steps / params.monitor_steps, 1.0)
+
+
+def _found_share(state: EnvState, params) -> jax.Array:
+    """Static targets' progress: the share found."""
+    del params
+    return jnp.mean(state.found.astype(jnp.float32))
+
+
+TASKS: dict[str, Task] = {"pursuit": Task(_move_evader, pursuit, _seen_now, _streak),
+                          "static_targets": Task(_static, static_targets, _found, _found_share)}
 
 
 def task_of(params) -> Task:

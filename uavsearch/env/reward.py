@@ -1,6 +1,17 @@
-"""The team reward of §4.2.4, eq. 16-25, one function per phase plus the warning penalty.
+"""The team reward: the paper's reading (§4.2.4, eq. 16-25) and the task-aligned reading (the default).
 
-Shape legend: N searchers. Areas are in `params.area_unit` (cells by default).
+`params.reward` picks the reading. "paper" pays one term per phase plus the warning penalty,
+then r_success / r_fall (`core._paper_terminal`); its areas are in `params.area_unit`. Its level terms
+(S_c / C2 in search, the C5 coverage ratio, the C4 cosine) pay every step that the task is not
+finished, so at gamma = 0.95 a policy earns more by not finishing (README, "Training").
+"aligned" pays the outcome (success_reward, crash_reward, timeout_reward) plus the warning
+penalty plus potential-based shaping gamma Phi(s') - Phi(s) (Ng, Harada & Russell 1999), with
+Phi(s') = 0 once the episode terminated. Shaping of that form sums to Phi's end values along any
+path, so no loop, weave or stall earns anything, and the best-paid behaviour is the task's own.
+Phi >= 0 (see `potential`): exploration, closeness to where the evader can be, progress to
+success and, optionally, coverage of the suspected disc.
+
+Shape legend: N searchers.
 """
 
 from __future__ import annotations
@@ -8,8 +19,9 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from uavsearch.env import grid
 from uavsearch.env.geometry import length, relative_sin_cos
-from uavsearch.env.state import FOCUSED, SEARCH, TRACK
+from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
 
 
 def search_reward(new_area, union_area, prev_union_area, params) -> jax.Array:
@@ -91,3 +103,48 @@ def team_reward(state, pos, heading, target_pos, new_area, union_area, phases, r
     focused_r = focused_reward(pos, state.pos, phases.last_known, phases.lost_steps * params.dt, phases.suspected_m2,
                                phases.suspected_area, state.suspected_area, params)  # fmt: skip
     return phase_reward(phases.phase, search_r, track_r, focused_r) + warning_penalty(radar, params)
+
+
+def estimate_distance(state: EnvState, params) -> jax.Array:
+    """[N] each searcher's distance to where the evader can be: the evader itself in track, the
+    suspected disc (radius v_e t_lost around beta, 0 inside it) while focused, size / 2 in search."""
+    far = 0.5 * params.size
+    to_evader = length(state.target_pos[0] - state.pos)
+    radius = params.evader_speed * jnp.maximum(state.lost_steps, 1) * params.dt
+    to_disc = jnp.maximum(length(state.last_known - state.pos) - radius, 0.0)
+    d = jnp.select([state.phase == TRACK, state.phase == FOCUSED], [to_evader, to_disc], jnp.full_like(to_evader, far))
+    return jnp.minimum(d, far)
+
+
+def potential(state: EnvState, progress: jax.Array, params) -> jax.Array:
+    """Phi(s) >= 0 of the aligned reading; progress in [0, 1] is the task's (`phases.Task.progress`).
+
+    Phi = w_e E + w_a sum_i (1 - d_i / (size / 2)) + w_d progress [+ w_c covered share of the disc], with
+    E the explored share of the free area and d_i from `estimate_distance` (so the closeness term is 0
+    in search and jumps by no more than the estimate moves when the phase changes).
+    """
+    explored = grid.count(state.explored) / jnp.maximum(grid.count(state.free), 1)
+    close = jnp.sum(1.0 - estimate_distance(state, params) / (0.5 * params.size))
+    phi = params.shaping_explore * explored + params.shaping_approach * close + params.shaping_detect * progress
+    if params.shaping_cover > 0:  # static branch: the default leaves the disc's share out of the program
+        radius = params.evader_speed * jnp.maximum(state.lost_steps, 1) * params.dt
+        covered_m2 = state.suspected_area / params.area_per_cell * params.cell_size**2
+        share = jnp.where(state.phase == FOCUSED, jnp.minimum(covered_m2 / (jnp.pi * radius**2), 1.0), 0.0)
+        phi = phi + params.shaping_cover * share
+    return phi
+
+
+def aligned_reward(state, new_state, progress, new_progress, radar, outcome, params) -> jax.Array:
+    """The aligned reading's step reward: outcome + warning + gamma Phi(s') (0 once terminated) - Phi(s).
+
+    Args:
+      state, new_state: EnvState at the step's start and end; progress, new_progress: the task's progress
+      in each; radar: [N, R] returns now; outcome: (success, fell, truncated) [] bool each.
+    """
+    success, fell, truncated = outcome
+    terminated = success | fell
+    phi_next = jnp.where(terminated, 0.0, potential(new_state, new_progress, params))
+    shaping = params.shaping_gamma * phi_next - potential(state, progress, params)
+    paid = (jnp.where(success, params.success_reward, 0.0) + jnp.where(fell, params.crash_reward, 0.0)
+            + jnp.where(truncated, params.timeout_reward, 0.0))  # fmt: skip
+    return (paid + shaping + warning_penalty(radar, params)).astype(jnp.float32)

@@ -12,16 +12,10 @@ from typing import ClassVar
 
 
 def parse_env_set(items) -> dict:
-    """['key=value', ...] -> {key: value} with values read as YAML scalars; a ValueError names a bad item."""
-    import yaml
+    """['key=value', ...] -> EnvParams keyword arguments, typed by the fields (`params.parse_overrides`)."""
+    from uavsearch.env.params import parse_overrides
 
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise ValueError(f"env_set item {item!r} must look like KEY=VALUE")
-        out[key] = yaml.safe_load(value)
-    return out
+    return parse_overrides(items)
 
 
 def _rule_errors(config, names, test, rule: str) -> list[str]:
@@ -75,7 +69,8 @@ class RunConfig:
         """The environment this config trains in: its scenario and evader with the env_set changes."""
         from uavsearch.env.make import make
 
-        return make(self.scenario, self.evader, **self.env_overrides())
+        overrides = {"shaping_gamma": self.gamma, **self.env_overrides()}  # the aligned shaping discounts as the learner
+        return make(self.scenario, self.evader, **overrides)
 
     def errors(self) -> list[str]:
         """Every bad field with its value ([] when the config is valid)."""

@@ -43,3 +43,15 @@ class RunningNorm(NamedTuple):
         """Normalise x [..., O] (identity before any update)."""
         std = jnp.maximum(jnp.sqrt(self.var), STD_FLOOR)
         return jnp.where(self.count > 0, jnp.clip((x - self.mean) / std, -CLIP, CLIP), x)
+
+
+def standardize(norm: RunningNorm, x: jax.Array, floor: float = 1e-2) -> jax.Array:
+    """(x - mean) / std without clipping (identity before any update): value targets in standard units."""
+    std = jnp.maximum(jnp.sqrt(norm.var), floor)
+    return jnp.where(norm.count > 0, (x - norm.mean) / std, x)
+
+
+def unstandardize(norm: RunningNorm, y: jax.Array, floor: float = 1e-2) -> jax.Array:
+    """The inverse of `standardize`: y std + mean."""
+    std = jnp.maximum(jnp.sqrt(norm.var), floor)
+    return jnp.where(norm.count > 0, y * std + norm.mean, y)

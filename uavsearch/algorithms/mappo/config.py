@@ -28,6 +28,9 @@ class MAPPOConfig(RunConfig):
     clip: float = 0.2
     """surrogate clip epsilon"""
     value_clip: float = 0.2
+    """value-update clip, in the value's standard units with value_norm, else in return units"""
+    value_norm: bool = True
+    """the value learns standardised returns (running mean and std of the returns, as current MAPPO practice)"""
     entropy_coef: float = 0.01
     gae_lambda: float = 0.95
     lr_actor: float = 3e-4

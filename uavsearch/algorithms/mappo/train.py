@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import optax
 
 from uavsearch import rng
-from uavsearch.algorithms.common.normalizer import RunningNorm
+from uavsearch.algorithms.common.normalizer import RunningNorm, standardize, unstandardize
 from uavsearch.algorithms.common.team import ActorWeights, TeamPolicy, apply_actors, init_actors
 from uavsearch.algorithms.common.trainer import Trainer, adam, episode_metrics, memoized, pure_train
 from uavsearch.algorithms.mappo import losses
@@ -35,6 +35,7 @@ class MAPPOState(NamedTuple):
     opt_critic: Any
     norm: RunningNorm  # observations
     gnorm: RunningNorm  # global states
+    vnorm: RunningNorm  # returns, with value_norm (the value's output is in their standard units)
     env: Any  # [E]
     obs: jax.Array  # [E, N, O]
     gstate: jax.Array  # [E, S]
@@ -49,7 +50,7 @@ class Rollout(NamedTuple):
     gstate: jax.Array  # [T, E, S]
     u: jax.Array  # [T, E, N, 2] pre-squash samples
     logp: jax.Array  # [T, E, N]
-    value: jax.Array  # [T, E]
+    value: jax.Array  # [T, E] the value's output (standard units with value_norm)
     advantage: jax.Array  # [T, E]
     returns: jax.Array  # [T, E]
 
@@ -77,6 +78,10 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
     def value(params, gstate):
         return critic_mod.apply(params, gstate)[..., 0]
 
+    def in_returns(vnorm, v):
+        """The value's output in return units."""
+        return unstandardize(vnorm, v) if config.value_norm else v
+
     def init(key: jax.Array) -> MAPPOState:
         k_env, k_actor, k_critic, k_run = jax.random.split(key, 4)
         obs, env_state = env_reset(jax.random.split(k_env, e))
@@ -84,7 +89,7 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         actor = init_actors(actor_mod, k_actor, obs[0], shared)
         critic = critic_mod.init(k_critic, gstate[0])
         return MAPPOState(actor, critic, opt_actor.init(actor), opt_critic.init(critic), RunningNorm.create(obs.shape[-1]),
-                          RunningNorm.create(gstate.shape[-1]), env_state, obs, gstate, k_run, jnp.zeros((), jnp.int32))  # fmt: skip
+                          RunningNorm.create(gstate.shape[-1]), RunningNorm.create(1), env_state, obs, gstate, k_run, jnp.zeros((), jnp.int32))  # fmt: skip
 
     def collect(ts: MAPPOState, _):
         """One step of the E environments."""
@@ -95,7 +100,7 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         v = value(ts.critic, g_n)
         obs, env_state, reward, term, trunc, info = env_step(rng.split(k_env, e), ts.env,
                                                              scale_actions(jnp.tanh(u), env_params))  # fmt: skip
-        final_v = value(ts.critic, norm_obs(ts.gnorm, info["final_global_state"]))
+        final_v = in_returns(ts.vnorm, value(ts.critic, norm_obs(ts.gnorm, info["final_global_state"])))
         norm = ts.norm.update(ts.obs) if config.normalize_obs else ts.norm
         gnorm = ts.gnorm.update(ts.gstate) if config.normalize_obs else ts.gnorm
         ts = ts._replace(norm=norm, gnorm=gnorm, env=env_state, obs=obs, gstate=info["global_state"], key=key,
@@ -106,6 +111,7 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
     def learn(ts: MAPPOState, ro: Rollout, key) -> tuple[MAPPOState, dict]:
         """Epochs of shuffled minibatches over the flattened [T E] samples."""
         flat = jax.tree.map(lambda x: x.reshape((t_len * e,) + x.shape[2:]), ro)
+        vnorm = ts.vnorm
         size = t_len * e // config.minibatches
 
         def loss_fn(params, mb: Rollout, key):
@@ -115,7 +121,8 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
             adv = (mb.advantage - mb.advantage.mean()) / (mb.advantage.std() + 1e-8)
             pi = losses.surrogate_loss(logp, mb.logp, adv, config.clip)
             ent = jnp.mean(losses.squashed_entropy(key, dist))
-            v = losses.value_loss(value(critic, mb.gstate), mb.value, mb.returns, config.value_clip)
+            target = standardize(vnorm, mb.returns) if config.value_norm else mb.returns
+            v = losses.value_loss(value(critic, mb.gstate), mb.value, target, config.value_clip)
             return pi - config.entropy_coef * ent + v, (pi, v, ent, jnp.mean(jnp.abs(logp - mb.logp)))
 
         def minibatch(carry, xs):
@@ -142,10 +149,13 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         """Collect T steps of E environments, compute GAE, learn."""
         ts, (samples, metrics) = jax.lax.scan(collect, ts, None, length=t_len)
         obs_n, g_n, u, logp, v, reward, term, trunc, final_v = samples
-        last_v = value(ts.critic, norm_obs(ts.gnorm, ts.gstate))
-        next_v = jnp.concatenate([v[1:], last_v[None]], 0)
+        last_v = in_returns(ts.vnorm, value(ts.critic, norm_obs(ts.gnorm, ts.gstate)))
+        v_ret = in_returns(ts.vnorm, v)
+        next_v = jnp.concatenate([v_ret[1:], last_v[None]], 0)
         next_v = jnp.where(term, 0.0, jnp.where(trunc, final_v, next_v))
-        adv, ret = losses.gae(reward, v, next_v, term | trunc, config.gamma, config.gae_lambda)
+        adv, ret = losses.gae(reward, v_ret, next_v, term | trunc, config.gamma, config.gae_lambda)
+        if config.value_norm:  # the statistics take this iteration's returns before the value learns them
+            ts = ts._replace(vnorm=ts.vnorm.update(ret[..., None]))
         key, k_learn = jax.random.split(ts.key)
         ts, loss_metrics = learn(ts._replace(key=key), Rollout(obs_n, g_n, u, logp, v, adv, ret), k_learn)
         return ts, {**metrics, **loss_metrics, "updated": jnp.ones((), bool)}
