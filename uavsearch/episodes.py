@@ -13,23 +13,29 @@ import time
 import jax
 
 
-def setup(policy: str, scenario: str, evader: str | None):
+SELECTION_STREAM = 0x5E1EC7  # folded into the seed's key: selection episodes are not the reporting ones
+
+
+def setup(policy: str, scenario: str, evader: str | None, **overrides):
     """(env params, Policy) of a policy name or run directory in a scenario (ValueError names a bad input)."""
     from uavsearch.algorithms.registry import resolve
     from uavsearch.env.make import make
 
-    return resolve(policy, make(scenario, evader))
+    return resolve(policy, make(scenario, evader, **overrides))
 
 
 def evaluate_policy(policy: str, scenario: str = "S0", evader: str | None = None, episodes: int = 1000, seed: int = 0,
-                    out: str | pathlib.Path | None = None) -> tuple[dict, dict]:  # fmt: skip
-    """(metrics, meta) of `episodes` episodes (one vmapped rollout); with `out`, both are written there as JSON."""
+                    out: str | pathlib.Path | None = None, **overrides) -> tuple[dict, dict]:  # fmt: skip
+    """(metrics, meta) of `episodes` episodes (one vmapped rollout); with `out`, both are written there as JSON.
+
+    `overrides` change the scenario's EnvParams, e.g. reward="paper" to count the same episodes' returns in the paper's reading.
+    """
     from uavsearch.evaluation.metrics import aggregate
     from uavsearch.evaluation.rollout import evaluate
 
     if episodes <= 0:
         raise ValueError(f"episodes={episodes} must be > 0")
-    params, pol = setup(policy, scenario, evader)
+    params, pol = setup(policy, scenario, evader, **overrides)
     t0 = time.perf_counter()
     metrics = aggregate(evaluate(jax.random.PRNGKey(seed), pol, params, episodes), params)
     meta = {"policy": policy, "scenario": scenario, "evader": params.evader, "seed": seed,
@@ -39,6 +45,39 @@ def evaluate_policy(policy: str, scenario: str = "S0", evader: str | None = None
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps({**metrics, "meta": meta}, indent=2) + "\n")
     return metrics, meta
+
+
+def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None, episodes: int = 300,
+                      seed: int = 0) -> dict:  # fmt: skip
+    """Re-evaluate a run's top candidates (checkpoints/top, else its best) on `episodes` fresh episodes.
+
+    The training evaluations that ranked them were 50 episodes each, so the top of them overstates
+    its checkpoint; these episodes come from a key stream apart from the reporting one (seed's own),
+    the same episodes for every candidate. Returns {"chosen": "run:step_N" (or "run:best"), "step",
+    "episodes", "candidates": {step: {"training_eval", "selection"}}}.
+    """
+    from uavsearch.algorithms.common import checkpoint
+    from uavsearch.algorithms.registry import load_run, resolve
+    from uavsearch.env.make import make
+    from uavsearch.evaluation.metrics import aggregate
+    from uavsearch.evaluation.rollout import evaluate_weights
+
+    run = pathlib.Path(run)
+    tops = sorted((run / "checkpoints" / "top").glob("step_*"), key=lambda d: int(d.name[5:]))
+    dirs = tops or [run / "checkpoints" / "best"]
+    trainer, template = load_run(f"{run}:best")
+    params, _ = resolve(f"{run}:best", make(scenario, evader))  # the scenario as this policy observes and acts in it
+    builder = trainer.policy.for_params(params)
+    key = jax.random.fold_in(jax.random.PRNGKey(seed), SELECTION_STREAM)
+    candidates = {}
+    for d in dirs:
+        weights, _, trained = checkpoint.load(d, template)
+        m = aggregate(evaluate_weights(key, builder, weights, params, episodes), params)
+        candidates[trained["step"]] = {"training_eval": trained["success_rate"], "selection": m["success_rate"],
+                                       "spec": f"{run}:{d.name}"}  # fmt: skip
+    step = max(candidates, key=lambda s: (candidates[s]["selection"], -s))
+    return {"chosen": candidates[step]["spec"], "step": step, "episodes": episodes,
+            "candidates": {s: {k: c[k] for k in ("training_eval", "selection")} for s, c in sorted(candidates.items())}}
 
 
 def render_policy(policy: str, out: str | pathlib.Path, scenario: str = "S0", evader: str | None = None, seed: int = 0,

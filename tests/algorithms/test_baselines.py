@@ -5,6 +5,7 @@ The trainer contract (seeds, one compilation, resume, vmap) is tests/algorithms/
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax
@@ -134,3 +135,18 @@ def test_mappo_value_learns_standardised_returns():
     state, _ = jax.jit(make_mappo_train(TINY_PPO))(jax.random.PRNGKey(0))
     assert int(state.vnorm.count) == TINY_PPO.steps  # one return per team step, three iterations of 80
     assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves(state.critic))
+
+
+def test_a_run_is_evaluated_with_the_observation_and_actions_it_trained_with(tmp_path):
+    """A policy trained with an observation extra and the thrust mapping gets both in another scenario's parameters."""
+    from uavsearch.algorithms.common.runner import train_run
+    from uavsearch.algorithms.registry import resolve
+    from uavsearch.env import make, reset
+
+    config = dataclasses.replace(TINY_PPO, env_set=("obs_time=true", "accel_action=thrust"))
+    train_run(make_mappo_trainer(config), tmp_path / "run", 0, progress=False, tensorboard=False)
+    params, policy = resolve(str(tmp_path / "run"), make("S3"))
+    assert params.obs_time and params.accel_action == "thrust" and params.random_obstacles is not None
+    obs, _ = reset(jax.random.PRNGKey(0), params)
+    actions, _ = policy.act(jax.random.PRNGKey(1), obs, policy.init(jax.random.PRNGKey(2)))
+    assert actions.shape == (3, 2) and bool(jnp.all(jnp.isfinite(actions)))

@@ -112,3 +112,19 @@ def test_vmap_over_seeds_gives_each_seeds_run(runs):
             np.testing.assert_allclose(np.asarray(y[i]), np.asarray(x), rtol=5e-2, atol=5e-3)
     gap = max(float(jnp.max(jnp.abs(a - b))) for a, b in zip(jax.tree.leaves(solos[0]), jax.tree.leaves(solos[1])))
     assert gap > 0.1
+
+
+def test_top_candidates_are_kept_and_the_choice_reevaluates_them(runs):
+    """Every evaluation's weights are kept while there are fewer than TOP_K (the tiny runs evaluate twice),
+    bitwise the same after a resume, and the selection scores each on fresh episodes."""
+    from uavsearch.episodes import select_checkpoint
+
+    algo, trainer, root, _ = runs
+    steps = sorted(int(d.name[5:]) for d in (root / "straight" / "checkpoints" / "top").iterdir())
+    assert steps == [trainer.config.eval_every, trainer.config.steps]
+    for step in steps:
+        a, b = (np.load(root / r / "checkpoints" / "top" / f"step_{step}" / "state.npz") for r in ("straight", "split"))
+        assert all(np.array_equal(a[k], b[k]) for k in a.files)
+    chosen = select_checkpoint(root / "straight", "S0", None, episodes=4)
+    assert set(chosen["candidates"]) == set(steps) and chosen["chosen"].endswith(f":step_{chosen['step']}")
+    assert all(0.0 <= c["selection"] <= 1.0 for c in chosen["candidates"].values())

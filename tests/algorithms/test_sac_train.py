@@ -98,7 +98,7 @@ def test_a_config_field_added_later_resumes_at_its_default(tmp_path):
     run = tmp_path / "run"
     train_run(trainer, run, seed=0, progress=False, tensorboard=False, stop_after=CHUNK)
     saved = json.loads((run / "config.json").read_text())
-    del saved["env_set"]  # as written before the field existed
+    del saved["lr_decay"]  # as written before the field existed
     (run / "config.json").write_text(json.dumps(saved))
     assert train_run(trainer, run, seed=0, progress=False, tensorboard=False)["finished"]
     other = make_trainer(SACConfig(**{**TINY.__dict__, "env_set": ("approach_reward=difference",)}))
@@ -136,3 +136,24 @@ def test_env_set_values_are_read_as_the_fields_types():
                           ("obs_time=maybe", "must be true or false"), ("max_steps=1.5", "must be an integer")):
         with pytest.raises(ValueError, match=message):
             SACConfig(env_set=(item,)).validate()
+
+
+def test_keep_top_keeps_the_k_best_and_earlier_on_ties(tmp_path):
+    from uavsearch.algorithms.common.runner import keep_top
+
+    weights = {"w": np.zeros(2)}
+    for step, success in ((10, 0.2), (20, 0.5), (30, 0.5), (40, 0.1), (50, 0.6), (60, 0.5)):
+        keep_top(tmp_path, weights, step, success, k=3)
+    kept = sorted(int(d.name[5:]) for d in (tmp_path / "checkpoints" / "top").iterdir())
+    assert kept == [20, 30, 50]  # 0.6, then the two earliest 0.5s; 60's 0.5 ties the third and loses
+
+
+def test_a_config_saved_before_the_aligned_defaults_reads_as_trained():
+    from uavsearch.algorithms.common.config import read_saved
+
+    old = {"algo": "mappo", "env_set": ["area_unit=m2"], "seed": 0}
+    assert read_saved(old) == {"algo": "mappo", "env_set": ["reward=paper", "area_unit=m2"], "seed": 0,
+                               "config_generation": 1, "value_norm": False}  # fmt: skip
+    assert read_saved({"algo": "ngasac", "env_set": ["reward=aligned"]})["env_set"] == ["reward=aligned"]
+    new = {"algo": "mappo", "env_set": [], "config_generation": 2}
+    assert read_saved(new) is new

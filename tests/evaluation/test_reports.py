@@ -25,8 +25,9 @@ def test_table3_puts_each_reports_numbers_in_its_columns(tmp_path):
     lines = table([tmp_path / "a", tmp_path / "b"]).splitlines()
     assert lines[0] == "| metric | ngasac (ours) | ngasac (paper) | mappo (ours) | mappo (paper) | heuristic (ours) |"
     assert lines[2] == "| reward | 63.27 ± 1.50 | — | 52.39 ± 1.50 | — | 63.27 ± 1.50 |"
-    assert lines[3] == "| success % | 27.4 | 77.4 | 43.9 | 77.4 | 90.0 |"
-    assert lines[6] == "| search time s | n/a | — | n/a | — | n/a |"
+    assert lines[3] == "| reward (paper's reading) | n/a | — | n/a | — | n/a |"  # reports made before it was counted
+    assert lines[4] == "| success % | 27.4 | 77.4 | 43.9 | 77.4 | 90.0 |"
+    assert lines[7] == "| search time s | n/a | — | n/a | — | n/a |"
 
 
 def _evals(pairs):

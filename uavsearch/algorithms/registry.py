@@ -10,6 +10,7 @@ import jax
 
 from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.common.checkpoint import without_replay
+from uavsearch.algorithms.common.config import read_saved
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.policy import Policy, random_policy
 from uavsearch.algorithms.maddpg.config import MADDPGConfig
@@ -19,6 +20,7 @@ from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.algorithms.sac.config import VARIANTS, SACConfig
 from uavsearch.algorithms.common.team import for_scenario
 from uavsearch.algorithms.sac.train import make_trainer as make_sac_trainer
+from uavsearch.env.params import policy_interface
 
 POLICIES: dict[str, Callable[..., Policy]] = {"random": random_policy, "heuristic": make_heuristic}
 # algorithm name -> (config dataclass, make_trainer(config, env_params=None))
@@ -38,23 +40,24 @@ def make_config(algo: str, **fields):
 
 
 def load_run(spec: str):
-    """(trainer, weights) of a run directory's best checkpoint, or its last with 'runs/x:last'."""
+    """(trainer, weights) of a run directory's best checkpoint, its last with 'runs/x:last', or one of its
+    top candidates with 'runs/x:step_N'."""
     path_str, _, which = spec.partition(":")
     which = which or "best"
-    if which not in ("best", "last"):
-        raise ValueError(f"checkpoint={which!r} in {spec!r} is unknown; valid: best, last")
+    if which not in ("best", "last") and not (which.startswith("step_") and which[5:].isdigit()):
+        raise ValueError(f"checkpoint={which!r} in {spec!r} is unknown; valid: best, last, step_N")
     run_dir = pathlib.Path(path_str)
     if not (run_dir / "config.json").exists():
         raise ValueError(f"policy={spec!r} is neither a policy name nor a run directory with a config.json")
-    fields = json.loads((run_dir / "config.json").read_text())
+    fields = read_saved(json.loads((run_dir / "config.json").read_text()))
     seed = fields.pop("seed")
     config = make_config(**fields)
     trainer = TRAINERS[config.algo][1](config)
-    ckpt = run_dir / "checkpoints" / which
+    ckpt = run_dir / "checkpoints" / ("top/" + which if which.startswith("step_") else which)
     if not (ckpt / "state.npz").exists():
         raise ValueError(f"policy={spec!r}: no {which} checkpoint in {run_dir} yet")
     state = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
-    if which == "best":
+    if which != "last":
         weights, _, _ = checkpoint.load(ckpt, trainer.weights(state))
     else:
         tree, _, _ = checkpoint.load(ckpt, without_replay(state))
@@ -66,7 +69,8 @@ def resolve(name: str, params) -> tuple[object, Policy]:
     """(env params, policy) for a policy name or a run directory, in a scenario's parameters.
 
     A trained policy may adjust the parameters: with another number of searchers than it was
-    trained with, each searcher observes as many teammates as in training (see common/team.py).
+    trained with, each searcher observes as many teammates as in training (see common/team.py); it
+    observes and acts as in training (`params.policy_interface`: observation extras, action mapping).
     """
     if name in POLICIES:
         return params, POLICIES[name](params)
@@ -76,5 +80,5 @@ def resolve(name: str, params) -> tuple[object, Policy]:
         raise ValueError(f"policy={name!r} is unknown; valid: {', '.join(POLICIES)} or a run directory")
     trainer, weights = load_run(name)
     trained = trainer.env_params.n_agents
-    params = for_scenario(params, trained)
+    params = for_scenario(params, trained).replace(**policy_interface(trainer.env_params))
     return params, trainer.policy.for_params(params)(weights)

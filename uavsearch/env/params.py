@@ -150,6 +150,15 @@ class EnvParams:
         return validate(dataclasses.replace(self, **changes))
 
 
+# what a trained policy's inputs and outputs depend on: evaluation elsewhere keeps them as trained
+POLICY_INTERFACE = ("obs_time", "obs_detection", "obs_since_loss", "obs_evader_heading", "accel_action")
+
+
+def policy_interface(p: EnvParams) -> dict:
+    """The fields of `POLICY_INTERFACE` of a parameter set."""
+    return {name: getattr(p, name) for name in POLICY_INTERFACE}
+
+
 def square(cx: float, cy: float, side: float) -> Rect:
     """An axis-aligned square obstacle from its centre and side."""
     h = side / 2

@@ -2,9 +2,14 @@
 
     python -m uavsearch.experiments.report_run --run runs/ngasac_s0_evasive --out results/ngasac_s0_evasive
 
-Writes under --out: metrics.json (ours, the heuristic's, the paper's, with provenance), table.md,
-curves.png (evaluation reward and success against steps), episode.gif/.png of the best checkpoint,
-and copies of the run's config.json and metrics.jsonl.
+The reported checkpoint is chosen without the reporting episodes: the run's top candidates (by
+their 50-episode training evaluations) are re-evaluated on --select-episodes episodes of their
+own key stream (`episodes.select_checkpoint`), and the winner is then evaluated on --episodes
+reporting episodes, beside the last checkpoint and the heuristic. Returns are given in the
+scenario's own reading (the default, aligned) and in the paper's, on the same episodes.
+Writes under --out: metrics.json (ours, the heuristic's, the paper's, the selection, with
+provenance), table.md, curves.png (evaluation reward and success against steps), episode.gif/.png
+of the chosen checkpoint, and copies of the run's config.json and metrics.jsonl.
 """
 
 from __future__ import annotations
@@ -18,15 +23,31 @@ import time
 import tyro
 
 from uavsearch.algorithms.common.logger import copy_record, read
-from uavsearch.episodes import evaluate_policy, render_policy
+from uavsearch.episodes import evaluate_policy, render_policy, select_checkpoint
 from uavsearch.experiments.paper import reported
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
 
-ROWS = [("reward", "reward_mean", "reward_std", 1.0), ("success", "success_rate", None, 100.0),
+ROWS = [("reward", "reward_mean", "reward_std", 1.0), ("paper_reward", "paper_reward_mean", "paper_reward_std", 1.0),
+        ("success", "success_rate", None, 100.0),
         ("task_time", "task_time_mean", "task_time_std", 1.0), ("collision_departure", "collision_departure_rate", None, 100.0),
         ("search_time", "search_time_mean", "search_time_std", 1.0),
         ("disappearance_time", "disappearance_time_mean", "disappearance_time_std", 1.0)]  # fmt: skip
+
+
+LABELS = {"paper_reward": "reward (paper's reading)"}
+
+
+def row_label(name: str, scale: float) -> str:
+    """A row's label with its unit."""
+    return LABELS.get(name, name.replace("_", " ")) + (" %" if scale == 100.0 else (" s" if "time" in name else ""))
+
+
+def paper_cell(paper: dict, name: str) -> str:
+    """The paper's value of a row: its reward stands beside the paper's reading only."""
+    if name == "reward":
+        return "—"
+    return _paper_cell(paper, "reward" if name == "paper_reward" else name)
 
 
 def _cell(m: dict, mean_key: str, std_key: str | None, scale: float) -> str:
@@ -57,28 +78,32 @@ class Args:
     """evaluation episodes per policy"""
     seed: int = 0
     """evaluation seed"""
+    select_episodes: int = 300
+    """episodes per candidate checkpoint when choosing the reported one (a key stream apart from the reporting one)"""
 
 
 def main(argv=None) -> None:
-    """Evaluate the run's best checkpoint and the heuristic, and write the report."""
+    """Choose the run's checkpoint, evaluate it, its last and the heuristic, and write the report."""
     a = tyro.cli(Args, args=argv, prog="python -m uavsearch.experiments.report_run")
     run, out = pathlib.Path(a.run), pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     config = json.loads((run / "config.json").read_text())
     last = json.loads((run / "checkpoints" / "last" / "meta.json").read_text())
-    best = json.loads((run / "checkpoints" / "best" / "meta.json").read_text())
     algo, scenario, asked = config["algo"], config["scenario"], config.get("evader")
     t0 = time.perf_counter()
+    selection = select_checkpoint(run, scenario, asked, a.select_episodes, a.seed)
     results = {}
-    for name in (str(run), "heuristic"):
-        results[algo if name == str(run) else name], evaluated = evaluate_policy(name, scenario, asked, a.episodes, a.seed)
+    for label, name in ((algo, selection["chosen"]), (f"{algo} (last)", f"{run}:last"), ("heuristic", "heuristic")):
+        results[label], evaluated = evaluate_policy(name, scenario, asked, a.episodes, a.seed)
+        paper_reading, _ = evaluate_policy(name, scenario, asked, a.episodes, a.seed, reward="paper")
+        results[label].update(paper_reward_mean=paper_reading["reward_mean"], paper_reward_std=paper_reading["reward_std"])
     evader = evaluated["evader"]  # the one the run trained against: its own, or the scenario's when it named none
     paper = reported(algo, evader)
     records = read(run)
     learning_curves({algo: records}, out / "curves.png", f"{algo} on {scenario} ({evader}), seed {config['seed']}",
                     reference={"heuristic": results["heuristic"]["success_rate"]} | (
                         {"paper": paper["success"][0] / 100} if "success" in paper else {}))  # fmt: skip
-    render_policy(str(run), out / "episode.gif", scenario, evader, a.seed)
+    render_policy(selection["chosen"], out / "episode.gif", scenario, evader, a.seed)
     copy_record(run, out)
     evader_opt = f" --evader {asked}" if asked else ""
     train_cmd = (f"uavsearch train --algo {algo} --scenario {scenario}{evader_opt} --steps {config['steps']} "
@@ -87,24 +112,29 @@ def main(argv=None) -> None:
     if env_set:
         train_cmd += " --env-set " + " ".join(env_set)
     meta = {"train_command": train_cmd, "report_command": f"python -m uavsearch.experiments.report_run --run {a.run} "
-            f"--out {a.out} --episodes {a.episodes} --seed {a.seed}", "train_commits": last.get("commits"),
+            f"--out {a.out} --episodes {a.episodes} --seed {a.seed} --select-episodes {a.select_episodes}",
+            "selection": selection, "train_commits": last.get("commits"),
             "report_commit": git_commit(), "train_wall_clock_s": last["wall_clock_s"], "train_steps": last["step"],
-            "train_machine": last.get("machine"), "best_checkpoint_step": best["step"],
-            "best_checkpoint_eval_success_50_episodes": best["success_rate"], "eval_episodes": a.episodes,
+            "train_machine": last.get("machine"), "eval_episodes": a.episodes,
             "eval_seed": a.seed, "report_wall_clock_s": round(time.perf_counter() - t0, 1),
             "report_machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
     (out / "metrics.json").write_text(json.dumps({"results": results, "paper": paper, "meta": meta}, indent=2) + "\n")
-    lines = [f"| metric ({scenario}, {evader}) | {algo} (ours) | heuristic (ours) | {algo} (paper) |", "|---|---|---|---|"]
+    lines = [f"| metric ({scenario}, {evader}) | {algo} (ours, chosen) | {algo} (ours, last) | heuristic (ours) | "
+             f"{algo} (paper) |", "|---|---|---|---|---|"]  # fmt: skip
     for name, mk, sk, scale in ROWS:
-        label = name.replace("_", " ") + (" %" if scale == 100.0 else (" s" if "time" in name else ""))
-        lines.append(f"| {label} | {_cell(results[algo], mk, sk, scale)} | {_cell(results['heuristic'], mk, sk, scale)} "
-                     f"| {_paper_cell(paper, name)} |")  # fmt: skip
-    lines += ["", f"{a.episodes} episodes each, evaluation seed {a.seed}; best checkpoint from step {best['step']} "
-              f"of {last['step']}; training {last['wall_clock_s'] / 60:.0f} min on {last.get('machine')}; "
+        cells = " | ".join(_cell(results[k], mk, sk, scale) for k in (algo, f"{algo} (last)", "heuristic"))
+        lines.append(f"| {row_label(name, scale)} | {cells} | {paper_cell(paper, name)} |")
+    chosen = ", ".join(f"{s}: {100 * c['training_eval']:.0f} → {100 * c['selection']:.1f}%"
+                       for s, c in selection["candidates"].items())  # fmt: skip
+    lines += ["", f"{a.episodes} episodes each, evaluation seed {a.seed}; the chosen checkpoint is step "
+              f"{selection['step']} of {last['step']}, the best of the candidates re-evaluated on {a.select_episodes} "
+              f"episodes of their own (step: training evaluation on {config.get('eval_episodes', 50)} → selection "
+              f"success: {chosen}); training {last['wall_clock_s'] / 60:.0f} min on {last.get('machine')}; "
               f"commits {', '.join(last.get('commits') or [])}.", f"Train: `{train_cmd}`", f"Report: `{meta['report_command']}`"]  # fmt: skip
     if env_set:
-        lines.append(f"Trained with `--env-set {' '.join(env_set)}`; both columns of ours are evaluated under "
-                     f"{scenario}'s own parameters, so their rewards are counted the same way.")  # fmt: skip
+        lines.append(f"Trained with `--env-set {' '.join(env_set)}`; every column of ours is evaluated under "
+                     f"{scenario}'s own parameters (with the policy's observation and action settings), so their "
+                     f"rewards are counted the same way.")  # fmt: skip
     (out / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -15,24 +15,24 @@ import pathlib
 
 import tyro
 
-from uavsearch.experiments.report_run import ROWS, _cell, _paper_cell
+from uavsearch.experiments.report_run import ROWS, _cell, paper_cell, row_label
 from uavsearch.provenance import git_commit
 
 
 def table(reports: list[pathlib.Path]) -> str:
     """The markdown table and its provenance lines."""
     loaded = [json.loads((r / "metrics.json").read_text()) for r in reports]
-    algos = [next(k for k in d["results"] if k != "heuristic") for d in loaded]
+    algos = [next(k for k in d["results"] if k != "heuristic" and not k.endswith(" (last)")) for d in loaded]
     head = " | ".join(f"{a} (ours) | {a} (paper)" for a in algos)
     lines = [f"| metric | {head} | heuristic (ours) |", "|---|" + "---|" * (2 * len(algos) + 1)]
     for name, mk, sk, scale in ROWS:
-        label = name.replace("_", " ") + (" %" if scale == 100.0 else (" s" if "time" in name else ""))
-        cells = [f"{_cell(d['results'][a], mk, sk, scale)} | {_paper_cell(d['paper'], name)}" for a, d in zip(algos, loaded)]
-        lines.append(f"| {label} | {' | '.join(cells)} | {_cell(loaded[0]['results']['heuristic'], mk, sk, scale)} |")
+        cells = [f"{_cell(d['results'][a], mk, sk, scale)} | {paper_cell(d['paper'], name)}" for a, d in zip(algos, loaded)]
+        lines.append(f"| {row_label(name, scale)} | {' | '.join(cells)} | {_cell(loaded[0]['results']['heuristic'], mk, sk, scale)} |")
     lines.append("")
     for a, d, r in zip(algos, loaded, reports):
         m = d["meta"]
-        lines.append(f"- {a}: `{r}`, best checkpoint step {m['best_checkpoint_step']} of {m['train_steps']}, "
+        step = m["selection"]["step"] if "selection" in m else m["best_checkpoint_step"]  # reports before the selection
+        lines.append(f"- {a}: `{r}`, reported checkpoint step {step} of {m['train_steps']}, "
                      f"{m['eval_episodes']} episodes (seed {m['eval_seed']}), trained at {', '.join(m['train_commits'] or [])}, "
                      f"{m['train_wall_clock_s'] / 60:.0f} min on {m['train_machine']}; train: `{m['train_command']}`")  # fmt: skip
     lines.append(f"\nWritten by `python -m uavsearch.experiments.table3 --reports {' '.join(map(str, reports))}` at {git_commit()}.")

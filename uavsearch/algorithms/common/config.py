@@ -18,6 +18,23 @@ def parse_env_set(items) -> dict:
     return parse_overrides(items)
 
 
+CONFIG_GENERATION = 2  # the defaults' generation; configs saved before the field existed are generation 1
+
+
+def read_saved(fields: dict) -> dict:
+    """A saved config.json's fields as the config that was trained: generation 1 (no `config_generation`
+    key) meant the paper's reward reading and MAPPO without value normalisation, so those are made explicit."""
+    if "config_generation" in fields:
+        return fields
+    fields = dict(fields, config_generation=1)
+    env_set = list(fields.get("env_set") or [])
+    if not any(item.partition("=")[0] == "reward" for item in env_set):
+        fields["env_set"] = ["reward=paper", *env_set]
+    if fields.get("algo") == "mappo":
+        fields.setdefault("value_norm", False)
+    return fields
+
+
 def _rule_errors(config, names, test, rule: str) -> list[str]:
     """'name=value must ...' for every field among `names` whose value fails `test`."""
     return [f"{n}={getattr(config, n)!r} must {rule}" for n in names if not test(getattr(config, n))]
@@ -56,6 +73,8 @@ class RunConfig:
     """one actor for all searchers instead of one per searcher (Algorithm 1)"""
     eval_every: int = 10_000
     eval_episodes: int = 50
+    config_generation: int = CONFIG_GENERATION
+    """the generation of defaults the run was made under (a saved config without it reads as 1, see read_saved)"""
 
     def __post_init__(self):
         """env_set as a tuple however it was given (JSON gives a list): configs stay hashable."""

@@ -1,8 +1,9 @@
 """The run loop every trainer shares: chunks of jitted steps, evaluation, logging, checkpoints, resume.
 
-A run directory holds config.json, metrics.jsonl, tb/, and checkpoints/{last,best}. `last` is the
+A run directory holds config.json, metrics.jsonl, tb/, and checkpoints/{last,best,top}. `last` is the
 whole training state (replay included) so a resumed run continues exactly; `best` holds the acting
-weights of the highest evaluation success so far. A finished run is never overwritten, and a
+weights of the highest evaluation success so far, and `top/step_N` those of the TOP_K highest
+(the candidates that `episodes.select_checkpoint` re-evaluates on fresh episodes). A finished run is never overwritten, and a
 directory made by another config is never touched.
 """
 
@@ -20,11 +21,29 @@ import numpy as np
 
 from uavsearch.algorithms.common import checkpoint, replay
 from uavsearch.algorithms.common.checkpoint import without_replay
+from uavsearch.algorithms.common.config import read_saved
 from uavsearch.algorithms.common.logger import MetricsLogger
 from uavsearch.algorithms.common.trainer import jit_run
 from uavsearch.evaluation.metrics import aggregate
 from uavsearch.evaluation.rollout import evaluate_weights
 from uavsearch.provenance import git_commit
+
+
+TOP_K = 5  # acting checkpoints kept by evaluation success, for an unbiased choice afterwards
+
+
+def keep_top(run_dir: pathlib.Path, weights, step: int, success: float, k: int = TOP_K) -> None:
+    """Save weights as top/step_N if their success is among the k highest so far (earlier wins ties)."""
+    top = run_dir / "checkpoints" / "top"
+    kept = sorted(((json.loads((d / "meta.json").read_text())["success_rate"], -int(d.name[5:]), d)
+                   for d in top.glob("step_*") if (d / "meta.json").exists()), reverse=True)  # fmt: skip
+    if len(kept) >= k and success <= kept[k - 1][0]:
+        return
+    checkpoint.save(top / f"step_{step}", weights, meta={"step": step, "success_rate": success})
+    for _, _, d in kept[k - 1:]:
+        for f in d.iterdir():
+            f.unlink()
+        d.rmdir()
 
 
 class RunDirError(RuntimeError):
@@ -56,7 +75,7 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
         if run_dir.exists() and any(run_dir.iterdir()):
             raise RunDirError(f"run_dir={str(run_dir)!r} is not empty and holds no config.json; choose another")
         return "new"
-    saved = {**(defaults or {}), **json.loads(cfg_path.read_text())}
+    saved = {**(defaults or {}), **read_saved(json.loads(cfg_path.read_text()))}
     diff = {k: (saved.get(k), v) for k, v in config.items() if saved.get(k) != v}
     diff.update({k: (v, None) for k, v in saved.items() if k not in config})
     if diff:
@@ -154,6 +173,7 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
             ev = aggregate(rec, trainer.env_params)
             record.update({f"eval/{k}": ev[k] for k in ("success_rate", "reward_mean", "task_time_mean",
                                                          "collision_departure_rate") if ev[k] is not None})  # fmt: skip
+            keep_top(run_dir, trainer.weights(state), step, ev["success_rate"])
             if ev["success_rate"] > best:
                 best = ev["success_rate"]
                 checkpoint.save(run_dir / "checkpoints" / "best", trainer.weights(state),
