@@ -22,13 +22,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from uavsearch.env.params import GENERATION_1
+
 PATH = pathlib.Path(__file__).parent / "data" / "bitwise.json"
 # the preset, random obstacles with the random evader, a fourth searcher, the static-targets task
 ENV_CASES = (("S0", "evasive"), ("S3", "random"), ("S4", "random"), ("S5", "evasive"))
 HEURISTIC_CASES = (("S0", "evasive"), ("S4", "random"))
 ENV_STEPS, ENV_COUNT, EPISODES = 300, 4, 32
-# the defaults the digests were recorded under, where a later default differs (the reading of the reward)
-LEGACY_ENV = {"reward": "paper"}
+# the defaults the digests were recorded under, where later defaults differ
+LEGACY_ENV = GENERATION_1
 
 
 def digest(tree) -> str:

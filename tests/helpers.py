@@ -80,7 +80,7 @@ def tiny_config(algo: str):
     from tests.bitwise import LEGACY_ENV
 
     fields = {k: v for k, v in {**TINY_FIELDS, **TINY_LEGACY}.items() if k in names}
-    env_set = tuple(f"{k}={v}" for k, v in LEGACY_ENV.items())
+    env_set = tuple(f"{k}={v}" for k, v in LEGACY_ENV.items())  # bools as True/False: read as the field's type
     return cls(algo=algo, steps=steps, eval_every=every, env_set=env_set, **fields)
 
 

@@ -152,8 +152,10 @@ def test_a_config_saved_before_the_aligned_defaults_reads_as_trained():
     from uavsearch.algorithms.common.config import read_saved
 
     old = {"algo": "mappo", "env_set": ["area_unit=m2"], "seed": 0}
-    assert read_saved(old) == {"algo": "mappo", "env_set": ["reward=paper", "area_unit=m2"], "seed": 0,
+    legacy = ["reward=paper", "obs_time=false", "obs_detection=false", "obs_since_loss=false", "accel_action=symmetric"]
+    assert read_saved(old) == {"algo": "mappo", "env_set": [*legacy, "area_unit=m2"], "seed": 0,
                                "config_generation": 1, "value_norm": False}  # fmt: skip
-    assert read_saved({"algo": "ngasac", "env_set": ["reward=aligned"]})["env_set"] == ["reward=aligned"]
+    named = read_saved({"algo": "ngasac", "env_set": ["reward=aligned"]})["env_set"]
+    assert named == [*legacy[1:], "reward=aligned"]  # what a config names stays
     new = {"algo": "mappo", "env_set": [], "config_generation": 2}
     assert read_saved(new) is new

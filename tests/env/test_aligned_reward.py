@@ -5,6 +5,7 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from uavsearch.env import grid, make
 from uavsearch.env.params import EnvParams
@@ -35,7 +36,7 @@ def test_estimate_distance_by_phase():
 
 
 def test_search_step_pays_the_discounted_difference_of_the_explored_share():
-    """In search only the explored share moves: r = w_e (gamma E' - E), E counted here by brute force."""
+    """In search only the explored share moves: r = w_e (E' - E) (plain differences by default), E counted here by brute force."""
     pos = np.array([[500.0, 500.0], [520.0, 500.0], [500.0, 520.0]])
     state = state_with(P, pos=pos, heading=[0.0, 0.0, 0.0], speed=[10.0, 10.0, 10.0],
                        target_pos=[[950.0, 60.0]], radar=np.full((3, 16), 100.0))  # fmt: skip
@@ -48,16 +49,19 @@ def test_search_step_pays_the_discounted_difference_of_the_explored_share():
     before = np.asarray(grid.unpack(state.explored, 100))
     e0, e1 = before.sum() / 1e4, (before | now).sum() / 1e4
     assert int(new.phase) == SEARCH and not bool(term | trunc)
-    assert math.isclose(float(r), 10.0 * (0.95 * e1 - e0), rel_tol=1e-5, abs_tol=1e-6)
+    assert math.isclose(float(r), 100.0 * (e1 - e0), rel_tol=1e-5, abs_tol=1e-6)
+    _, _, r, _, _, _ = STEP_ENV(jax.random.PRNGKey(1), state, jnp.zeros((3, 2)), P.replace(shaping_gamma=0.95))
+    assert math.isclose(float(r), 100.0 * (0.95 * e1 - e0), rel_tol=1e-5, abs_tol=1e-6)
 
 
-def test_shaping_telescopes_over_whole_episodes():
-    """sum_t gamma^t (r_t - outcome_t - warning_t) = gamma^T Phi(s_T) - Phi(s_0), Phi(s_T) = 0 after a termination:
+@pytest.mark.parametrize("g", [1.0, 0.95])
+def test_shaping_telescopes_over_whole_episodes(g):
+    """sum_t g^t (r_t - outcome_t - warning_t) = g^T Phi(s_T) - Phi(s_0), Phi(s_T) = 0 after a termination:
     no path, loop or phase switch earns shaping beyond where it ends."""
     from uavsearch.env.phases import task_of
     from uavsearch.env.reward import potential
 
-    p = make("S0", "evasive")
+    p = make("S0", "evasive", shaping_gamma=g)
     task = task_of(p)
 
     def one(k):
@@ -69,14 +73,14 @@ def test_shaping_telescopes_over_whole_episodes():
         outcome = jnp.where(rec.success, p.success_reward, 0.0) + jnp.where(rec.collision | rec.departure,
                                                                             p.crash_reward, 0.0)  # fmt: skip
         outcome_t = jnp.where(t == last, outcome, 0.0)
-        shaping = jnp.sum(jnp.where(alive, 0.95**t * (traj.reward - outcome_t - warn), 0.0))
+        shaping = jnp.sum(jnp.where(alive, g**t * (traj.reward - outcome_t - warn), 0.0))
         final = jax.tree.map(lambda x: x[last], traj.state)
         terminated = rec.success | rec.collision | rec.departure
         phi_end = jnp.where(terminated, 0.0, potential(final, task.progress(final, p), p))
-        return shaping, 0.95 ** rec.length * phi_end - potential(s0, task.progress(s0, p), p)
+        return shaping, g**rec.length * phi_end - potential(s0, task.progress(s0, p), p)
 
     lhs, rhs = jax.jit(jax.vmap(one))(jax.random.split(jax.random.PRNGKey(5), 32))
-    np.testing.assert_allclose(np.asarray(lhs), np.asarray(rhs), atol=2e-3)
+    np.testing.assert_allclose(np.asarray(lhs), np.asarray(rhs), atol=1e-2)  # float32 sums of ~100 terms
     assert np.all(np.isfinite(np.asarray(lhs)))
 
 

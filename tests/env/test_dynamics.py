@@ -8,7 +8,7 @@ import numpy as np
 from uavsearch.env.dynamics import move_searchers, scale_actions
 from uavsearch.env.params import EnvParams
 
-P = EnvParams()
+P = EnvParams(accel_action="symmetric")  # a_v = u accel_max
 
 
 def _move(pos, heading, speed, action):
@@ -50,6 +50,7 @@ def test_normalised_actions_scale_to_table_1():
 def test_thrust_parameterisation_puts_full_thrust_at_the_zero_action():
     u = jnp.array([[0.0, 0.0], [-1.0, 0.5], [-0.5, -1.0], [-0.25, 0.0], [0.7, 0.0]])
     np.testing.assert_allclose(scale_actions(u, P)[:, 0], [0.0, -1.0, -0.5, -0.25, 0.7])  # symmetric: a_v = u
+    assert EnvParams().accel_action == "thrust"  # the default
     thrust = np.asarray(scale_actions(u, P.replace(accel_action="thrust")))
     np.testing.assert_allclose(thrust[:, 0], [1.0, -1.0, 0.0, 0.5, 1.0])  # a_v = clip(1 + 2u, -1, 1)
     np.testing.assert_allclose(thrust[:, 1], np.asarray(u[:, 1]) * P.turn_rate_max, rtol=1e-6)

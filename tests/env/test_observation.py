@@ -12,7 +12,7 @@ from uavsearch.env.observation import (TEAMMATE, ObsLayout, global_layout, globa
 from uavsearch.env.params import EnvParams
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK
 
-P = EnvParams(evader="evasive")  # S0's searchers, no obstacles
+P = EnvParams(evader="evasive", obs_time=False, obs_detection=False, obs_since_loss=False)  # §4.2.3's observation
 POS = [[100.0, 200.0], [400.0, 600.0], [130.0, 240.0]]  # searcher 2 is searcher 0's nearest teammate
 HEADING = [0.5, -2.0, math.pi / 2]
 SPEED = [9.0, 10.0, 11.0]
@@ -94,8 +94,9 @@ def test_unknown_feature_and_bad_pack_are_named():
         TEAMMATE.pack({n: jnp.zeros((2,)) for n in TEAMMATE.names})
 
 
-def test_extras_are_off_by_default_and_read_back_by_name_when_on():
+def test_extras_read_back_by_name_when_on():
     assert ObsLayout.of(P).size == 44 and "time_fraction" not in global_layout(P).names
+    assert ObsLayout.of(EnvParams()).size == 44 + 3  # time, detection progress and time since loss by default
     p = P.replace(obs_time=True, obs_detection=True, obs_since_loss=True, obs_evader_heading=True)
     s = state_with(p, pos=POS, heading=HEADING, speed=SPEED, radar=RADAR, t=70, detect_steps=4, lost_steps=0,
                    first_seen=60, phase=TRACK, target_heading=[0.3], target_pos=[[150.0, 250.0]])  # fmt: skip

@@ -88,27 +88,30 @@ class EnvParams:
     # ("difference": C3/d_new - C3/d_prev; "linear": C3/R (d_prev - d_new)/(v_max dt)); neither can be
     # farmed by a loop through beta (see the README)
     approach_reward: Literal["paper", "difference", "linear"] = "paper"
-    # --- the aligned reading (choice; env/reward.py): r = outcome + gamma Phi(s') - Phi(s), Phi = 0 once terminated ---
+    # --- the aligned reading (choice; env/reward.py): r = outcome + warning + g Phi(s') - Phi(s), Phi = 0 once terminated ---
     success_reward: float = 100.0  # on success
     crash_reward: float = -100.0  # on a collision or departure
     timeout_reward: float = 0.0  # on truncation at max_steps
-    shaping_gamma: float = 0.95  # the gamma of the potential difference (the learners' discount)
-    shaping_explore: float = 10.0  # Phi += w * explored free area / free area
+    # g of the potential difference: 1 (plain differences) trains far better than the learners' 0.95, whose
+    # -(1 - g) Phi every step pushes them to end episodes (README, "Training"); 0.95 is Ng et al.'s exact form
+    shaping_gamma: float = 1.0
+    shaping_explore: float = 100.0  # Phi += w * explored free area / free area (the paper's S_n / C1 in m^2)
     shaping_approach: float = 10.0  # Phi += w * sum_i (1 - min(d_i, size / 2) / (size / 2)), d_i to the estimate
     shaping_detect: float = 10.0  # Phi += w * detect_steps / monitor_steps
     shaping_cover: float = 0.0  # Phi += w * covered share of the suspected disc while focused
     # --- action parameterisation (applied wherever unit actions become physical, training and evaluation) ---
     # "symmetric": a_v = u * accel_max (zero action = constant speed); "thrust": a_v = accel_max *
     # clip(1 + 2u, -1, 1) (zero action = full thrust, u = -1 full brake)
-    accel_action: Literal["symmetric", "thrust"] = "symmetric"
+    accel_action: Literal["symmetric", "thrust"] = "thrust"
     # --- observation and critic ---
     observed_teammates: int | None = None  # None = N - 1
     obstacle_neighbours: int = 3  # K nearest obstacles per searcher for MHGAT-O
     privileged_critic: bool = False
-    # observation extras (each appends named features to the observation and the global state)
-    obs_time: bool = False  # t / max_steps
-    obs_detection: bool = False  # detect_steps / monitor_steps, the progress towards success
-    obs_since_loss: bool = False  # steps since the evader was last seen / max_steps (0 before the first detection)
+    # observation extras beyond §4.2.3 (each appends named features to the observation and the global
+    # state); the first three are on by default (README, "Training"), all False is the paper's observation
+    obs_time: bool = True  # t / max_steps
+    obs_detection: bool = True  # detect_steps / monitor_steps, the progress towards success
+    obs_since_loss: bool = True  # steps since the evader was last seen / max_steps (0 before the first detection)
     obs_evader_heading: bool = False  # beyond the paper's observation: the evader's heading (sin, cos) while tracked
 
     @property
@@ -150,6 +153,9 @@ class EnvParams:
         return validate(dataclasses.replace(self, **changes))
 
 
+# the defaults before the aligned reading (configs of generation 1, the recorded bitwise digests)
+GENERATION_1 = {"reward": "paper", "obs_time": False, "obs_detection": False, "obs_since_loss": False,
+                "accel_action": "symmetric"}  # fmt: skip
 # what a trained policy's inputs and outputs depend on: evaluation elsewhere keeps them as trained
 POLICY_INTERFACE = ("obs_time", "obs_detection", "obs_since_loss", "obs_evader_heading", "accel_action")
 

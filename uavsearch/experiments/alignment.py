@@ -32,6 +32,7 @@ from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.env.geometry import wrap_angle
 from uavsearch.env.make import make
 from uavsearch.env.observation import ObsLayout
+from uavsearch.env.params import parse_overrides
 from uavsearch.env.state import FOCUSED, TRACK
 from uavsearch.evaluation.rollout import _episode
 from uavsearch.policy import Policy
@@ -144,6 +145,8 @@ class Args:
     episodes: int = 500
     gamma: float = 0.95
     seed: int = 0
+    env_set: tuple[str, ...] = ()
+    """KEY=VALUE EnvParams changes applied under every reading, e.g. shaping_explore=100"""
     out: str | None = None
     """write table.md and results.json here"""
 
@@ -152,7 +155,8 @@ def main(argv=None) -> dict:
     """Print the table (and write it with --out)."""
     a = tyro.cli(Args, args=argv, prog="python -m uavsearch.experiments.alignment")
     t0 = time.perf_counter()
-    results = {r: check(make(a.scenario, a.evader, reward=r, shaping_gamma=a.gamma), a.episodes, a.gamma, a.seed)
+    overrides = parse_overrides(a.env_set)
+    results = {r: check(make(a.scenario, a.evader, **{**overrides, "reward": r}), a.episodes, a.gamma, a.seed)
                for r in a.readings}  # fmt: skip
     text = table(results)
     print(text)
@@ -161,7 +165,7 @@ def main(argv=None) -> dict:
         out.mkdir(parents=True, exist_ok=True)
         cmd = (f"python -m uavsearch.experiments.alignment --readings {' '.join(a.readings)} --scenario {a.scenario}"
                + (f" --evader {a.evader}" if a.evader else "") + f" --episodes {a.episodes} --gamma {a.gamma} "
-               f"--seed {a.seed} --out {a.out}")  # fmt: skip
+               f"--seed {a.seed}" + (f" --env-set {' '.join(a.env_set)}" if a.env_set else "") + f" --out {a.out}")  # fmt: skip
         meta = {"command": cmd, "commit": git_commit(), "wall_clock_s": round(time.perf_counter() - t0, 1)}
         (out / "table.md").write_text(text + f"\n{a.episodes} episodes per policy on {a.scenario}; `{cmd}` at "
                                       f"{meta['commit']}.\n")  # fmt: skip

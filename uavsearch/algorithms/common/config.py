@@ -23,13 +23,17 @@ CONFIG_GENERATION = 2  # the defaults' generation; configs saved before the fiel
 
 def read_saved(fields: dict) -> dict:
     """A saved config.json's fields as the config that was trained: generation 1 (no `config_generation`
-    key) meant the paper's reward reading and MAPPO without value normalisation, so those are made explicit."""
+    key) meant the environment defaults of `params.GENERATION_1` and MAPPO without value normalisation,
+    so those are made explicit."""
+    from uavsearch.env.params import GENERATION_1
+
     if "config_generation" in fields:
         return fields
     fields = dict(fields, config_generation=1)
     env_set = list(fields.get("env_set") or [])
-    if not any(item.partition("=")[0] == "reward" for item in env_set):
-        fields["env_set"] = ["reward=paper", *env_set]
+    named = {item.partition("=")[0] for item in env_set}
+    fields["env_set"] = [f"{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in GENERATION_1.items()
+                         if k not in named] + env_set  # fmt: skip
     if fields.get("algo") == "mappo":
         fields.setdefault("value_norm", False)
     return fields
@@ -88,8 +92,7 @@ class RunConfig:
         """The environment this config trains in: its scenario and evader with the env_set changes."""
         from uavsearch.env.make import make
 
-        overrides = {"shaping_gamma": self.gamma, **self.env_overrides()}  # the aligned shaping discounts as the learner
-        return make(self.scenario, self.evader, **overrides)
+        return make(self.scenario, self.evader, **self.env_overrides())
 
     def errors(self) -> list[str]:
         """Every bad field with its value ([] when the config is valid)."""
