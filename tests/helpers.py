@@ -29,6 +29,18 @@ def jitted():
 RESET, STEP_ENV, STEP = jitted()
 
 
+def discs_by_brute_force(centres, radius: float = 200.0, n: int = 100, cell: float = 10.0):
+    """[n, n] bool: the cells whose centre lies in some disc, tested cell by cell (rows are y)."""
+    import numpy as np
+
+    c = (np.arange(n) + 0.5) * cell
+    x, y = np.meshgrid(c, c)
+    out = np.zeros((n, n), bool)
+    for p in np.asarray(centres, dtype=float):
+        out |= (x - p[0]) ** 2 + (y - p[1]) ** 2 <= radius**2
+    return out
+
+
 def assert_learns_clearly_above_random(trainer, episodes: int = 500):
     """Train `trainer` for its config's steps from seed 0, then compare 500 evaluation episodes with random's.
 

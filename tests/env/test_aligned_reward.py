@@ -14,7 +14,7 @@ from uavsearch.env.state import FOCUSED, SEARCH, TRACK
 from uavsearch.evaluation.rollout import _episode
 from uavsearch.policy import random_policy
 
-from tests.helpers import STEP_ENV, state_with
+from tests.helpers import STEP_ENV, discs_by_brute_force, state_with
 
 P = EnvParams()  # no obstacles, the aligned reading
 
@@ -35,17 +35,13 @@ def test_estimate_distance_by_phase():
     np.testing.assert_allclose(d_search, [500.0] * 3)
 
 
-def test_search_step_pays_the_discounted_difference_of_the_explored_share():
+def test_search_step_pays_the_difference_of_the_explored_share():
     """In search only the explored share moves: r = w_e (E' - E) (plain differences by default), E counted here by brute force."""
     pos = np.array([[500.0, 500.0], [520.0, 500.0], [500.0, 520.0]])
     state = state_with(P, pos=pos, heading=[0.0, 0.0, 0.0], speed=[10.0, 10.0, 10.0],
                        target_pos=[[950.0, 60.0]], radar=np.full((3, 16), 100.0))  # fmt: skip
     _, new, r, term, trunc, _ = STEP_ENV(jax.random.PRNGKey(1), state, jnp.zeros((3, 2)), P)
-    centres = (np.arange(100) + 0.5) * 10
-    x, y = np.meshgrid(centres, centres)
-    now = np.zeros((100, 100), bool)
-    for c in pos + [10.0, 0.0]:
-        now |= (x - c[0]) ** 2 + (y - c[1]) ** 2 <= 200.0**2
+    now = discs_by_brute_force(pos + [10.0, 0.0])
     before = np.asarray(grid.unpack(state.explored, 100))
     e0, e1 = before.sum() / 1e4, (before | now).sum() / 1e4
     assert int(new.phase) == SEARCH and not bool(term | trunc)

@@ -12,7 +12,7 @@ from uavsearch.env.core import reset
 from uavsearch.env.params import EnvParams
 from uavsearch.env.reward import focused_reward, search_reward, track_reward, warning_penalty
 
-from tests.helpers import STEP_ENV, state_with
+from tests.helpers import STEP_ENV, discs_by_brute_force, state_with
 
 P = EnvParams(reward="paper")
 
@@ -97,11 +97,7 @@ def test_step_reward_in_search_phase_matches_independent_count():
                        target_pos=[[950.0, 60.0]], radar=np.full((3, 16), 100.0))  # fmt: skip
     # explored: only the start discs (from reset); S_c(prev) = the reset's union area
     obs, new, r, term, trunc, info = STEP_ENV(jax.random.PRNGKey(1), state, jnp.zeros((3, 2)), p)
-    centres = (np.arange(100) + 0.5) * 10
-    x, y = np.meshgrid(centres, centres)
-    now = np.zeros((100, 100), bool)
-    for c in pos + [10.0, 0.0]:
-        now |= (x - c[0]) ** 2 + (y - c[1]) ** 2 <= 200.0**2
+    now = discs_by_brute_force(pos + [10.0, 0.0])
     before = np.asarray(grid.unpack(state.explored, 100))
     s_n, s_c = np.sum(now & ~before), np.sum(now)
     sign = 1.0 if s_c >= float(state.union_area) else -1.0

@@ -27,6 +27,7 @@ def _records():
         lost_steps=np.array([5, 0, 7]),
         losses=np.array([2, 0, 2]),
         open_loss_steps=np.array([0, 0, 3]),
+        focused_steps=np.array([5, 0, 7]),
     )
 
 
@@ -45,6 +46,8 @@ def test_aggregate_by_hand():
     # the loss still open at the timeout is reported on its own: 3 s, one episode
     assert m["episodes_with_unresolved_loss"] == 1
     assert m["unresolved_loss_time_mean"] == 3.0 and m["unresolved_loss_time_std"] == 0.0
+    # focused time over every episode, losses over the episodes that found the evader (two of them)
+    assert math.isclose(m["focused_time_mean"], 4.0) and m["losses_per_found_episode"] == 2.0
 
 
 def test_a_loss_never_resolved_is_no_disappearance_time():
@@ -77,12 +80,12 @@ def test_rollout_matches_a_python_loop():
     for i, k in enumerate(jax.random.split(key, 3)):
         k_reset, k_init, k_loop = jax.random.split(k, 3)
         obs, s = reset(k_reset, P)
-        ret, n = 0.0, 0
+        ret, n, focused = 0.0, 0, 0
         for kk in jax.random.split(k_loop, P.max_steps):
             k_act, k_env = jax.random.split(kk)
             a, _ = policy.act(k_act, obs, ())
             obs, s, r, term, trunc, info = step(k_env, s, a, P)
-            ret, n = ret + float(r), n + 1
+            ret, n, focused = ret + float(r), n + 1, focused + int(int(s.phase) == 2)
             if bool(term | trunc):
                 break
         assert int(rec.length[i]) == n
@@ -90,3 +93,4 @@ def test_rollout_matches_a_python_loop():
         assert bool(rec.success[i]) == bool(info["success"])
         assert bool(rec.collision[i]) == bool(info["collision"]) and bool(rec.departure[i]) == bool(info["departure"])
         assert int(rec.lost_steps[i]) == int(s.lost_total) and int(rec.open_loss_steps[i]) == int(s.lost_steps)
+        assert int(rec.focused_steps[i]) == focused

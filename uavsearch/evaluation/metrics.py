@@ -55,6 +55,9 @@ def per_episode(rec: EpisodeRecord, params) -> dict[str, np.ndarray]:
         "had_loss": r["losses"] > 0,
         "had_redetection": r["losses"] - ended_lost > 0,
         "ended_lost": ended_lost,
+        "found": r["first_seen"] >= 0,
+        "losses": r["losses"].astype(np.float64),
+        "focused_time": r["focused_steps"] * params.dt,
     }
 
 
@@ -77,4 +80,6 @@ def aggregate(rec: EpisodeRecord, params) -> dict:
     out["episodes_with_loss"] = int(m["had_loss"].sum())
     out["episodes_with_redetection"] = int(m["had_redetection"].sum())
     out["episodes_with_unresolved_loss"] = int(m["ended_lost"].sum())
+    out["focused_time_mean"], _ = _mean_std(m["focused_time"])
+    out["losses_per_found_episode"], _ = _mean_std(m["losses"][m["found"]])
     return out

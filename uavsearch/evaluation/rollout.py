@@ -13,7 +13,7 @@ import jax.numpy as jnp
 
 from uavsearch.policy import Policy
 from uavsearch.env.core import reset, step_env
-from uavsearch.env.state import EnvState
+from uavsearch.env.state import FOCUSED, EnvState
 
 
 class EpisodeRecord(NamedTuple):
@@ -28,6 +28,7 @@ class EpisodeRecord(NamedTuple):
     lost_steps: jax.Array  # int32 steps unseen after the first detection (all losses, the open one included)
     losses: jax.Array  # int32 number of losses
     open_loss_steps: jax.Array  # int32 steps of a loss still unresolved at the episode's end (0 if none)
+    focused_steps: jax.Array  # int32 steps that ended in the focused phase
 
 
 class Trajectory(NamedTuple):
@@ -42,10 +43,11 @@ def _episode(key: jax.Array, policy: Policy, params, record: bool):
     """Run one episode to its end (at most max_steps); optionally keep the trajectory."""
     k_reset, k_init, k_loop = jax.random.split(key, 3)
     obs, state = reset(k_reset, params)
-    carry0 = (obs, state, policy.init(k_init), jnp.array(False), jnp.array(False), jnp.array(False), jnp.array(False))
+    carry0 = (obs, state, policy.init(k_init), jnp.array(False), jnp.array(False), jnp.array(False), jnp.array(False),
+              jnp.int32(0))  # fmt: skip
 
     def body(carry, k):
-        obs, state, pc, done, success, collision, departure = carry
+        obs, state, pc, done, success, collision, departure, focused = carry
         k_act, k_env = jax.random.split(k)
         actions, pc2 = policy.act(k_act, obs, pc)
         obs2, state2, reward, term, trunc, info = step_env(k_env, state, actions, params)
@@ -53,14 +55,15 @@ def _episode(key: jax.Array, policy: Policy, params, record: bool):
         out = (
             keep(obs2, obs), keep(state2, state), keep(pc2, pc), done | term | trunc,
             success | (~done & info["success"]), collision | (~done & info["collision"]),
-            departure | (~done & info["departure"]),
+            departure | (~done & info["departure"]), focused + (~done & (state2.phase == FOCUSED)).astype(jnp.int32),
         )  # fmt: skip
         traj = Trajectory(out[1], jnp.where(done, 0.0, reward), out[3]) if record else None
         return out, traj
 
     final, traj = jax.lax.scan(body, carry0, jax.random.split(k_loop, params.max_steps))
-    _, s, _, _, success, collision, departure = final
-    rec = EpisodeRecord(s.ret, success, collision, departure, s.t, s.first_seen, s.lost_total, s.losses, s.lost_steps)
+    _, s, _, _, success, collision, departure, focused = final
+    rec = EpisodeRecord(s.ret, success, collision, departure, s.t, s.first_seen, s.lost_total, s.losses, s.lost_steps,
+                        focused)  # fmt: skip
     return rec, (state, traj)
 
 

@@ -32,7 +32,8 @@ ROWS = [("reward", "reward_mean", "reward_std", 1.0), ("paper_reward", "paper_re
         ("success", "success_rate", None, 100.0),
         ("task_time", "task_time_mean", "task_time_std", 1.0), ("collision_departure", "collision_departure_rate", None, 100.0),
         ("search_time", "search_time_mean", "search_time_std", 1.0),
-        ("disappearance_time", "disappearance_time_mean", "disappearance_time_std", 1.0)]  # fmt: skip
+        ("disappearance_time", "disappearance_time_mean", "disappearance_time_std", 1.0),
+        ("focused_time", "focused_time_mean", None, 1.0), ("losses_per_found_episode", "losses_per_found_episode", None, 1.0)]  # fmt: skip
 
 
 LABELS = {"paper_reward": "reward (paper's reading)"}
