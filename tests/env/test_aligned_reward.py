@@ -102,3 +102,16 @@ def test_timeout_pays_the_timeout_reward_and_keeps_the_potential():
     _, s, r, term, trunc, _ = STEP_ENV(jax.random.PRNGKey(0), base._replace(t=jnp.int32(139)), jnp.zeros((3, 2)), p)
     assert bool(trunc) and not bool(term)
     assert math.isclose(float(r) - float(r_mid), -5.0, abs_tol=1e-4)  # Phi does not depend on t
+
+
+def test_a_timeout_can_give_back_the_potential():
+    from uavsearch.env.phases import task_of
+    from uavsearch.env.reward import potential
+
+    p = P.replace(shaping_zero_at_timeout=True)
+    base = state_with(p, target_pos=[[900.0, 900.0]])._replace(t=jnp.int32(139))
+    _, s, r, _, trunc, _ = STEP_ENV(jax.random.PRNGKey(0), base, jnp.zeros((3, 2)), p)
+    _, _, r_keep, _, _, _ = STEP_ENV(jax.random.PRNGKey(0), base, jnp.zeros((3, 2)), P)
+    assert bool(trunc)
+    phi_end = float(potential(s, task_of(p).progress(s, p), p))
+    assert math.isclose(float(r), float(r_keep) - phi_end, rel_tol=1e-5, abs_tol=1e-4)

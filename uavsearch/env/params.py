@@ -99,6 +99,8 @@ class EnvParams:
     shaping_approach: float = 10.0  # Phi += w * sum_i (1 - min(d_i, size / 2) / (size / 2)), d_i to the estimate
     shaping_detect: float = 10.0  # Phi += w * detect_steps / monitor_steps
     shaping_cover: float = 0.0  # Phi += w * covered share of the suspected disc while focused
+    # Phi(s') = 0 at a timeout too, so the potential is not kept by running out the clock (False: only on termination)
+    shaping_zero_at_timeout: bool = False
     # --- action parameterisation (applied wherever unit actions become physical, training and evaluation) ---
     # "symmetric": a_v = u * accel_max (zero action = constant speed); "thrust": a_v = accel_max *
     # clip(1 + 2u, -1, 1) (zero action = full thrust, u = -1 full brake)

@@ -135,15 +135,16 @@ def potential(state: EnvState, progress: jax.Array, params) -> jax.Array:
 
 
 def aligned_reward(state, new_state, progress, new_progress, radar, outcome, params) -> jax.Array:
-    """The aligned reading's step reward: outcome + warning + gamma Phi(s') (0 once terminated) - Phi(s).
+    """The aligned reading's step reward: outcome + warning + g Phi(s') - Phi(s), Phi(s') = 0 once terminated
+    (and at a timeout with `shaping_zero_at_timeout`).
 
     Args:
       state, new_state: EnvState at the step's start and end; progress, new_progress: the task's progress
       in each; radar: [N, R] returns now; outcome: (success, fell, truncated) [] bool each.
     """
     success, fell, truncated = outcome
-    terminated = success | fell
-    phi_next = jnp.where(terminated, 0.0, potential(new_state, new_progress, params))
+    ended = success | fell | (truncated & params.shaping_zero_at_timeout)
+    phi_next = jnp.where(ended, 0.0, potential(new_state, new_progress, params))
     shaping = params.shaping_gamma * phi_next - potential(state, progress, params)
     paid = (jnp.where(success, params.success_reward, 0.0) + jnp.where(fell, params.crash_reward, 0.0)
             + jnp.where(truncated, params.timeout_reward, 0.0))  # fmt: skip
