@@ -72,3 +72,20 @@ def test_reward_screen_table_and_variants(tmp_path):
     row = table({"m2": {"env_set": ["area_unit=m2"], "seeds": seeds}}).splitlines()[2]
     # mean 30% with sd over seeds sqrt(((0.2-0.3)^2 + (0.4-0.3)^2) / 1) = 14.1%; late 40 +- 14.1; best of seed 1
     assert row == "| m2 | area_unit=m2 | 2 | 30.0 ± 14.1% | 40.0 ± 14.1% | 70% (s1, 90) | s0: 20 / 30%; s1: 40 / 50% |"
+
+
+def test_seeds_table_gives_mean_and_sd_over_seeds(tmp_path):
+    from uavsearch.experiments.seeds_table import table as seeds_table
+
+    for seed, (chosen, last) in enumerate([(0.7, 0.6), (0.9, 0.8)]):
+        d = tmp_path / f"s{seed}"
+        d.mkdir()
+        res = {"mappo": {"success_rate": chosen, "losses_per_found_episode": 1.0 + seed},
+               "mappo (last)": {"success_rate": last}, "heuristic": {"success_rate": 0.94}}  # fmt: skip
+        (d / "metrics.json").write_text(json.dumps({"results": res, "meta": {"eval_episodes": 1000}}))
+        (d / "config.json").write_text(json.dumps({"seed": seed}))
+    lines = seeds_table([tmp_path / "s0", tmp_path / "s1"]).splitlines()
+    assert lines[0] == "| figure | mappo, chosen checkpoint | mappo, last checkpoint | heuristic |"
+    # mean 80 %, sample sd of (70, 90) = 14.1; last: 70 ± 14.1
+    assert lines[2] == "| success % | 80.0 ± 14.1 | 70.0 ± 14.1 | 94.0 |"
+    assert lines[7] == "| losses per found episode | 1.5 ± 0.7 | n/a | n/a |"
