@@ -27,6 +27,21 @@ def scale_actions(unit_actions: jax.Array, params) -> jax.Array:
     return u * bound
 
 
+def unscale_actions(actions: jax.Array, params, margin: float = 0.97) -> jax.Array:
+    """Actions u in [-margin, margin]^2 that `scale_actions` maps to physical `actions` (a regression target).
+
+    The inverse of `scale_actions` where it has one, the bounds pulled in to +-margin so that a tanh
+    output can reach them; under "thrust" every u_v >= 0 is full thrust, and full thrust maps to the
+    middle of that range, u_v = 0.5, which a spread around it keeps.
+    """
+    bound = jnp.array([params.accel_max, params.turn_rate_max], dtype=jnp.float32)
+    u = jnp.clip(actions / bound, -1.0, 1.0)
+    if params.accel_action == "thrust":
+        u_v = u[..., 0]
+        u = u.at[..., 0].set(jnp.where(u_v >= 1.0 - 1e-6, 0.5, (u_v - 1.0) / 2.0))
+    return jnp.clip(u, -margin, margin)
+
+
 def move_searchers(pos, heading, speed, actions, params):
     """One Euler step: v += a_v dt (clipped), theta += a_theta dt, p += v (cos, sin) dt.
 

@@ -241,30 +241,30 @@ def validate(p: EnvParams) -> EnvParams:
 _TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
 
 
-def _typed(key: str, text: str, hint):
-    """`text` read as the declared type `hint` of field `key` (ValueError naming both on a bad value)."""
+def _typed(key: str, text: str, hint, what: str = "env_set"):
+    """`text` read as the declared type `hint` of field `key` (ValueError naming `what`, both and the value)."""
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin is Literal:
         if text not in args:
-            raise ValueError(f"env_set {key}={text!r} must be one of {', '.join(map(repr, args))}")
+            raise ValueError(f"{what} {key}={text!r} must be one of {', '.join(map(repr, args))}")
         return text
     if origin in (typing.Union, types.UnionType) and type(None) in args:
         if text.lower() in ("none", "null"):
             return None
         (rest,) = [a for a in args if a is not type(None)]
-        return _typed(key, text, rest)
+        return _typed(key, text, rest, what)
     if hint is bool:
         if text.lower() not in _TRUE + _FALSE:
-            raise ValueError(f"env_set {key}={text!r} must be true or false")
+            raise ValueError(f"{what} {key}={text!r} must be true or false")
         return text.lower() in _TRUE
     if hint in (int, float):
         try:
             number = float(text)
         except ValueError:
-            raise ValueError(f"env_set {key}={text!r} must be a number ({hint.__name__})") from None
+            raise ValueError(f"{what} {key}={text!r} must be a number ({hint.__name__})") from None
         if hint is int:
             if not number.is_integer():
-                raise ValueError(f"env_set {key}={text!r} must be an integer")
+                raise ValueError(f"{what} {key}={text!r} must be an integer")
             return int(number)
         return number
     import yaml  # tuples (starts, obstacles) and nested dataclasses: read as YAML, checked by `validate`
@@ -273,19 +273,21 @@ def _typed(key: str, text: str, hint):
     return tuple(tuple(v) if isinstance(v, list) else v for v in value) if isinstance(value, list) else value
 
 
-def parse_overrides(items) -> dict:
-    """['key=value', ...] -> EnvParams keyword arguments, each value read as its field's declared type.
+def parse_overrides(items, cls=None, what: str = "env_set") -> dict:
+    """['key=value', ...] -> keyword arguments of dataclass `cls` (EnvParams unless given), each value
+    read as its field's declared type.
 
-    A ValueError names the item: a missing '=', an unknown field (with the valid ones), or a value
-    that its type does not accept (`c2=1e30` is a float, `reward=papr` is refused with the choices).
+    A ValueError names `what` and the item: a missing '=', an unknown field (with the valid ones), or
+    a value that its type does not accept (`c2=1e30` is a float, `reward=papr` is refused with the choices).
     """
-    hints = typing.get_type_hints(EnvParams)
+    cls = cls or EnvParams
+    hints = {k: v for k, v in typing.get_type_hints(cls).items() if typing.get_origin(v) is not typing.ClassVar}
     out = {}
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:
-            raise ValueError(f"env_set item {item!r} must look like KEY=VALUE")
+            raise ValueError(f"{what} item {item!r} must look like KEY=VALUE")
         if key not in hints:
-            raise ValueError(f"env_set item {item!r}: {key!r} is not an EnvParams field; valid: {', '.join(hints)}")
-        out[key] = _typed(key, text, hints[key])
+            raise ValueError(f"{what} item {item!r}: {key!r} is not an {cls.__name__} field; valid: {', '.join(hints)}")
+        out[key] = _typed(key, text, hints[key], what)
     return out

@@ -3,8 +3,9 @@
     python -m uavsearch.experiments.reward_screen --algo mappo --seeds 0 1 \
         --variants paper= m2=area_unit=m2 difference=approach_reward=difference --out results/reward_screen
 
-Each variant is NAME=SETTINGS, SETTINGS a comma-separated list of `--env-set` items (empty for
-the scenario as it is). Every (variant, seed) is a run `RUNS_DIR/ALGO_NAME_sSEED` (one runs dir per
+Each variant is NAME=SETTINGS, SETTINGS a comma-separated list of KEY=VALUE items (empty for
+the scenario as it is): a KEY that names a field of the algorithm's config sets it (e.g.
+`imitation=dagger`), any other is an `--env-set` item. Every (variant, seed) is a run `RUNS_DIR/ALGO_NAME_sSEED` (one runs dir per
 scenario and evader), trained unless a finished one with the same config is already there (it is
 reused, never overwritten). MAPPO is the default because it trains 5e5 steps in about a minute on
 2 cores, so a screen of many settings costs less than one NGASAC run. Writes under --out: table.md
@@ -30,6 +31,7 @@ import tyro
 from uavsearch.algorithms.common.logger import copy_record, read
 from uavsearch.algorithms.common.runner import RunDirError, train_unless_finished
 from uavsearch.algorithms.registry import TRAINERS, make_config
+from uavsearch.env.params import parse_overrides
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
 
@@ -49,10 +51,19 @@ def parse_variants(items: list[str]) -> dict[str, tuple[str, ...]]:
     return out
 
 
-def train_or_reuse(algo: str, where: tuple[str, str], env_set: tuple[str, ...], seed: int, steps: int,
+def split_settings(algo: str, settings: tuple[str, ...]) -> tuple[dict, tuple[str, ...]]:
+    """(config fields typed by their declarations, env_set items) of a variant's KEY=VALUE settings."""
+    cls = TRAINERS[algo][0]
+    names = {f.name for f in dataclasses.fields(cls)}
+    own = [s for s in settings if s.partition("=")[0] in names]
+    return parse_overrides(own, cls, "variants"), tuple(s for s in settings if s not in own)
+
+
+def train_or_reuse(algo: str, where: tuple[str, str], settings: tuple[str, ...], seed: int, steps: int,
                    run_dir: pathlib.Path) -> None:  # fmt: skip
     """Train one run (where = (scenario, evader)) to the end unless its finished twin is already in run_dir."""
-    config = make_config(algo, scenario=where[0], evader=where[1], steps=steps, env_set=env_set)
+    fields, env_set = split_settings(algo, settings)
+    config = make_config(algo, **{"scenario": where[0], "evader": where[1], "steps": steps, **fields, "env_set": env_set})
     train_unless_finished(TRAINERS[algo][1](config), run_dir, seed, progress=False, tensorboard=False)
 
 
@@ -85,7 +96,7 @@ def _pm(values: list[float]) -> str:
 
 def table(summary: dict[str, dict]) -> str:
     """The markdown table of a screen."""
-    head = f"| variant | env settings | seeds | mean eval success (whole run) | mean of last {LAST} evals | "
+    head = f"| variant | settings | seeds | mean eval success (whole run) | mean of last {LAST} evals | "
     head += f"best (seed, step) | per seed: whole / last {LAST} |"
     lines = [head, "|---|---|---|---|---|---|---|"]  # fmt: skip
     for name, v in summary.items():
@@ -144,7 +155,7 @@ class Args:
     """Train one algorithm under several reward settings and seeds, then tabulate."""
 
     variants: tuple[str, ...]
-    """NAME=SETTINGS items (SETTINGS: comma-separated KEY=VALUE EnvParams changes)"""
+    """NAME=SETTINGS items (SETTINGS: comma-separated KEY=VALUE changes of the config's fields or of EnvParams)"""
     out: str
     """where the summary, table and curves go"""
     algo: str = "mappo"

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import typing
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 
 def parse_env_set(items) -> dict:
@@ -53,8 +53,9 @@ class RunConfig:
     checks that span several fields in `errors()`.
     """
 
-    POSITIVE: ClassVar[tuple[str, ...]] = ("steps", "hidden", "eval_every", "eval_episodes")
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = ()
+    POSITIVE: ClassVar[tuple[str, ...]] = ("steps", "hidden", "eval_every", "eval_episodes", "imitation_rounds",
+                                           "imitation_steps", "imitation_updates", "imitation_std")  # fmt: skip
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("actor_warmup",)
     UNIT: ClassVar[tuple[str, ...]] = ("gamma", "lr_final_fraction")  # in [0, 1]
 
     algo: str = ""
@@ -77,6 +78,18 @@ class RunConfig:
     """one actor for all searchers instead of one per searcher (Algorithm 1)"""
     eval_every: int = 10_000
     eval_episodes: int = 50
+    imitation: Literal["none", "dagger"] = "none"
+    """none | dagger: initialise the actors by imitating the heuristic planner before training (beyond the paper)"""
+    imitation_rounds: int = 8
+    """DAgger rounds: the first rolls out the heuristic, each later one the actors trained so far"""
+    imitation_steps: int = 40_000
+    """environment steps collected per round, every one labelled with the heuristic's action"""
+    imitation_updates: int = 4_000
+    """minibatch updates per round, on the labels of all rounds so far"""
+    imitation_std: float = 0.3
+    """the pre-squash standard deviation the imitated actors start with (actors that have one)"""
+    actor_warmup: int = 0
+    """environment steps at the start without actor updates: the critics first learn the initial actors' values"""
     config_generation: int = CONFIG_GENERATION
     """the generation of defaults the run was made under (a saved config without it reads as 1, see read_saved)"""
 

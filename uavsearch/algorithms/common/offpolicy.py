@@ -16,7 +16,7 @@ from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm
 from uavsearch.algorithms.common.replay import Transition, make_replay
 from uavsearch.algorithms.common.team import ActorWeights
-from uavsearch.algorithms.common.trainer import episode_metrics
+from uavsearch.algorithms.common.trainer import actor_live, episode_metrics
 from uavsearch.env.core import critic_inputs, reset, step
 from uavsearch.env.dynamics import scale_actions
 
@@ -41,7 +41,8 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
     carried nor stored (None in the state and in every Transition), so replay holds only what is read.
     init_learner(key, obs [N, O], graph or None) -> learner;
     explore(key, learner, obs [N, O] normalised) -> actions [N, 2] in [-1, 1];
-    learn(learner, batch: Transition with normalised obs, key) -> (learner, metrics dict).
+    learn(learner, batch: Transition with normalised obs, key, live) -> (learner, metrics dict), where the
+    `live` (`trainer.actor_live`) is False during `config.actor_warmup` (the actors are then not to be updated).
     """
     replay = make_replay(config.buffer_size, config.batch_size)
     normalize = (lambda norm, x: norm(x)) if config.normalize_obs else (lambda norm, x: x)
@@ -62,7 +63,7 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
         k_sample, k_learn = rng.split(key)
         batch: Transition = replay.sample(ts.replay, k_sample).experience
         batch = batch._replace(obs=normalize(ts.norm, batch.obs), next_obs=normalize(ts.norm, batch.next_obs))
-        learner, metrics = learn(ts.learner, batch, k_learn)
+        learner, metrics = learn(ts.learner, batch, k_learn, actor_live(config, ts.step))
         return ts._replace(learner=learner), {**metrics, "updated": jnp.ones((), bool)}
 
     def skip(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
@@ -97,3 +98,9 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
 def actor_weights(ts) -> ActorWeights:
     """The acting part of a state whose learner has an `actor` field."""
     return ActorWeights(ts.learner.actor, ts.norm)
+
+
+def set_actor_weights(ts, weights: ActorWeights, *targets: str):
+    """The state with these actors (and, under the names in `targets`, their target copies) and statistics."""
+    actors = {name: weights.actor for name in ("actor", *targets)}
+    return ts._replace(learner=ts.learner._replace(**actors), norm=weights.norm)

@@ -160,6 +160,23 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     commits = commits if commits[-1:] == [now] else commits + [now]
     end = cfg.steps if stop_after is None else min(cfg.steps, stop_after)
     bar = _progress(progress, cfg.steps, step)
+
+    def evaluate(state, step: int, best: float) -> tuple[dict, float]:
+        """(eval/ records, best success) of the acting weights at `step`, kept among the top and as best."""
+        rec = evaluate_weights(jax.random.fold_in(key_eval, step), trainer.policy, trainer.weights(state),
+                               trainer.env_params, cfg.eval_episodes)  # fmt: skip
+        ev = aggregate(rec, trainer.env_params)
+        record = {f"eval/{k}": ev[k] for k in ("success_rate", "reward_mean", "task_time_mean",
+                                               "collision_departure_rate") if ev[k] is not None}  # fmt: skip
+        keep_top(run_dir, trainer.weights(state), step, ev["success_rate"])
+        if ev["success_rate"] > best:
+            best = ev["success_rate"]
+            checkpoint.save(run_dir / "checkpoints" / "best", trainer.weights(state), meta={"step": step, "success_rate": best})
+        return record, best
+
+    if mode == "new" and cfg.imitation != "none":  # the imitated actors are where training starts: log them
+        record, best = evaluate(state, 0, best)
+        logger.log(0, record)
     while step < end:
         n = min(cfg.eval_every - step % cfg.eval_every, end - step)
         t0 = time.perf_counter()
@@ -168,16 +185,8 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
         record = _summary(m)
         step += n
         if step % cfg.eval_every == 0 or step == cfg.steps:
-            rec = evaluate_weights(jax.random.fold_in(key_eval, step), trainer.policy, trainer.weights(state),
-                                   trainer.env_params, cfg.eval_episodes)  # fmt: skip
-            ev = aggregate(rec, trainer.env_params)
-            record.update({f"eval/{k}": ev[k] for k in ("success_rate", "reward_mean", "task_time_mean",
-                                                         "collision_departure_rate") if ev[k] is not None})  # fmt: skip
-            keep_top(run_dir, trainer.weights(state), step, ev["success_rate"])
-            if ev["success_rate"] > best:
-                best = ev["success_rate"]
-                checkpoint.save(run_dir / "checkpoints" / "best", trainer.weights(state),
-                                meta={"step": step, "success_rate": best})  # fmt: skip
+            ev_record, best = evaluate(state, step, best)
+            record.update(ev_record)
         dt = time.perf_counter() - t0
         wall += dt
         record["train/steps_per_s"] = n / dt

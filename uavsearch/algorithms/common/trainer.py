@@ -6,6 +6,7 @@ import functools
 from typing import Any, NamedTuple
 
 import jax
+import jax.numpy as jnp
 import optax
 
 
@@ -65,6 +66,19 @@ def adam(lr: float, config, updates: int, max_grad_norm: float | None = None):
     if max_grad_norm is None:
         return optax.adam(rate)
     return optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.adam(rate))
+
+
+def actor_live(config, step: jax.Array):
+    """Whether the actors may be updated at `step` environment steps: after `config.actor_warmup`
+    (True itself, not an array, without a warm-up, so that the program is then unchanged)."""
+    return True if config.actor_warmup == 0 else step > config.actor_warmup
+
+
+def gated(updates, live):
+    """Optimiser updates where `live` (see `actor_live`), zeros elsewhere."""
+    if live is True:
+        return updates
+    return jax.tree.map(lambda u: jnp.where(live, u, jnp.zeros_like(u)), updates)
 
 
 def episode_metrics(reward, done, info) -> dict:

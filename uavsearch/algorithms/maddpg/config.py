@@ -16,7 +16,7 @@ class MADDPGConfig(OffPolicyConfig):
     so that the comparison changes the algorithm only.
     """
 
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("noise_std",)
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.NONNEGATIVE, "noise_std")
 
     algo: Literal["maddpg"] = "maddpg"
     """maddpg"""

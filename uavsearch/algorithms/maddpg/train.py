@@ -14,10 +14,11 @@ import jax.numpy as jnp
 import optax
 
 from uavsearch import rng
-from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy
+from uavsearch.algorithms.common.imitation import with_imitation
+from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy, set_actor_weights
 from uavsearch.algorithms.common.replay import Transition
 from uavsearch.algorithms.common.team import TeamPolicy, apply_actors, init_actors
-from uavsearch.algorithms.common.trainer import Trainer, adam, memoized, pure_train
+from uavsearch.algorithms.common.trainer import Trainer, adam, gated, memoized, pure_train
 from uavsearch.algorithms.maddpg import losses
 from uavsearch.algorithms.maddpg.config import MADDPGConfig
 from uavsearch.networks.actors import TanhActor
@@ -66,7 +67,7 @@ def make_trainer(config: MADDPGConfig, env_params=None) -> Trainer:
         a = mu(ln.actor, obs)
         return jnp.clip(a + config.noise_std * rng.normal(key, a.shape), -1.0, 1.0)
 
-    def learn(ln: MADDPGLearner, batch: Transition, key) -> tuple[MADDPGLearner, dict]:
+    def learn(ln: MADDPGLearner, batch: Transition, key, live) -> tuple[MADDPGLearner, dict]:
         """One step of the critic, the actors and the targets."""
         del key
         next_q = q(ln.target_critic, batch.next_obs, mu(ln.target_actor, batch.next_obs))
@@ -86,7 +87,7 @@ def make_trainer(config: MADDPGConfig, env_params=None) -> Trainer:
 
         pi_loss, g = jax.value_and_grad(actor_fn)(ln.actor)
         upd, opt_actor_state = opt_actor.update(g, ln.opt_actor, ln.actor)
-        actor = optax.apply_updates(ln.actor, upd)
+        actor = optax.apply_updates(ln.actor, gated(upd, live))
         ln = MADDPGLearner(actor, critic, optax.incremental_update(actor, ln.target_actor, config.tau),
                            optax.incremental_update(critic, ln.target_critic, config.tau), opt_actor_state,
                            opt_critic_state)  # fmt: skip
@@ -94,7 +95,8 @@ def make_trainer(config: MADDPGConfig, env_params=None) -> Trainer:
 
     init, run, update = make_offpolicy(config, env_params, init_learner, explore, learn, uses_graph=False)
     policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
-    return Trainer(init, run, update, actor_weights, policy, config, env_params)
+    trainer = Trainer(init, run, update, actor_weights, policy, config, env_params)
+    return with_imitation(trainer, lambda ts, w: set_actor_weights(ts, w, "target_actor"))
 
 
 def make_train(config: MADDPGConfig, env_params=None):

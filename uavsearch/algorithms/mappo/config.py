@@ -14,7 +14,7 @@ class MAPPOConfig(RunConfig):
 
     POSITIVE: ClassVar[tuple[str, ...]] = (*RunConfig.POSITIVE, "num_envs", "rollout_steps", "epochs", "minibatches",
                                            "max_grad_norm", "lr_actor", "lr_critic")  # fmt: skip
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("entropy_coef",)
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = (*RunConfig.NONNEGATIVE, "entropy_coef")
     UNIT: ClassVar[tuple[str, ...]] = (*RunConfig.UNIT, "clip", "value_clip", "gae_lambda")
 
     algo: Literal["mappo"] = "mappo"

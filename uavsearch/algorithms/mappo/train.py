@@ -17,7 +17,8 @@ import optax
 from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm, standardize, unstandardize
 from uavsearch.algorithms.common.team import ActorWeights, TeamPolicy, apply_actors, init_actors
-from uavsearch.algorithms.common.trainer import Trainer, adam, episode_metrics, memoized, pure_train
+from uavsearch.algorithms.common.imitation import with_imitation
+from uavsearch.algorithms.common.trainer import Trainer, actor_live, adam, episode_metrics, gated, memoized, pure_train
 from uavsearch.algorithms.mappo import losses
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.env.core import critic_inputs, reset, step
@@ -113,6 +114,7 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         flat = jax.tree.map(lambda x: x.reshape((t_len * e,) + x.shape[2:]), ro)
         vnorm = ts.vnorm
         size = t_len * e // config.minibatches
+        live = actor_live(config, ts.step)
 
         def loss_fn(params, mb: Rollout, key):
             actor, critic = params
@@ -132,7 +134,7 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
             (_, aux), (ga, gc) = jax.value_and_grad(loss_fn, has_aux=True)((actor, critic), mb, key)
             ua, oa = opt_actor.update(ga, oa, actor)
             uc, oc = opt_critic.update(gc, oc, critic)
-            return (optax.apply_updates(actor, ua), optax.apply_updates(critic, uc), oa, oc), aux
+            return (optax.apply_updates(actor, gated(ua, live)), optax.apply_updates(critic, uc), oa, oc), aux
 
         def epoch(carry, k):
             k_perm, k_ent = jax.random.split(k)
@@ -174,8 +176,11 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
     def weights(ts: MAPPOState) -> ActorWeights:
         return ActorWeights(ts.actor, ts.norm)
 
+    def set_weights(ts: MAPPOState, w: ActorWeights) -> MAPPOState:
+        return ts._replace(actor=w.actor, norm=w.norm)
+
     policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
-    return Trainer(init, run, update, weights, policy, config, env_params)
+    return with_imitation(Trainer(init, run, update, weights, policy, config, env_params), set_weights)
 
 
 def make_train(config: MAPPOConfig, env_params=None):

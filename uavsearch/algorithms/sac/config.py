@@ -22,7 +22,7 @@ class SACConfig(OffPolicyConfig):
     """NGASAC and its variants (one gradient update per environment step once a batch is stored)."""
 
     POSITIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.POSITIVE, "heads", "gat_features", "lr_alpha", "init_alpha")
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = ("flows",)
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.NONNEGATIVE, "flows")
     UNIT: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.UNIT, "dropout")
 
     algo: Algo = "ngasac"

@@ -16,8 +16,9 @@ import jax.numpy as jnp
 import optax
 
 from uavsearch import rng
-from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy
-from uavsearch.algorithms.common.trainer import Trainer, adam, library_dots_only, memoized, pure_train
+from uavsearch.algorithms.common.imitation import with_imitation
+from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy, set_actor_weights
+from uavsearch.algorithms.common.trainer import Trainer, adam, gated, library_dots_only, memoized, pure_train
 from uavsearch.algorithms.common.replay import Transition
 from uavsearch.algorithms.common.team import TeamPolicy
 from uavsearch.algorithms.sac import losses
@@ -58,7 +59,7 @@ def make_trainer(config: SACConfig, env_params=None) -> Trainer:
     def explore(key, learner: SACLearner, obs):
         return nets.sample(key, learner.actor, obs)[0]
 
-    def learn(ln: SACLearner, batch: Transition, key) -> tuple[SACLearner, dict]:
+    def learn(ln: SACLearner, batch: Transition, key, live) -> tuple[SACLearner, dict]:
         """One gradient step of the critics, the actors, the temperature and the targets."""
         k_next, k_drop, k_new = rng.split(key, 3)
         alpha = jnp.exp(ln.log_alpha)
@@ -80,7 +81,7 @@ def make_trainer(config: SACConfig, env_params=None) -> Trainer:
 
         (pi_loss, logp), g = jax.value_and_grad(actor_fn, has_aux=True)(ln.actor)
         upd, opt_actor_state = opt_actor.update(g, ln.opt_actor, ln.actor)
-        actor = optax.apply_updates(ln.actor, upd)
+        actor = optax.apply_updates(ln.actor, gated(upd, live))
 
         a_loss, g = jax.value_and_grad(losses.alpha_loss)(ln.log_alpha, logp, target_entropy)
         upd, opt_alpha_state = opt_alpha.update(g, ln.opt_alpha, ln.log_alpha)
@@ -94,7 +95,8 @@ def make_trainer(config: SACConfig, env_params=None) -> Trainer:
 
     init, run, update = make_offpolicy(config, env_params, init_learner, explore, learn, uses_graph=config.use_graph)
     policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
-    return Trainer(init, run, update, actor_weights, policy, config, env_params, library_dots_only())
+    trainer = Trainer(init, run, update, actor_weights, policy, config, env_params, library_dots_only())
+    return with_imitation(trainer, set_actor_weights)
 
 
 def make_train(config: SACConfig, env_params=None):
