@@ -5,7 +5,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
-from uavsearch.env.dynamics import move_searchers, scale_actions
+from uavsearch.env.dynamics import move_searchers, scale_actions, unscale_actions
 from uavsearch.env.params import EnvParams
 
 P = EnvParams(accel_action="symmetric")  # a_v = u accel_max
@@ -54,3 +54,20 @@ def test_thrust_parameterisation_puts_full_thrust_at_the_zero_action():
     thrust = np.asarray(scale_actions(u, P.replace(accel_action="thrust")))
     np.testing.assert_allclose(thrust[:, 0], [1.0, -1.0, 0.0, 0.5, 1.0])  # a_v = clip(1 + 2u, -1, 1)
     np.testing.assert_allclose(thrust[:, 1], np.asarray(u[:, 1]) * P.turn_rate_max, rtol=1e-6)
+
+
+def test_unscale_actions_inverts_scale_actions_inside_the_margin():
+    rng = np.random.default_rng(0)
+    for mapping in ("symmetric", "thrust"):
+        p = P.replace(accel_action=mapping)
+        bound = np.array([p.accel_max, p.turn_rate_max])
+        physical = rng.uniform(-0.9, 0.9, (50, 2)) * bound  # thrust: u_v = (x - 1) / 2 stays inside 0.97
+        u = unscale_actions(jnp.asarray(physical, jnp.float32), p)
+        assert np.all(np.abs(np.asarray(u)) <= 0.97)
+        np.testing.assert_allclose(scale_actions(u, p), physical, atol=1e-5)
+    thrust = P.replace(accel_action="thrust")
+    full = jnp.array([[thrust.accel_max, thrust.turn_rate_max], [-thrust.accel_max, -2 * thrust.turn_rate_max]])
+    u = np.asarray(unscale_actions(full, thrust))
+    # full thrust: the middle of the saturated u_v >= 0; full brake u_v = -1 and a saturated turn: the margin
+    np.testing.assert_allclose(u, [[0.5, 0.97], [-0.97, -0.97]], atol=1e-6)
+    np.testing.assert_allclose(scale_actions(jnp.asarray(u[:1]), thrust)[0, 0], thrust.accel_max)

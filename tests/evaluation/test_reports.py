@@ -56,7 +56,7 @@ def test_reward_screen_figures_by_hand():
 def test_reward_screen_table_and_variants(tmp_path):
     import pytest
 
-    from uavsearch.experiments.reward_screen import main, parse_variants, table
+    from uavsearch.experiments.reward_screen import main, parse_variants, split_settings, table
 
     assert parse_variants(["paper=", "m2=area_unit=m2,approach_reward=linear"]) == {
         "paper": (), "m2": ("area_unit=m2", "approach_reward=linear")}  # fmt: skip
@@ -68,6 +68,11 @@ def test_reward_screen_table_and_variants(tmp_path):
     with pytest.raises(SystemExit, match="'nokey' is not an EnvParams field"):
         main(["--variants", "x=nokey=1", "--runs-dir", str(tmp_path / "runs"), "--out", str(tmp_path / "out")])
     assert not (tmp_path / "runs").exists() and not (tmp_path / "out").exists()
+    # a key naming a config field sets it, typed by its declaration; any other is an env_set item
+    assert split_settings("mappo", ("imitation=dagger", "c2=3", "actor_warmup=5e4", "lr_actor=1e-4")) == (
+        {"imitation": "dagger", "actor_warmup": 50000, "lr_actor": 1e-4}, ("c2=3",))  # fmt: skip
+    with pytest.raises(ValueError, match="variants actor_warmup='1.5' must be an integer"):
+        split_settings("ngasac", ("actor_warmup=1.5",))
     seeds = {0: {"mean": 0.2, "late": 0.3, "best": 0.5, "best_step": 40}, 1: {"mean": 0.4, "late": 0.5, "best": 0.7, "best_step": 90}}
     row = table({"m2": {"env_set": ["area_unit=m2"], "seeds": seeds}}).splitlines()[2]
     # mean 30% with sd over seeds sqrt(((0.2-0.3)^2 + (0.4-0.3)^2) / 1) = 14.1%; late 40 +- 14.1; best of seed 1

@@ -109,8 +109,11 @@ class RunConfig:
 
     def errors(self) -> list[str]:
         """Every bad field with its value ([] when the config is valid)."""
-        algos = typing.get_args(typing.get_type_hints(type(self))["algo"])
-        out = [] if self.algo in algos else [f"algo={self.algo!r} is unknown; valid: {', '.join(algos)}"]
+        out = []
+        for name, hint in typing.get_type_hints(type(self)).items():  # algo and every other choice
+            choices = typing.get_args(hint) if typing.get_origin(hint) is Literal else None
+            if choices and getattr(self, name) not in choices:
+                out.append(f"{name}={getattr(self, name)!r} is unknown; valid: {', '.join(choices)}")
         out += _rule_errors(self, self.POSITIVE, lambda v: v > 0, "be > 0")
         out += _rule_errors(self, self.NONNEGATIVE, lambda v: v >= 0, "be >= 0")
         out += _rule_errors(self, self.UNIT, lambda v: 0.0 <= v <= 1.0, "lie in [0, 1]")

@@ -1,0 +1,115 @@
+"""Imitation of the heuristic (DAgger) and the actor warm-up, at the tiny size of tests/helpers.py.
+
+The imitated actors are checked against the heuristic on episodes the heuristic flies itself, rolled
+out here step by step (not with the imitation's own collection), and the warm-up by comparing actor
+and critic parameters before and after runs of the trainer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tests.helpers import RESET, STEP, leaves_equal, tiny_config
+from uavsearch.algorithms.common import checkpoint
+from uavsearch.algorithms.common.runner import train_run
+from uavsearch.algorithms.common.team import apply_actors
+from uavsearch.algorithms.heuristic.policy import make_heuristic
+from uavsearch.algorithms.registry import TRAINERS, make_config
+from uavsearch.env.dynamics import unscale_actions
+
+SMALL = {"imitation": "dagger", "imitation_rounds": 2, "imitation_steps": 320, "imitation_updates": 800}
+
+
+def _trainer(algo: str, **fields):
+    cfg = dataclasses.replace(tiny_config(algo), **fields)
+    return TRAINERS[algo][1](cfg)
+
+
+def heuristic_samples(params, steps: int = 150):
+    """(observations [S, N, O], the heuristic's unit actions [S, N, 2]) along one heuristic episode."""
+    policy = make_heuristic(params)
+    obs, state = RESET(jax.random.PRNGKey(11), params)
+    carry, act = policy.init(None), jax.jit(policy.act)
+    out_obs, out_act = [], []
+    for t in range(steps):
+        actions, carry = act(None, obs, carry)
+        out_obs.append(np.asarray(obs))
+        out_act.append(np.asarray(unscale_actions(actions, params)))
+        obs, state, _, term, trunc, _ = STEP(jax.random.PRNGKey(t), state, actions, params)
+        if bool(term | trunc):
+            break
+    return jnp.asarray(np.stack(out_obs)), jnp.asarray(np.stack(out_act))
+
+
+def _action_error(trainer, weights, obs, target) -> float:
+    x = weights.norm(obs) if trainer.config.normalize_obs else obs
+    dist = apply_actors(trainer.policy.make_actor(trainer.config), weights.actor, x, trainer.config.share_actor)
+    return float(jnp.mean((dist.mode() - target) ** 2)), dist
+
+
+def check_imitation(algo: str, tmp_path=None):
+    """The imitated actors' actions are far nearer the heuristic's than the initial actors', the spread
+    starts at imitation_std, and the initialisation is a pure function of the seed. With a tmp_path,
+    a run from it also logs and keeps the imitated actors at step 0."""
+    plain, imitating = _trainer(algo), _trainer(algo, **SMALL)
+    key = jax.random.PRNGKey(0)
+    obs, target = heuristic_samples(plain.env_params)
+    before, _ = _action_error(plain, plain.weights(plain.init(key)), obs, target)
+    state = imitating.init(key)
+    after, dist = _action_error(imitating, imitating.weights(state), obs, target)
+    assert after < 0.4 * before, (before, after)
+    if hasattr(dist, "log_std"):
+        np.testing.assert_allclose(np.mean(np.asarray(dist.clamped_log_std())), np.log(0.3), atol=0.15)
+    assert leaves_equal(state, imitating.init(key))
+    assert not leaves_equal(imitating.weights(state), imitating.weights(imitating.init(jax.random.PRNGKey(1))))
+    if tmp_path is not None:
+        train_run(imitating, tmp_path, 0, progress=False, tensorboard=False, stop_after=imitating.config.eval_every)
+        first = json.loads((tmp_path / "metrics.jsonl").read_text().splitlines()[0])
+        assert first["step"] == 0 and "eval/success_rate" in first
+        saved = checkpoint.load(tmp_path / "checkpoints" / "top" / "step_0", imitating.weights(state))[0]
+        assert leaves_equal(saved, imitating.weights(state))
+
+
+@pytest.mark.parametrize("algo", ["mappo", "ngasac"])
+def test_dagger_actors_act_like_the_heuristic(algo, tmp_path):
+    check_imitation(algo, tmp_path if algo == "mappo" else None)
+
+
+@pytest.mark.slow
+def test_dagger_deterministic_actors_act_like_the_heuristic():
+    check_imitation("maddpg")
+
+
+def _actor(trainer, state):
+    return trainer.weights(state).actor
+
+
+def _critic(state):
+    return state.critic if hasattr(state, "critic") else state.learner.critic
+
+
+@pytest.mark.parametrize("algo, warmup, after", [("mappo", 2000, 4000), ("masac", 100, 216)])
+def test_actor_warmup_holds_the_actors_while_the_critic_learns(algo, warmup, after):
+    trainer = _trainer(algo, actor_warmup=warmup)
+    run = jax.jit(trainer.run, static_argnums=1)
+    start = trainer.init(jax.random.PRNGKey(0))
+    held, _ = run(start, warmup)
+    assert leaves_equal(_actor(trainer, held), _actor(trainer, start))
+    assert not leaves_equal(_critic(held), _critic(start))
+    moved, _ = run(held, after - warmup)
+    assert not leaves_equal(_actor(trainer, moved), _actor(trainer, start))
+
+
+def test_imitation_fields_are_checked_by_name():
+    with pytest.raises(ValueError, match="imitation=.bc. is unknown; valid: none, dagger"):
+        make_config("mappo", imitation="bc")
+    with pytest.raises(ValueError) as e:
+        make_config("ngasac", imitation_rounds=0, actor_warmup=-1, imitation_std=0.0)
+    for text in ("imitation_rounds=0 must be > 0", "actor_warmup=-1 must be >= 0", "imitation_std=0.0 must be > 0"):
+        assert text in str(e.value)
