@@ -102,6 +102,8 @@ def test_actor_warmup_holds_the_actors_while_the_critic_learns(algo, warmup, aft
     held, _ = run(start, warmup)
     assert leaves_equal(_actor(trainer, held), _actor(trainer, start))
     assert not leaves_equal(_critic(held), _critic(start))
+    if hasattr(held, "learner"):  # SAC's temperature is held with the actors
+        assert leaves_equal(held.learner.log_alpha, start.learner.log_alpha)
     moved, _ = run(held, after - warmup)
     assert not leaves_equal(_actor(trainer, moved), _actor(trainer, start))
 

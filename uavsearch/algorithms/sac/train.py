@@ -85,7 +85,8 @@ def make_trainer(config: SACConfig, env_params=None) -> Trainer:
 
         a_loss, g = jax.value_and_grad(losses.alpha_loss)(ln.log_alpha, logp, target_entropy)
         upd, opt_alpha_state = opt_alpha.update(g, ln.opt_alpha, ln.log_alpha)
-        log_alpha = optax.apply_updates(ln.log_alpha, upd)
+        # the temperature is held with the actors: it could only grow without bound while they cannot answer
+        log_alpha = optax.apply_updates(ln.log_alpha, gated(upd, live))
 
         target = optax.incremental_update(critic, ln.target, config.tau)  # eq. 44
         ln = SACLearner(actor, critic, target, log_alpha, opt_actor_state, opt_critic_state, opt_alpha_state)
