@@ -20,7 +20,7 @@ from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.common.runner import train_run
 from uavsearch.algorithms.common.team import apply_actors
 from uavsearch.algorithms.heuristic.policy import make_heuristic
-from uavsearch.algorithms.registry import TRAINERS, make_config
+from uavsearch.algorithms.registry import TRAINERS, load_run, make_config
 from uavsearch.env.dynamics import unscale_actions
 
 SMALL = {"imitation": "dagger", "imitation_rounds": 2, "imitation_steps": 320, "imitation_updates": 800}
@@ -72,8 +72,10 @@ def check_imitation(algo: str, tmp_path=None):
         train_run(imitating, tmp_path, 0, progress=False, tensorboard=False, stop_after=imitating.config.eval_every)
         first = json.loads((tmp_path / "metrics.jsonl").read_text().splitlines()[0])
         assert first["step"] == 0 and "eval/success_rate" in first
-        saved = checkpoint.load(tmp_path / "checkpoints" / "top" / "step_0", imitating.weights(state))[0]
-        assert leaves_equal(saved, imitating.weights(state))
+        for which in ("top/step_0", "start"):  # a candidate, and the start that reports compare against
+            saved = checkpoint.load(tmp_path / "checkpoints" / which, imitating.weights(state))[0]
+            assert leaves_equal(saved, imitating.weights(state))
+        assert leaves_equal(load_run(f"{tmp_path}:start")[1], imitating.weights(state))
 
 
 @pytest.mark.parametrize("algo", ["mappo", "ngasac"])

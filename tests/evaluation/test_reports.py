@@ -94,3 +94,20 @@ def test_seeds_table_gives_mean_and_sd_over_seeds(tmp_path):
     # mean 80 %, sample sd of (70, 90) = 14.1; last: 70 ± 14.1
     assert lines[2] == "| success % | 80.0 ± 14.1 | 70.0 ± 14.1 | 94.0 |"
     assert lines[7] == "| losses per found episode | 1.5 ± 0.7 | n/a | n/a |"
+    for seed in (0, 1):  # with the imitated start in every report, it gets its own column
+        d = tmp_path / f"s{seed}"
+        data = json.loads((d / "metrics.json").read_text())
+        data["results"]["mappo (start)"] = {"success_rate": 0.9 + 0.02 * seed}
+        (d / "metrics.json").write_text(json.dumps(data))
+    lines = seeds_table([tmp_path / "s0", tmp_path / "s1"]).splitlines()
+    assert lines[0] == "| figure | mappo, chosen checkpoint | mappo, last checkpoint | mappo, imitated start | heuristic |"
+    assert lines[2] == "| success % | 80.0 ± 14.1 | 70.0 ± 14.1 | 91.0 ± 1.4 | 94.0 |"
+
+
+def test_report_train_command_names_every_changed_field():
+    from uavsearch.experiments.report_run import train_command
+
+    config = {"algo": "mappo", "scenario": "S0", "evader": "evasive", "steps": 500_000, "seed": 2, "imitation": "dagger",
+              "actor_warmup": 50_000, "lr_actor": 3e-4, "value_norm": True, "env_set": ["c2=3"]}  # fmt: skip
+    assert train_command(config, "runs/x") == ("uavsearch train --algo mappo --scenario S0 --evader evasive --steps 500000 "
+                                               "--imitation dagger --actor-warmup 50000 --seed 2 --run-dir runs/x --env-set c2=3")  # fmt: skip

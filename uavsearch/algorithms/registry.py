@@ -40,12 +40,12 @@ def make_config(algo: str, **fields):
 
 
 def load_run(spec: str):
-    """(trainer, weights) of a run directory's best checkpoint, its last with 'runs/x:last', or one of its
-    top candidates with 'runs/x:step_N'."""
+    """(trainer, weights) of a run directory's best checkpoint, its last with 'runs/x:last', one of its
+    top candidates with 'runs/x:step_N', or the imitated actors it started from with 'runs/x:start'."""
     path_str, _, which = spec.partition(":")
     which = which or "best"
-    if which not in ("best", "last") and not (which.startswith("step_") and which[5:].isdigit()):
-        raise ValueError(f"checkpoint={which!r} in {spec!r} is unknown; valid: best, last, step_N")
+    if which not in ("best", "last", "start") and not (which.startswith("step_") and which[5:].isdigit()):
+        raise ValueError(f"checkpoint={which!r} in {spec!r} is unknown; valid: best, last, start, step_N")
     run_dir = pathlib.Path(path_str)
     if not (run_dir / "config.json").exists():
         raise ValueError(f"policy={spec!r} is neither a policy name nor a run directory with a config.json")

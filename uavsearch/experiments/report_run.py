@@ -5,7 +5,8 @@
 The reported checkpoint is chosen without the reporting episodes: the run's top candidates (by
 their 50-episode training evaluations) are re-evaluated on --select-episodes episodes of their
 own key stream (`episodes.select_checkpoint`), and the winner is then evaluated on --episodes
-reporting episodes, beside the last checkpoint and the heuristic. Returns are given in the
+reporting episodes, beside the last checkpoint, the imitated actors it started from (a run with
+`--imitation dagger`) and the heuristic. Returns are given in the
 scenario's own reading (the default, aligned) and in the paper's, on the same episodes.
 Writes under --out: metrics.json (ours, the heuristic's, the paper's, the selection, with
 provenance), table.md, curves.png (evaluation reward and success against steps), episode.gif/.png
@@ -67,6 +68,23 @@ def _paper_cell(p: dict, name: str) -> str:
     return f"{v}" + (f" ± {s}" if s is not None else "")
 
 
+def train_command(config: dict, run_dir: str) -> str:
+    """The `uavsearch train` command of a saved config: its scenario, steps and seed, and every other field
+    that differs from its default."""
+    from uavsearch.algorithms.registry import TRAINERS
+
+    fields = {f.name: f.default for f in dataclasses.fields(TRAINERS[config["algo"]][0])}
+    cmd = f"uavsearch train --algo {config['algo']}"
+    for name, default in fields.items():
+        value = config.get(name, default)
+        if name in ("algo", "env_set") or (value == default and name not in ("scenario", "steps")):
+            continue
+        cmd += f" --{name.replace('_', '-')} {str(value).lower() if isinstance(value, bool) else value}"
+    cmd += f" --seed {config['seed']} --run-dir {run_dir}"
+    env_set = config.get("env_set") or []
+    return cmd + (" --env-set " + " ".join(env_set) if env_set else "")
+
+
 @dataclasses.dataclass(frozen=True)
 class Args:
     """Report a finished training run beside the heuristic and the paper."""
@@ -94,7 +112,10 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     selection = select_checkpoint(run, scenario, asked, a.select_episodes, a.seed)
     results = {}
-    for label, name in ((algo, selection["chosen"]), (f"{algo} (last)", f"{run}:last"), ("heuristic", "heuristic")):
+    columns = [(algo, selection["chosen"]), (f"{algo} (last)", f"{run}:last")]
+    if (run / "checkpoints" / "start" / "state.npz").exists():  # the imitated actors training started from
+        columns.append((f"{algo} (start)", f"{run}:start"))
+    for label, name in (*columns, ("heuristic", "heuristic")):
         results[label], evaluated = evaluate_policy(name, scenario, asked, a.episodes, a.seed)
         paper_reading, _ = evaluate_policy(name, scenario, asked, a.episodes, a.seed, reward="paper")
         results[label].update(paper_reward_mean=paper_reading["reward_mean"], paper_reward_std=paper_reading["reward_std"])
@@ -106,12 +127,8 @@ def main(argv=None) -> None:
                         {"paper": paper["success"][0] / 100} if "success" in paper else {}))  # fmt: skip
     render_policy(selection["chosen"], out / "episode.gif", scenario, evader, a.seed)
     copy_record(run, out)
-    evader_opt = f" --evader {asked}" if asked else ""
-    train_cmd = (f"uavsearch train --algo {algo} --scenario {scenario}{evader_opt} --steps {config['steps']} "
-                 f"--seed {config['seed']} --run-dir {a.run}")  # fmt: skip
+    train_cmd = train_command(config, a.run)
     env_set = config.get("env_set") or []
-    if env_set:
-        train_cmd += " --env-set " + " ".join(env_set)
     meta = {"train_command": train_cmd, "report_command": f"python -m uavsearch.experiments.report_run --run {a.run} "
             f"--out {a.out} --episodes {a.episodes} --seed {a.seed} --select-episodes {a.select_episodes}",
             "selection": selection, "train_commits": last.get("commits"),
@@ -120,10 +137,11 @@ def main(argv=None) -> None:
             "eval_seed": a.seed, "report_wall_clock_s": round(time.perf_counter() - t0, 1),
             "report_machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
     (out / "metrics.json").write_text(json.dumps({"results": results, "paper": paper, "meta": meta}, indent=2) + "\n")
-    lines = [f"| metric ({scenario}, {evader}) | {algo} (ours, chosen) | {algo} (ours, last) | heuristic (ours) | "
-             f"{algo} (paper) |", "|---|---|---|---|---|"]  # fmt: skip
+    ours = [label for label, _ in columns] + ["heuristic"]
+    heads = [f"{algo} (ours, chosen)"] + [f"{algo} (ours, {k[len(algo) + 2:-1]})" for k in ours[1:-1]] + ["heuristic (ours)"]
+    lines = [f"| metric ({scenario}, {evader}) | {' | '.join(heads)} | {algo} (paper) |", "|---" * (len(heads) + 2) + "|"]
     for name, mk, sk, scale in ROWS:
-        cells = " | ".join(_cell(results[k], mk, sk, scale) for k in (algo, f"{algo} (last)", "heuristic"))
+        cells = " | ".join(_cell(results[k], mk, sk, scale) for k in ours)
         lines.append(f"| {row_label(name, scale)} | {cells} | {paper_cell(paper, name)} |")
     chosen = ", ".join(f"{s}: {100 * c['training_eval']:.0f} → {100 * c['selection']:.1f}%"
                        for s, c in selection["candidates"].items())  # fmt: skip

@@ -1,4 +1,5 @@
-"""One algorithm's reports over seeds: mean ± standard deviation of each figure, chosen and last checkpoint.
+"""One algorithm's reports over seeds: mean ± standard deviation of each figure, chosen and last checkpoint
+(and the imitated start, where every report has one).
 
     python -m uavsearch.experiments.seeds_table --reports results/x/report_s0 results/x/report_s1 --out results/x/seeds.md
 
@@ -33,15 +34,17 @@ def _pm(values: list[float], scale: float) -> str:
 def table(reports: list[pathlib.Path]) -> str:
     """The markdown table over the reports' seeds."""
     loaded = [json.loads((r / "metrics.json").read_text()) for r in reports]
-    algo = next(k for k in loaded[0]["results"] if k != "heuristic" and not k.endswith(" (last)"))
-    lines = [f"| figure | {algo}, chosen checkpoint | {algo}, last checkpoint | heuristic |", "|---|---|---|---|"]
+    algo = next(k for k in loaded[0]["results"] if k != "heuristic" and " (" not in k)
+    names = [algo, f"{algo} (last)"] + ([f"{algo} (start)"] if all(f"{algo} (start)" in d["results"] for d in loaded) else [])
+    heads = [f"{algo}, chosen checkpoint", f"{algo}, last checkpoint", f"{algo}, imitated start"][: len(names)]
+    lines = [f"| figure | {' | '.join(heads)} | heuristic |", "|---" * (len(heads) + 2) + "|"]
     for label, key, scale in FIGURES:
         cols = []
-        for name in (algo, f"{algo} (last)"):
+        for name in names:
             values = [d["results"][name].get(key) for d in loaded]
             cols.append("n/a" if None in values else _pm(values, scale))
         h = loaded[0]["results"]["heuristic"].get(key)
-        lines.append(f"| {label} | {cols[0]} | {cols[1]} | {'n/a' if h is None else f'{scale * h:.1f}'} |")
+        lines.append(f"| {label} | {' | '.join(cols)} | {'n/a' if h is None else f'{scale * h:.1f}'} |")
     seeds = ", ".join(str(json.loads((r / "config.json").read_text())["seed"]) for r in reports)
     lines += ["", f"Mean ± standard deviation over seeds {seeds}, {loaded[0]['meta']['eval_episodes']} episodes each; "
               f"from {', '.join(map(str, reports))}; written by `python -m uavsearch.experiments.seeds_table --reports "

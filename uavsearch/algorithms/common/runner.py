@@ -3,7 +3,8 @@
 A run directory holds config.json, metrics.jsonl, tb/, and checkpoints/{last,best,top}. `last` is the
 whole training state (replay included) so a resumed run continues exactly; `best` holds the acting
 weights of the highest evaluation success so far, and `top/step_N` those of the TOP_K highest
-(the candidates that `episodes.select_checkpoint` re-evaluates on fresh episodes). A finished run is never overwritten, and a
+(the candidates that `episodes.select_checkpoint` re-evaluates on fresh episodes); a run that
+starts from imitated actors also keeps them as `start`. A finished run is never overwritten, and a
 directory made by another config is never touched.
 """
 
@@ -174,8 +175,10 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
             checkpoint.save(run_dir / "checkpoints" / "best", trainer.weights(state), meta={"step": step, "success_rate": best})
         return record, best
 
-    if mode == "new" and cfg.imitation != "none":  # the imitated actors are where training starts: log them
+    if mode == "new" and cfg.imitation != "none":  # the imitated actors are where training starts: keep and log them
         record, best = evaluate(state, 0, best)
+        checkpoint.save(run_dir / "checkpoints" / "start", trainer.weights(state),
+                        meta={"step": 0, "success_rate": record["eval/success_rate"]})  # fmt: skip
         logger.log(0, record)
     while step < end:
         n = min(cfg.eval_every - step % cfg.eval_every, end - step)
