@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 
 import jax
 import jax.numpy as jnp
@@ -76,6 +77,10 @@ def check_imitation(algo: str, tmp_path=None):
             saved = checkpoint.load(tmp_path / "checkpoints" / which, imitating.weights(state))[0]
             assert leaves_equal(saved, imitating.weights(state))
         assert leaves_equal(load_run(f"{tmp_path}:start")[1], imitating.weights(state))
+        shutil.rmtree(tmp_path / "checkpoints" / "last")  # stopped before its first checkpoint: it starts anew
+        train_run(imitating, tmp_path, 0, progress=False, tensorboard=False, stop_after=imitating.config.eval_every)
+        steps = [json.loads(line)["step"] for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+        assert steps == [0, imitating.config.eval_every]
 
 
 @pytest.mark.parametrize("algo", ["mappo", "ngasac"])

@@ -152,7 +152,7 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
         state, meta = load_state(run_dir, trainer, seed)
     state = jax.tree.map(jnp.copy, state)  # one buffer per leaf: the loop donates the state
     logger = MetricsLogger(run_dir, tensorboard)
-    logger.truncate_after(meta["step"])
+    logger.truncate_after(meta["step"] if mode == "resume" else -1)  # a new start keeps no earlier record
     run = jit_run(trainer, donate=True)
     key_eval = jax.random.fold_in(jax.random.PRNGKey(seed), 0x5EED)
     step, wall, best = meta["step"], meta["wall_clock_s"], meta["best_success"]
