@@ -118,8 +118,9 @@ def _save_last(run_dir, state, step, wall, best, commits, finished=False):
 
 
 def load_state(run_dir: pathlib.Path, trainer, seed: int):
-    """(state, meta) of checkpoints/last, restored onto a fresh template."""
-    template = trainer.init(jax.random.PRNGKey(seed))
+    """(state, meta) of checkpoints/last, restored onto the shapes of a fresh state (nothing of `init`
+    runs, so an imitating run does not imitate again)."""
+    template = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
     tree, extra, meta = checkpoint.load(run_dir / "checkpoints" / "last", without_replay(template))
     if hasattr(template, "replay"):
         tree = tree._replace(replay=replay.expand(extra, template.replay))
