@@ -148,7 +148,9 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     run_dir.mkdir(parents=True, exist_ok=True)
     if mode == "new":
         (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
-        state, meta = trainer.init(jax.random.PRNGKey(seed)), {"step": 0, "wall_clock_s": 0.0, "best_success": -1.0}
+        t0 = time.perf_counter()
+        state = jax.block_until_ready(trainer.init(jax.random.PRNGKey(seed)))  # with imitation, part of training's time
+        meta = {"step": 0, "wall_clock_s": time.perf_counter() - t0, "best_success": -1.0}
     else:
         state, meta = load_state(run_dir, trainer, seed)
     state = jax.tree.map(jnp.copy, state)  # one buffer per leaf: the loop donates the state
