@@ -41,7 +41,7 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
     carried nor stored (None in the state and in every Transition), so replay holds only what is read.
     init_learner(key, obs [N, O], graph or None) -> learner;
     explore(key, learner, obs [N, O] normalised) -> actions [N, 2] in [-1, 1];
-    learn(learner, batch: Transition with normalised obs, key, live) -> (learner, metrics dict), where the
+    learn(learner, batch: Transition with normalised obs, key, live) -> (learner, metrics dict), where
     `live` (`trainer.actor_live`) is False during `config.actor_warmup` (the actors are then not to be updated).
     """
     replay = make_replay(config.buffer_size, config.batch_size)
