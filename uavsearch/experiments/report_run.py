@@ -112,10 +112,10 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     selection = select_checkpoint(run, scenario, asked, a.select_episodes, a.seed)
     results = {}
-    columns = [(algo, selection["chosen"]), (f"{algo} (last)", f"{run}:last")]
+    columns = [(algo, "chosen", selection["chosen"]), (f"{algo} (last)", "last", f"{run}:last")]
     if (run / "checkpoints" / "start" / "state.npz").exists():  # the imitated actors training started from
-        columns.append((f"{algo} (start)", f"{run}:start"))
-    for label, name in (*columns, ("heuristic", "heuristic")):
+        columns.append((f"{algo} (start)", "start", f"{run}:start"))
+    for label, _, name in (*columns, ("heuristic", None, "heuristic")):
         results[label], evaluated = evaluate_policy(name, scenario, asked, a.episodes, a.seed)
         paper_reading, _ = evaluate_policy(name, scenario, asked, a.episodes, a.seed, reward="paper")
         results[label].update(paper_reward_mean=paper_reading["reward_mean"], paper_reward_std=paper_reading["reward_std"])
@@ -137,8 +137,8 @@ def main(argv=None) -> None:
             "eval_seed": a.seed, "report_wall_clock_s": round(time.perf_counter() - t0, 1),
             "report_machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
     (out / "metrics.json").write_text(json.dumps({"results": results, "paper": paper, "meta": meta}, indent=2) + "\n")
-    ours = [label for label, _ in columns] + ["heuristic"]
-    heads = [f"{algo} (ours, chosen)"] + [f"{algo} (ours, {k[len(algo) + 2:-1]})" for k in ours[1:-1]] + ["heuristic (ours)"]
+    ours = [label for label, _, _ in columns] + ["heuristic"]
+    heads = [f"{algo} (ours, {which})" for _, which, _ in columns] + ["heuristic (ours)"]
     lines = [f"| metric ({scenario}, {evader}) | {' | '.join(heads)} | {algo} (paper) |", "|---" * (len(heads) + 2) + "|"]
     for name, mk, sk, scale in ROWS:
         cells = " | ".join(_cell(results[k], mk, sk, scale) for k in ours)

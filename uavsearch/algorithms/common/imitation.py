@@ -21,7 +21,7 @@ from uavsearch.algorithms.common.team import ActorWeights, apply_actors
 from uavsearch.algorithms.common.trainer import Trainer
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.env.core import reset, step
-from uavsearch.env.dynamics import scale_actions, unscale_actions
+from uavsearch.env.dynamics import unscale_actions
 
 ENVS, BATCH, LR = 16, 256, 1e-3  # environments per round, samples per update, Adam's rate (choices)
 STREAM = 0x1A17  # the key fold of imitation, apart from the trainer's own draws
@@ -71,7 +71,7 @@ def make_pretrain(trainer: Trainer):
             env, obs, memory = c
             k_label, k_env, k_fresh = jax.random.split(k, 3)
             wanted, memory = label(jax.random.split(k_label, ENVS), obs, memory)
-            own = scale_actions(apply_actors(module, weights.actor, normalize(weights.norm, obs), shared).mode(), params)
+            own = jax.vmap(lambda o: trainer.policy(weights).act(None, o, ())[0])(obs)  # the team policy's own acting
             obs_next, env, _, term, trunc, _ = env_step(jax.random.split(k_env, ENVS), env,
                                                         jnp.where(use_heuristic, wanted, own))  # fmt: skip
             done = term | trunc
