@@ -7,6 +7,7 @@ Examples::
     uavsearch evaluate --policy runs/x --scenario S0 --evader evasive --episodes 1000   # best checkpoint
     uavsearch evaluate --policy runs/x:last ...                                         # last checkpoint
     uavsearch evaluate --policy heuristic --scenario S0 --evader evasive --episodes 1000 --seed 0 --out m.json
+    uavsearch evaluate --policy pretrained:mappo-evasive --evader evasive                # shipped in the package
     uavsearch render --policy heuristic --scenario S0 --evader evasive --seed 0 --out episode.gif
     uavsearch bench env --json
     uavsearch bench update --json
@@ -32,7 +33,7 @@ class EpisodeArgs:
     """What every episode command needs: a policy, a scenario, an evader and a seed."""
 
     policy: str = "heuristic"
-    """policy name (see `uavsearch list`) or a run directory (`runs/x` best, `runs/x:last` last checkpoint)"""
+    """policy name, pretrained:NAME (see `uavsearch list`) or a run directory (`runs/x` best, `runs/x:last` last)"""
     scenario: str = "S0"
     """scenario name S0-S5 or a .yaml/.json map file"""
     evader: str | None = None
@@ -90,6 +91,7 @@ def _metrics_table(metrics: dict, title: str) -> None:
 
 def cmd_list(_: ListArgs) -> None:
     """Print what is available."""
+    from uavsearch.algorithms import pretrained
     from uavsearch.algorithms.registry import ALGORITHMS, POLICIES
     from uavsearch.env.scenarios import EVADERS, SCENARIOS
 
@@ -99,6 +101,11 @@ def cmd_list(_: ListArgs) -> None:
     print("evaders:   " + ", ".join(EVADERS))
     print("policies:  " + ", ".join(POLICIES))
     print("algorithms (trainable): " + (", ".join(ALGORITHMS) if ALGORITHMS else "none yet"))
+    print("pretrained (in the package):")
+    for name in pretrained.names():
+        r = pretrained.reported(name)
+        print(f"  {pretrained.PREFIX}{name}  {100 * r['success_rate']:.1f}% success on {r['scenario']} ({r['evader']}), "
+              f"{r['episodes']} episodes, seed {r['seed']}; trained by `{r['train_command']}`")
 
 
 def cmd_train(argv: list[str]) -> dict:

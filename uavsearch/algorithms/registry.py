@@ -19,6 +19,7 @@ from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.algorithms.sac.config import VARIANTS, SACConfig
 from uavsearch.algorithms.common.team import for_scenario
+from uavsearch.algorithms import pretrained
 from uavsearch.algorithms.sac.train import make_trainer as make_sac_trainer
 from uavsearch.env.params import policy_interface
 
@@ -41,7 +42,10 @@ def make_config(algo: str, **fields):
 
 def load_run(spec: str):
     """(trainer, weights) of a run directory's best checkpoint, its last with 'runs/x:last', one of its
-    top candidates with 'runs/x:step_N', or the imitated actors it started from with 'runs/x:start'."""
+    top candidates with 'runs/x:step_N', the imitated actors it started from with 'runs/x:start', or a
+    policy shipped in the package with 'pretrained:NAME' (see algorithms/pretrained.py)."""
+    if spec.startswith(pretrained.PREFIX):
+        spec = f"{pretrained.run_dir(spec)}:best"
     path_str, _, which = spec.partition(":")
     which = which or "best"
     if which not in ("best", "last", "start") and not (which.startswith("step_") and which[5:].isdigit()):
@@ -66,7 +70,7 @@ def load_run(spec: str):
 
 
 def resolve(name: str, params) -> tuple[object, Policy]:
-    """(env params, policy) for a policy name or a run directory, in a scenario's parameters.
+    """(env params, policy) for a policy name, a run directory or `pretrained:NAME`, in a scenario's parameters.
 
     A trained policy may adjust the parameters: with another number of searchers than it was
     trained with, each searcher observes as many teammates as in training (see common/team.py); it
@@ -77,7 +81,8 @@ def resolve(name: str, params) -> tuple[object, Policy]:
     if name in TRAINERS:
         raise ValueError(f"policy={name!r} is an algorithm; train it first and pass the run directory")
     if "/" not in name and ":" not in name and not pathlib.Path(name).is_dir():
-        raise ValueError(f"policy={name!r} is unknown; valid: {', '.join(POLICIES)} or a run directory")
+        valid = [*POLICIES, *(pretrained.PREFIX + n for n in pretrained.names())]
+        raise ValueError(f"policy={name!r} is unknown; valid: {', '.join(valid)} or a run directory")
     trainer, weights = load_run(name)
     trained = trainer.env_params.n_agents
     params = for_scenario(params, trained).replace(**policy_interface(trainer.env_params))

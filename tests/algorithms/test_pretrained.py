@@ -1,0 +1,63 @@
+"""Pretrained policies: the shipped ones reproduce their reports, `ship` copies exactly what a report chose."""
+
+from __future__ import annotations
+
+import json
+
+import jax
+import jax.numpy as jnp
+import pytest
+
+from uavsearch.algorithms import pretrained
+from uavsearch.algorithms.common import checkpoint
+from uavsearch.algorithms.common.runner import run_config
+from uavsearch.algorithms.registry import load_run, resolve
+from uavsearch.env.make import make
+from tests.helpers import leaves_equal, tiny_trainer
+
+
+def test_the_package_ships_pretrained_policies():
+    assert {"mappo-evasive", "mappo-random", "ngasac-evasive"} <= set(pretrained.names())
+
+
+@pytest.mark.parametrize("name", pretrained.names())
+def test_a_shipped_policy_gives_its_reported_success_exactly(name):
+    """Offline, from the package alone: the report's own episodes (count and seed) give its success rate."""
+    from uavsearch.episodes import evaluate_policy
+
+    r = pretrained.reported(name)
+    metrics, _ = evaluate_policy(pretrained.PREFIX + name, r["scenario"], r["evader"], r["episodes"], r["seed"])
+    assert metrics["success_rate"] == r["success_rate"]
+
+
+def test_an_unknown_pretrained_name_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"policy='pretrained:nope' is unknown; valid pretrained policies: .*pretrained:mappo-evasive"):
+        resolve("pretrained:nope", make("S0", "evasive"))
+
+
+def test_ship_copies_the_chosen_checkpoint_and_never_replaces_silently(tmp_path):
+    """A hand-made run directory: the chosen candidate (step_2000) differs from the run's best."""
+    trainer, run = tiny_trainer("mappo"), tmp_path / "runs" / "tiny"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps(run_config(trainer, 0)))
+    shapes = trainer.weights(jax.eval_shape(trainer.init, jax.random.PRNGKey(0)))
+    filled = lambda v: jax.tree.map(lambda s: jnp.full(s.shape, v, s.dtype), shapes)  # noqa: E731
+    checkpoint.save(run / "checkpoints" / "top" / "step_2000", filled(1), meta={"step": 2000})
+    checkpoint.save(run / "checkpoints" / "best", filled(2), meta={"step": 4000})
+    report = tmp_path / "report"
+    report.mkdir()
+    metrics = {"results": {"mappo": {"success_rate": 0.5, "episodes": 2}}, "meta": {"selection": {"chosen": "runs/tiny:step_2000"},
+               "eval_seed": 0, "train_command": "uavsearch train --algo mappo"}}  # fmt: skip
+    (report / "metrics.json").write_text(json.dumps(metrics))
+    (report / "table.md").write_text("| table |\n")
+    root = tmp_path / "pretrained"
+    out = pretrained.ship(report, "tiny", root=root, runs_root=tmp_path)
+    assert pretrained.names(root) == ["tiny"]
+    (_, shipped), (_, chosen), (_, best) = load_run(f"{out}:best"), load_run(f"{run}:step_2000"), load_run(f"{run}:best")
+    assert leaves_equal(shipped, chosen) and not leaves_equal(shipped, best)
+    assert pretrained.reported("tiny", root)["success_rate"] == 0.5
+    with pytest.raises(FileExistsError, match="pretrained policy 'tiny' exists"):
+        pretrained.ship(report, "tiny", root=root, runs_root=tmp_path)
+    pretrained.ship(report, "tiny", root=root, runs_root=tmp_path, force=True)
+    with pytest.raises(ValueError, match="name='a/b' must be a plain name"):
+        pretrained.ship(report, "a/b", root=root, runs_root=tmp_path)
