@@ -1,4 +1,4 @@
-"""Command line: `uavsearch list | train | evaluate | render | bench`.
+"""Command line: `uavsearch list | train | evaluate | render | bench | reproduce`.
 
 Examples::
 
@@ -11,6 +11,7 @@ Examples::
     uavsearch render --policy heuristic --scenario S0 --evader evasive --seed 0 --out episode.gif
     uavsearch bench env --json
     uavsearch bench update --json
+    uavsearch reproduce table3 --seeds 3 --out results/paper --runs runs/paper     # see experiments/reproduce/
 """
 
 from __future__ import annotations
@@ -172,6 +173,11 @@ def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["train"]:
         cmd_train(argv[1:])
+        return
+    if argv[:1] == ["reproduce"]:
+        from uavsearch.experiments.reproduce.run import main as reproduce
+
+        reproduce(argv[1:])
         return
     args = tyro.extras.subcommand_cli_from_dict({k: v[0] for k, v in COMMANDS.items()}, args=argv)
     COMMANDS[{v[0]: k for k, v in COMMANDS.items()}[type(args)]][1](args)

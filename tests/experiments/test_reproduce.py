@@ -1,0 +1,107 @@
+"""The reproduce plan, its statistics against hand computation and an independent bootstrap, its tables
+from hand-made raw records, and the pipeline end to end on the quick budget."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from uavsearch.experiments.reproduce import stats
+from uavsearch.experiments.reproduce.plan import Cell, cells
+from uavsearch.experiments.reproduce.tables import table3, table5
+
+
+def test_plans_name_their_cells_and_reject_bad_input():
+    t5 = cells("table5", 2)
+    assert [c.name for c in t5] == ["ablation1_evasive_s0", "ablation1_evasive_s1", "ablation2_evasive_s0",
+                                    "ablation2_evasive_s1", "masac_evasive_s0", "masac_evasive_s1",
+                                    "ngasac_evasive_s0", "ngasac_evasive_s1"]  # fmt: skip
+    t3 = cells("table3", 3)
+    assert len(t3) == 4 * 2 * 3 + 2 and Cell("ngasac", "random", 0, "paper") in t3  # + the paper's reading per evader
+    every = cells("all", 3)
+    assert set(t3) | set(t5) <= set(every) and len(every) == len(set(every))
+    assert Cell("ngasac", "evasive", 0, "paper").config(1000).env_set == ("reward=paper",)
+    with pytest.raises(ValueError, match="which='table9' is unknown"):
+        cells("table9", 1)
+    with pytest.raises(ValueError, match="seeds=0 must be > 0"):
+        cells("table3", 0)
+
+
+def test_iqm_and_probability_of_improvement_by_hand():
+    assert stats.iqm_ci([1, 2, 3, 4, 5, 6, 7, 100])[0] == pytest.approx(4.5)  # the middle half: 3, 4, 5, 6
+    assert stats.iqm_ci([0.9, 0.92, 0.95])[0] == pytest.approx(0.92333333)  # under four runs: the mean
+    p, lo, hi = stats.probability_of_improvement([0.9, 0.92, 0.95], [0.8, 0.93, 0.7])
+    assert p == pytest.approx(7 / 9)  # 2 + 2 + 3 of the 9 pairs
+    assert stats.probability_of_improvement([0.5, 0.6], [0.5, 0.6])[0] == pytest.approx(0.5)  # 1 win, 1 loss, 2 ties
+    assert lo <= p <= hi
+    assert stats.iqm_ci([0.7, 0.7, 0.7]) == pytest.approx((0.7, 0.7, 0.7))
+
+
+def test_iqm_interval_matches_an_independent_percentile_bootstrap():
+    values = np.array([0.62, 0.71, 0.74, 0.78, 0.80, 0.83, 0.85, 0.88, 0.9, 0.97])
+    rng = np.random.default_rng(1)
+
+    def iqm(v):
+        v = np.sort(v)
+        return v[2:8].mean()  # 10 runs: trim 2 at each end (scipy's trim_mean(0.25) trims int(2.5) = 2)
+
+    boot = [iqm(rng.choice(values, values.size)) for _ in range(20_000)]
+    point, lo, hi = stats.iqm_ci(values)
+    assert point == pytest.approx(iqm(values))
+    assert lo == pytest.approx(np.percentile(boot, 2.5), abs=0.01) and hi == pytest.approx(np.percentile(boot, 97.5), abs=0.01)
+
+
+def _record(path, cell: Cell, success: float, reward: float):
+    """A raw record as cells.evaluate_cell writes it, with only the figures the test reads."""
+    path.mkdir(parents=True, exist_ok=True)
+    results = {"success_rate": success, "reward_mean": reward, "collision_departure_rate": 0.01}
+    record = {"identity": {"cell": {"algo": cell.algo, "evader": cell.evader, "seed": cell.seed, "reading": cell.reading}},
+              "results": results}  # fmt: skip
+    (path / f"{cell.name}.json").write_text(json.dumps(record))
+
+
+def test_tables_give_mean_sd_over_seeds_beside_the_paper(tmp_path):
+    raw = tmp_path / "raw"
+    for seed, success in enumerate((0.8, 1.0)):
+        _record(raw, Cell("ngasac", "evasive", seed), success, 50.0 + seed)
+        _record(raw, Cell("masac", "evasive", seed), success - 0.3, 40.0)
+    _record(raw, Cell("ngasac", "evasive", 0, "paper"), 0.3, 10.0)
+    (raw / "heuristic_evasive.json").write_text(json.dumps({"identity": {"policy": "heuristic"},
+                                                            "scenarios": {"S0": {"success_rate": 0.939}}}))  # fmt: skip
+    text, rows = table3(raw)
+    head = next(line for line in text.splitlines() if line.startswith("| metric"))
+    assert head == ("| metric | ngasac (ours, 2 seeds) | ngasac (paper) | masac (ours, 2 seeds) | masac (paper) | "
+                    "ngasac, paper's reward (ours, 1 seed) | heuristic (ours, 1 seed) |")  # fmt: skip
+    success = next(line for line in text.splitlines() if line.startswith("| success % |"))
+    assert success == "| success % | 90.0 ± 14.1 | 77.4 | 60.0 ± 14.1 | 71.6 | 30.0 | 93.9 |"  # sd of 0.8, 1.0: 0.1414
+    reward = next(line for line in text.splitlines() if line.startswith("| reward |"))
+    assert reward.startswith("| reward | 50.50 ± 0.71 | — | 40.00 ± 0.00 | — |")
+    assert "random evader" not in text  # no records, no table
+    assert "P(ngasac's run succeeds more than the other's) [95% CI]: masac 1.00" in text
+    row = next(r for r in rows if r["column"] == "ngasac" and r["metric"] == "success_rate")
+    assert (row["seeds"], row["mean"], row["paper"]) == (2, pytest.approx(0.9), 77.4)
+    assert table5(raw)[0].count("(ours, 2 seeds)") == 2
+
+
+def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
+    """One seed, then two: the first seed's runs and raw records are reused untouched, the second's are made."""
+    from uavsearch.experiments.reproduce.run import main
+
+    out, runs = tmp_path / "out", tmp_path / "runs"
+    args = ["table3", "--quick", "--algos", "mappo", "--out", str(out), "--runs", str(runs), "--no-progress"]
+    main([*args, "--seeds", "1"])
+    first = {p: p.stat().st_mtime_ns for p in [*runs.glob("*/checkpoints/last/meta.json"), *out.glob("raw/*.json")]}
+    assert sorted(p.parent.parent.parent.name for p in first if p.name == "meta.json") == ["mappo_evasive_s0", "mappo_random_s0"]
+    main([*args, "--seeds", "2"])
+    assert {p: p.stat().st_mtime_ns for p in first} == first  # nothing finished was trained or evaluated again
+    for d in runs.iterdir():
+        meta = json.loads((d / "checkpoints" / "last" / "meta.json").read_text())
+        assert meta["finished"] and meta["step"] == 800, (d, meta)
+    assert sorted(d.name for d in runs.iterdir()) == ["mappo_evasive_s0", "mappo_evasive_s1", "mappo_random_s0", "mappo_random_s1"]
+    text = (out / "table3.md").read_text()
+    assert text.count("| mappo (ours, 2 seeds) | mappo (paper) | heuristic (ours, 1 seed) |") == 2  # one table per evader
+    assert (out / "table3.csv").read_text().startswith("table,setting,column,metric,seeds,mean,sd,iqm,ci_low,ci_high,paper")
+    plan = json.loads((out / "plan.json").read_text())
+    assert [c["status"] for c in plan["cells"]] == ["done"] * 4

@@ -1,0 +1,129 @@
+"""Train and evaluate one cell of the plan, and the heuristic beside it; each result is a raw JSON file.
+
+A cell's evaluation follows `report_run`: the run's top candidates are re-evaluated on
+`select_episodes` episodes of their own key stream, and the chosen one on `episodes` reporting
+episodes (seed 0, the same episodes for every cell and the heuristic), its returns also counted
+in the paper's reading. A raw file is reused while it describes the same finished run under the
+same evaluation settings; anything else is evaluated again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+import platform
+import time
+
+from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS, Cell
+from uavsearch.provenance import git_commit
+
+EVAL_SEED = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class Budget:
+    """How much each cell trains and how many episodes evaluate it."""
+
+    steps: int = 500_000
+    episodes: int = 1000
+    """reporting episodes of each cell and of the heuristic (Tables 3 and 5)"""
+    table4_episodes: int = 100
+    """episodes per scenario in Table 4 (the paper's 100)"""
+    select_episodes: int = 300
+    """episodes per candidate checkpoint when choosing the reported one"""
+    quick: bool = False
+    """the tiny budget of `plan.QUICK_FIELDS` (a test of the pipeline)"""
+
+
+def _write(path: pathlib.Path, record: dict) -> dict:
+    """Write a raw record atomically and return it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(record, indent=2) + "\n")
+    tmp.replace(path)
+    return record
+
+
+def _fresh(path: pathlib.Path, identity: dict) -> dict | None:
+    """The raw record at path if it was made for `identity`, else None."""
+    if not path.exists():
+        return None
+    record = json.loads(path.read_text())
+    return record if record.get("identity") == identity else None
+
+
+def _both_readings(policy: str, scenario: str, evader: str, episodes: int) -> dict:
+    """The metrics of `episodes` episodes, with the same episodes' returns in the paper's reading beside."""
+    from uavsearch.episodes import evaluate_policy
+
+    metrics, _ = evaluate_policy(policy, scenario, evader, episodes, EVAL_SEED)
+    paper, _ = evaluate_policy(policy, scenario, evader, episodes, EVAL_SEED, reward="paper")
+    return {**metrics, "paper_reward_mean": paper["reward_mean"], "paper_reward_std": paper["reward_std"]}
+
+
+def train_cell(cell: Cell, runs: pathlib.Path, budget: Budget, progress: bool = False) -> dict:
+    """Train (or resume, or reuse) the cell's run; returns its last checkpoint's meta."""
+    from uavsearch.algorithms.common.runner import train_unless_finished
+    from uavsearch.algorithms.registry import TRAINERS
+
+    config = cell.config(budget.steps, budget.quick)
+    run_dir = runs / cell.name
+    train_unless_finished(TRAINERS[config.algo][1](config), run_dir, cell.seed, progress=progress, tensorboard=False)
+    return json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
+
+
+def _meta(t0: float, **fields) -> dict:
+    """Where and when a raw record was evaluated."""
+    return {**fields, "eval_commit": git_commit(), "eval_wall_clock_s": round(time.perf_counter() - t0, 1),
+            "eval_machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
+
+
+def evaluate_cell(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget) -> dict:
+    """The cell's raw record (raw/<name>.json): the checkpoint chosen among its top candidates, on S0."""
+    from uavsearch.algorithms.common.logger import read
+    from uavsearch.episodes import select_checkpoint
+
+    run_dir = runs / cell.name
+    last = json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
+    if not last.get("finished"):
+        raise RuntimeError(f"run {run_dir} is not finished (step {last['step']}); train it first")
+    identity = {"cell": dataclasses.asdict(cell), "train_steps": last["step"], "train_commits": last.get("commits"),
+                "episodes": budget.episodes, "select_episodes": budget.select_episodes, "quick": budget.quick}  # fmt: skip
+    path = raw / f"{cell.name}.json"
+    if (record := _fresh(path, identity)) is not None:
+        return record
+    t0 = time.perf_counter()
+    selection = select_checkpoint(run_dir, "S0", cell.evader, budget.select_episodes, EVAL_SEED)
+    results = _both_readings(selection["chosen"], "S0", cell.evader, budget.episodes)
+    curve = [{k: r[k] for k in ("step", "eval/success_rate", "eval/reward_mean") if k in r}
+             for r in read(run_dir) if "eval/success_rate" in r]  # fmt: skip
+    meta = _meta(t0, run=str(run_dir), train_wall_clock_s=last["wall_clock_s"], train_machine=last.get("machine"))
+    return _write(path, {"identity": identity, "selection": selection, "results": results, "curve": curve, "meta": meta})
+
+
+def evaluate_table4(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget) -> dict:
+    """raw/<name>_table4.json: the cell's chosen checkpoint (see evaluate_cell) on each of S0-S5."""
+    chosen = evaluate_cell(cell, runs, raw, budget)
+    identity = {"of": chosen["identity"], "table4_episodes": budget.table4_episodes}
+    path = raw / f"{cell.name}_table4.json"
+    if (record := _fresh(path, identity)) is not None:
+        return record
+    t0 = time.perf_counter()
+    policy = chosen["selection"]["chosen"]
+    scenarios = {s: _both_readings(policy, s, cell.evader, budget.table4_episodes) for s in TABLE4_SCENARIOS}
+    return _write(path, {"identity": identity, "scenarios": scenarios, "meta": _meta(t0, policy=policy)})
+
+
+def evaluate_heuristic(evader: str, raw: pathlib.Path, budget: Budget, table4: bool = False) -> dict:
+    """The heuristic on the cells' episodes: S0 (raw/heuristic_<evader>.json), or with `table4` each of
+    S0-S5 on Table 4's episodes (raw/heuristic_<evader>_table4.json)."""
+    scenarios = TABLE4_SCENARIOS if table4 else ("S0",)
+    episodes = budget.table4_episodes if table4 else budget.episodes
+    identity = {"policy": "heuristic", "evader": evader, "scenarios": list(scenarios), "episodes": episodes}
+    path = raw / (f"heuristic_{evader}" + ("_table4" if table4 else "") + ".json")
+    if (record := _fresh(path, identity)) is not None:
+        return record
+    t0 = time.perf_counter()
+    results = {s: _both_readings("heuristic", s, evader, episodes) for s in scenarios}
+    return _write(path, {"identity": identity, "scenarios": results, "meta": _meta(t0)})

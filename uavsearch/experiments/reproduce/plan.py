@@ -1,0 +1,77 @@
+"""The experiment plan of `uavsearch reproduce`: which training cells each of the paper's tables needs.
+
+A cell is one training run (algorithm × evader × seed on S0, under the default reward reading or,
+for one NGASAC column per evader, the paper's). Its run directory is `<runs>/<cell name>`; the
+runner reuses a finished run and resumes an unfinished one (`runner.train_unless_finished`), so
+rerunning a plan after an interruption repeats no finished work. Evaluations of a cell go to
+`<out>/raw/<cell name>.json`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+TABLES = ("table3", "table4", "table5")
+EVADERS = ("random", "evasive")
+TABLE3_ALGOS = ("ngasac", "masac", "mappo", "maddpg")
+TABLE5_ALGOS = ("ngasac", "ablation1", "ablation2", "masac")
+TABLE4_SCENARIOS = ("S0", "S1", "S2", "S3", "S4", "S5")
+
+# --quick: the whole pipeline on a tiny budget (a test of the plumbing, not of learning); every
+# field is set where the algorithm's config has it
+QUICK_FIELDS = {"buffer_size": 400, "batch_size": 16, "hidden": 16, "gat_features": 4, "eval_episodes": 2,
+                "num_envs": 4, "rollout_steps": 20, "epochs": 2, "minibatches": 2}  # fmt: skip
+QUICK_BUDGET = {"mappo": (800, 400)}  # algo -> (steps, eval_every); the others (216, 108)
+
+
+@dataclasses.dataclass(frozen=True, order=True)
+class Cell:
+    """One training run of the plan."""
+
+    algo: str
+    evader: str
+    seed: int
+    reading: str = "default"
+    """the reward reading it trains under: the default, or the paper's as written (`reward=paper`)"""
+
+    @property
+    def name(self) -> str:
+        """Its run directory's and raw file's name."""
+        return f"{self.algo}_{self.evader}_s{self.seed}" + ("" if self.reading == "default" else f"_{self.reading}")
+
+    def config(self, steps: int, quick: bool = False):
+        """The algorithm's validated config of this cell (S0; `quick`: the tiny budget, `steps` ignored)."""
+        from uavsearch.algorithms.registry import TRAINERS, make_config
+
+        fields = {"scenario": "S0", "evader": self.evader, "steps": steps}
+        if self.reading != "default":
+            fields["env_set"] = (f"reward={self.reading}",)
+        if quick:
+            names = {f.name for f in dataclasses.fields(TRAINERS[self.algo][0])}
+            fields.update({k: v for k, v in QUICK_FIELDS.items() if k in names})
+            fields["steps"], fields["eval_every"] = QUICK_BUDGET.get(self.algo, (216, 108))
+        return make_config(self.algo, **fields)
+
+
+def cells(which: str, seeds: int, algos: tuple[str, ...] = ()) -> list[Cell]:
+    """The cells `which` (a table or all) needs, seeds 0..seeds-1, sorted and without repeats;
+    only those of `algos` if any are named."""
+    if which not in (*TABLES, "all"):
+        raise ValueError(f"which={which!r} is unknown; valid: {', '.join((*TABLES, 'all'))}")
+    if seeds <= 0:
+        raise ValueError(f"seeds={seeds!r} must be > 0")
+    known = sorted({*TABLE3_ALGOS, *TABLE5_ALGOS})
+    for a in algos:
+        if a not in known:
+            raise ValueError(f"algos item {a!r} is unknown; valid: {', '.join(known)}")
+    wanted = TABLES if which == "all" else (which,)
+    out: set[Cell] = set()
+    for table in wanted:
+        if table == "table3":
+            out |= {Cell(a, e, s) for a in TABLE3_ALGOS for e in EVADERS for s in range(seeds)}
+            out |= {Cell("ngasac", e, 0, "paper") for e in EVADERS}  # the paper's reading, one column of its own
+        if table == "table4":
+            out |= {Cell("ngasac", "evasive", s) for s in range(seeds)}
+        if table == "table5":
+            out |= {Cell(a, "evasive", s) for a in TABLE5_ALGOS for s in range(seeds)}
+    return sorted(c for c in out if not algos or c.algo in algos)

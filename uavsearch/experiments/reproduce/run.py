@@ -1,0 +1,125 @@
+"""`uavsearch reproduce`: train what a table needs that is missing, evaluate it, write the tables.
+
+    uavsearch reproduce all --out results/paper --runs runs/paper --seeds 3
+    uavsearch reproduce table3 --quick --out /tmp/paper --runs /tmp/paper_runs   # the pipeline on a tiny budget
+
+Each cell of the plan (`plan.py`) trains in its run directory, which is reused when finished and
+resumed when not, then is evaluated into `<out>/raw/<cell>.json` (`cells.py`), reused while it
+describes the same finished run. A failed cell is retried once and then reported (its error in
+`<out>/plan.json`); the tables are written from whatever raw records exist, with the seed count
+of every column.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+import time
+import traceback
+from typing import Literal
+
+import tyro
+
+from uavsearch.experiments.reproduce import plan
+from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_heuristic, evaluate_table4, train_cell
+from uavsearch.experiments.reproduce.tables import write_tables
+
+QUICK_EPISODES = {"episodes": 20, "table4_episodes": 4, "select_episodes": 4}
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    """Reproduce the paper's tables: train the missing cells, evaluate them, write the tables."""
+
+    which: tyro.conf.Positional[Literal["table3", "table4", "table5", "all"]] = "all"
+    out: str = "results/paper"
+    """where raw/, the tables (markdown and CSV) and plan.json go"""
+    runs: str = "runs/paper"
+    """where the cells' run directories go"""
+    seeds: int = 3
+    """seeds 0..seeds-1 of every cell"""
+    algos: tuple[str, ...] = ()
+    """only the cells of these algorithms (default: every one the tables need)"""
+    steps: int = 500_000
+    """environment steps per training"""
+    episodes: int = 1000
+    """reporting episodes per cell (Tables 3 and 5)"""
+    table4_episodes: int = 100
+    """episodes per scenario in Table 4 (the paper's 100)"""
+    select_episodes: int = 300
+    """episodes per candidate checkpoint when choosing a cell's reported one"""
+    quick: bool = False
+    """the whole pipeline on a tiny budget (a test of the plumbing): tiny networks and runs, few episodes"""
+    progress: bool = True
+    """a progress bar per training"""
+
+
+def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, table4: bool,
+             progress: bool) -> dict:  # fmt: skip
+    """Train (or reuse) and evaluate one cell; returns its status."""
+    t0 = time.perf_counter()
+    last = train_cell(cell, runs, budget, progress)
+    evaluate_cell(cell, runs, raw, budget)
+    if table4:
+        evaluate_table4(cell, runs, raw, budget)
+    return {"cell": cell.name, "status": "done", "train_steps": last["step"], "wall_clock_s": round(time.perf_counter() - t0, 1)}
+
+
+def with_retry(fn, *args, attempts: int = 2) -> dict:
+    """fn(*args), tried up to `attempts` times; the last error becomes a failed status."""
+    for attempt in range(attempts):
+        try:
+            return fn(*args)
+        except Exception as e:  # noqa: BLE001 - a failed cell must not stop the plan; its error is reported
+            error = f"{type(e).__name__}: {e}"
+            detail = traceback.format_exc()
+    return {"cell": args[0].name, "status": "failed", "attempts": attempts, "error": error, "traceback": detail}
+
+
+def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, budget: Budget, progress: bool = True,
+              algos: tuple[str, ...] = ()) -> dict:  # fmt: skip
+    """Run the plan of `which` (only `algos`' cells if any are named); returns {"cells": statuses,
+    "tables": {name: markdown}}."""
+    cells = plan.cells(which, seeds, algos)
+    wanted = plan.TABLES if which == "all" else (which,)
+    raw = out / "raw"
+    raw.mkdir(parents=True, exist_ok=True)
+    statuses = []
+    for cell in cells:
+        table4 = "table4" in wanted and (cell.algo, cell.evader, cell.reading) == ("ngasac", "evasive", "default")
+        statuses.append(with_retry(run_cell, cell, runs, raw, budget, table4, progress))
+    for evader in sorted({c.evader for c in cells}):
+        evaluate_heuristic(evader, raw, budget)
+    if "table4" in wanted:
+        evaluate_heuristic("evasive", raw, budget, table4=True)
+    texts = write_tables(raw, out, list(wanted))
+    summary = {"which": which, "seeds": seeds, "algos": list(algos), "budget": dataclasses.asdict(budget), "cells": statuses}
+    (out / "plan.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return {"cells": statuses, "tables": texts}
+
+
+def main(argv=None) -> dict:
+    """Parse the arguments and reproduce."""
+    a = tyro.cli(Args, args=argv, prog="uavsearch reproduce")
+    for name in ("seeds", "steps", "episodes", "table4_episodes", "select_episodes"):
+        if getattr(a, name) <= 0:
+            raise SystemExit(f"error: {name}={getattr(a, name)!r} must be > 0")
+    sizes = QUICK_EPISODES if a.quick else {k: getattr(a, k) for k in QUICK_EPISODES}
+    budget = Budget(steps=a.steps, quick=a.quick, **sizes)
+    try:
+        result = reproduce(a.which, pathlib.Path(a.out), pathlib.Path(a.runs), a.seeds, budget, a.progress, a.algos)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
+    for text in result["tables"].values():
+        print(text + "\n")
+    failed = [s for s in result["cells"] if s["status"] == "failed"]
+    for s in failed:
+        print(f"failed: {s['cell']} after {s['attempts']} attempts: {s['error']}")
+    if failed:
+        raise SystemExit(1)
+    return result
+
+
+if __name__ == "__main__":
+    main()

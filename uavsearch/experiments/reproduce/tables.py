@@ -1,0 +1,213 @@
+"""Tables 3, 4 and 5 from the plan's raw records, ours beside the paper's, as markdown and CSV.
+
+Every number comes from `raw/*.json` (nothing is evaluated here), so a test can regenerate the
+committed tables from the committed raw records. Ours: the mean ± sample standard deviation over
+seeds of each seed's evaluation, with how many seeds each column has; the success rate also as
+the IQM over seeds with its stratified-bootstrap 95% interval (`stats.py`), and the probability
+that NGASAC's run beats each other algorithm's on success.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import pathlib
+
+from uavsearch.experiments import paper
+from uavsearch.experiments.reproduce import stats
+from uavsearch.experiments.reproduce.plan import EVADERS, TABLE3_ALGOS, TABLE4_SCENARIOS, TABLE5_ALGOS, Cell
+
+# (row label, our metric key, the paper's metric name or None, scale: 100 for rates in %)
+ROWS = [("reward", "reward_mean", None, 1.0), ("reward (paper's reading)", "paper_reward_mean", "reward", 1.0),
+        ("success %", "success_rate", "success", 100.0), ("task time s", "task_time_mean", "task_time", 1.0),
+        ("collision/departure %", "collision_departure_rate", "collision_departure", 100.0),
+        ("search time s", "search_time_mean", "search_time", 1.0),
+        ("disappearance time s", "disappearance_time_mean", "disappearance_time", 1.0),
+        ("focused time s", "focused_time_mean", None, 1.0),
+        ("losses per found episode", "losses_per_found_episode", None, 1.0)]  # fmt: skip
+CSV_FIELDS = ("table", "setting", "column", "metric", "seeds", "mean", "sd", "iqm", "ci_low", "ci_high", "paper")
+
+
+def _load(raw: pathlib.Path, name: str) -> dict | None:
+    """A raw record by file stem, or None."""
+    path = raw / f"{name}.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def seed_records(raw: pathlib.Path, algo: str, evader: str, reading: str = "default", suffix: str = "") -> list[dict]:
+    """The raw records of every seed of (algo, evader, reading) present, in seed order (`suffix`: "_table4"
+    for the Table 4 records)."""
+    found = []
+    for path in raw.glob("*.json"):
+        record = json.loads(path.read_text())
+        identity = record["identity"]
+        cell = identity.get("cell") or identity.get("of", {}).get("cell")
+        if cell and path.stem == Cell(**cell).name + suffix and (cell["algo"], cell["evader"], cell["reading"]) == (
+                algo, evader, reading):  # fmt: skip
+            found.append((cell["seed"], record))
+    return [r for _, r in sorted(found, key=lambda x: x[0])]
+
+
+class Column:
+    """One column of ours: the per-seed metrics of a cell group (several seeds, or the heuristic's one)."""
+
+    def __init__(self, label: str, per_seed: list[dict], paper_values: dict | None = None):
+        self.label, self.per_seed, self.paper = label, per_seed, paper_values or {}
+
+    def values(self, key: str) -> list[float]:
+        """The metric over seeds (those that have it)."""
+        return [m[key] for m in self.per_seed if m.get(key) is not None]
+
+    def cell(self, key: str, scale: float) -> str:
+        """'mean ± sd' over seeds ('n/a' without a value)."""
+        v = self.values(key)
+        if not v:
+            return "n/a"
+        mean, sd = stats.mean_sd(v)
+        digits = 1 if scale == 100.0 else 2
+        return f"{scale * mean:.{digits}f}" + (f" ± {scale * sd:.{digits}f}" if sd is not None else "")
+
+    def iqm(self, key: str, scale: float) -> str:
+        """'IQM [low, high]' over seeds."""
+        v = self.values(key)
+        if not v:
+            return "n/a"
+        point, lo, hi = stats.iqm_ci(v)
+        return f"{scale * point:.1f} [{scale * lo:.1f}, {scale * hi:.1f}]"
+
+    def paper_cell(self, name: str | None) -> str:
+        """The paper's value of a row ('—' where it gives none)."""
+        if name is None or name not in self.paper:
+            return "—"
+        v, s = self.paper[name]
+        return f"{v}" + (f" ± {s}" if s is not None else "")
+
+
+def _markdown(title: str, columns: list[Column], with_paper: list[bool]) -> list[str]:
+    """A table: rows are metrics; each column of ours is followed by the paper's where it has one."""
+    heads = []
+    for c, p in zip(columns, with_paper):
+        heads.append(f"{c.label} (ours, {len(c.per_seed)} seed{'s' if len(c.per_seed) != 1 else ''})")
+        heads += [f"{c.label} (paper)"] if p else []
+    lines = [f"| {title} | " + " | ".join(heads) + " |", "|---" * (len(heads) + 1) + "|"]
+    for label, key, paper_name, scale in ROWS:
+        cells = []
+        for c, p in zip(columns, with_paper):
+            cells.append(c.cell(key, scale))
+            cells += [c.paper_cell(paper_name)] if p else []
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    cells = []
+    for c, p in zip(columns, with_paper):
+        cells.append(c.iqm("success_rate", 100.0) if len(c.per_seed) > 1 else "—")
+        cells += [""] if p else []
+    lines.append("| success % IQM [95% CI] | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _csv_rows(table: str, setting: str, columns: list[Column]) -> list[dict]:
+    """Every figure of every column as a CSV row."""
+    rows = []
+    for c in columns:
+        for label, key, paper_name, _ in ROWS:
+            v = c.values(key)
+            if not v:
+                continue
+            mean, sd = stats.mean_sd(v)
+            iqm, lo, hi = stats.iqm_ci(v) if key == "success_rate" and len(v) > 1 else (None, None, None)
+            ref = c.paper.get(paper_name) if paper_name else None
+            rows.append({"table": table, "setting": setting, "column": c.label, "metric": key, "seeds": len(v),
+                         "mean": mean, "sd": sd, "iqm": iqm, "ci_low": lo, "ci_high": hi,
+                         "paper": ref[0] if ref else None})  # fmt: skip
+    return rows
+
+
+def _improvement(columns: list[Column]) -> str:
+    """'P(NGASAC > X)' on success for every other column of several seeds."""
+    first, parts = columns[0], []
+    for c in columns[1:]:
+        if len(first.per_seed) > 1 and len(c.per_seed) > 1:
+            p, lo, hi = stats.probability_of_improvement(first.values("success_rate"), c.values("success_rate"))
+            parts.append(f"{c.label} {p:.2f} [{lo:.2f}, {hi:.2f}]")
+    return f"P({first.label}'s run succeeds more than the other's) [95% CI]: " + "; ".join(parts) if parts else ""
+
+
+def _results(records: list[dict], scenario: str | None = None) -> list[dict]:
+    """Each record's metrics (on a Table 4 scenario if given)."""
+    return [r["scenarios"][scenario] if scenario else r["results"] for r in records]
+
+
+def table3(raw: pathlib.Path) -> tuple[str, list[dict]]:
+    """Table 3: every algorithm, the paper's-reading NGASAC and the heuristic, per evader."""
+    lines, rows = [], []
+    for evader in EVADERS:
+        columns = [Column(a, _results(seed_records(raw, a, evader)), paper.table3(a, evader)) for a in TABLE3_ALGOS]
+        columns = [c for c in columns if c.per_seed]
+        if not columns:
+            continue
+        with_paper = [True] * len(columns)
+        literal = seed_records(raw, "ngasac", evader, "paper")
+        if literal:
+            columns.append(Column("ngasac, paper's reward", _results(literal)))
+            with_paper.append(False)
+        heuristic = _load(raw, f"heuristic_{evader}")
+        if heuristic:
+            columns.append(Column("heuristic", [heuristic["scenarios"]["S0"]]))
+            with_paper.append(False)
+        lines += [f"### Table 3, {evader} evader (S0)", ""] + _markdown("metric", columns, with_paper)
+        lines += ["", _improvement(columns), ""]
+        rows += _csv_rows("table3", evader, columns)
+    return "\n".join(lines), rows
+
+
+def table4(raw: pathlib.Path) -> tuple[str, list[dict]]:
+    """Table 4: the evasive-trained NGASAC on S0-S5 beside the heuristic on the same episodes."""
+    records = seed_records(raw, "ngasac", "evasive", suffix="_table4")
+    heuristic = _load(raw, "heuristic_evasive_table4")
+    if not records:
+        return "", []
+    lines = ["### Table 4, the evasive-trained NGASAC on each scenario (evasive evader)", ""]
+    lines += ["| metric | " + " | ".join(f"{s} (ours, {len(records)} seeds) | {s} (paper) | {s} heuristic"
+                                        for s in TABLE4_SCENARIOS) + " |", "|---" * (3 * len(TABLE4_SCENARIOS) + 1) + "|"]  # fmt: skip
+    rows = []
+    columns = {s: Column(s, _results(records, s), paper.table4(s)) for s in TABLE4_SCENARIOS}
+    baselines = {s: Column(f"{s} heuristic", [heuristic["scenarios"][s]] if heuristic else []) for s in TABLE4_SCENARIOS}
+    for label, key, paper_name, scale in ROWS:
+        cells = [f"{columns[s].cell(key, scale)} | {columns[s].paper_cell(paper_name)} | {baselines[s].cell(key, scale)}"
+                 for s in TABLE4_SCENARIOS]  # fmt: skip
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    for s in TABLE4_SCENARIOS:
+        rows += _csv_rows("table4", s, [columns[s], baselines[s]])
+    episodes = records[0]["identity"]["table4_episodes"]
+    lines += ["", f"{episodes} episodes per scenario and seed (evaluation seed 0), the same episodes for the heuristic."]
+    return "\n".join(lines), rows
+
+
+def table5(raw: pathlib.Path) -> tuple[str, list[dict]]:
+    """Table 5: NGASAC, its two ablations and MASAC against the evasive evader."""
+    columns = [Column(a, _results(seed_records(raw, a, "evasive")), paper.table5(a)) for a in TABLE5_ALGOS]
+    columns = [c for c in columns if c.per_seed]
+    if not columns:
+        return "", []
+    lines = ["### Table 5, ablations (S0, evasive evader)", ""] + _markdown("metric", columns, [True] * len(columns))
+    return "\n".join(lines + ["", _improvement(columns)]), _csv_rows("table5", "evasive", columns)
+
+
+TABLES = {"table3": table3, "table4": table4, "table5": table5}
+
+
+def write_tables(raw: pathlib.Path, out: pathlib.Path, which: list[str]) -> dict[str, str]:
+    """Write <table>.md and <table>.csv under out for each table in `which`; returns the markdown texts."""
+    texts = {}
+    for name in which:
+        text, rows = TABLES[name](raw)
+        if not text:
+            continue
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, CSV_FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+        (out / f"{name}.md").write_text(text + "\n")
+        (out / f"{name}.csv").write_text(buf.getvalue())
+        texts[name] = text
+    return texts
