@@ -73,7 +73,7 @@ def test_tables_give_mean_sd_over_seeds_beside_the_paper(tmp_path):
     text, rows = table3(raw)
     head = next(line for line in text.splitlines() if line.startswith("| metric"))
     assert head == ("| metric | ngasac (ours, 2 seeds) | ngasac (paper) | masac (ours, 2 seeds) | masac (paper) | "
-                    "ngasac, paper's reward (ours, 1 seed) | heuristic (ours, 1 seed) |")  # fmt: skip
+                    "ngasac, paper's reward (ours, 1 seed) | heuristic (ours) |")  # fmt: skip
     success = next(line for line in text.splitlines() if line.startswith("| success % |"))
     assert success == "| success % | 90.0 ± 14.1 | 77.4 | 60.0 ± 14.1 | 71.6 | 30.0 | 93.9 |"  # sd of 0.8, 1.0: 0.1414
     reward = next(line for line in text.splitlines() if line.startswith("| reward |"))
@@ -81,7 +81,8 @@ def test_tables_give_mean_sd_over_seeds_beside_the_paper(tmp_path):
     assert "random evader" not in text  # no records, no table
     assert "P(ngasac's run succeeds more than the other's) [95% CI]: masac 1.00" in text
     row = next(r for r in rows if r["column"] == "ngasac" and r["metric"] == "success_rate")
-    assert (row["seeds"], row["mean"], row["paper"]) == (2, pytest.approx(0.9), 77.4)
+    assert (row["unit"], row["seeds"], row["mean"], row["paper"]) == ("%", 2, pytest.approx(90.0), 77.4)  # the paper's units
+    assert next(r for r in rows if r["column"] == "heuristic")["seeds"] is None
     assert table5(raw)[0].count("(ours, 2 seeds)") == 2
 
 
@@ -101,7 +102,28 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
         assert meta["finished"] and meta["step"] == 800, (d, meta)
     assert sorted(d.name for d in runs.iterdir()) == ["mappo_evasive_s0", "mappo_evasive_s1", "mappo_random_s0", "mappo_random_s1"]
     text = (out / "table3.md").read_text()
-    assert text.count("| mappo (ours, 2 seeds) | mappo (paper) | heuristic (ours, 1 seed) |") == 2  # one table per evader
-    assert (out / "table3.csv").read_text().startswith("table,setting,column,metric,seeds,mean,sd,iqm,ci_low,ci_high,paper")
+    assert text.count("| mappo (ours, 2 seeds) | mappo (paper) | heuristic (ours) |") == 2  # one table per evader
+    assert (out / "table3.csv").read_text().startswith("table,setting,column,metric,unit,seeds,mean,sd,iqm,ci_low,ci_high,paper")
     plan = json.loads((out / "plan.json").read_text())
     assert [c["status"] for c in plan["cells"]] == ["done"] * 4
+
+
+def test_table4_gives_each_scenario_beside_the_paper_and_the_heuristic(tmp_path):
+    from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS
+    from uavsearch.experiments.reproduce.tables import table4
+
+    raw = tmp_path / "raw"
+    raw.mkdir()
+    for seed in (0, 1):
+        cell = {"algo": "ngasac", "evader": "evasive", "seed": seed, "reading": "default"}
+        scenarios = {s: {"success_rate": 0.5 + 0.1 * i + 0.1 * seed} for i, s in enumerate(TABLE4_SCENARIOS)}
+        record = {"identity": {"of": {"cell": cell}, "table4_episodes": 100}, "scenarios": scenarios}
+        (raw / f"ngasac_evasive_s{seed}_table4.json").write_text(json.dumps(record))
+    _record(raw, Cell("ngasac", "evasive", 0), 0.99, 1.0)  # an S0 record: not a Table 4 one
+    heuristic = {s: {"success_rate": 0.9} for s in TABLE4_SCENARIOS}
+    (raw / "heuristic_evasive_table4.json").write_text(json.dumps({"identity": {}, "scenarios": heuristic}))
+    text, _ = table4(raw)
+    assert "| S0 (ours, 2 seeds) | S0 (paper) | S0 heuristic |" in text
+    success = next(line for line in text.splitlines() if line.startswith("| success % |"))
+    # S0: seeds 0.5, 0.6; S5: 1.0, 1.1 (rates as given); the paper's Table 4: 77.4 and 90
+    assert success.startswith("| success % | 55.0 ± 7.1 | 77.4 | 90.0 |") and success.endswith("| 105.0 ± 7.1 | 90.0 | 90.0 |")

@@ -26,7 +26,7 @@ ROWS = [("reward", "reward_mean", None, 1.0), ("reward (paper's reading)", "pape
         ("disappearance time s", "disappearance_time_mean", "disappearance_time", 1.0),
         ("focused time s", "focused_time_mean", None, 1.0),
         ("losses per found episode", "losses_per_found_episode", None, 1.0)]  # fmt: skip
-CSV_FIELDS = ("table", "setting", "column", "metric", "seeds", "mean", "sd", "iqm", "ci_low", "ci_high", "paper")
+CSV_FIELDS = ("table", "setting", "column", "metric", "unit", "seeds", "mean", "sd", "iqm", "ci_low", "ci_high", "paper")
 
 
 def _load(raw: pathlib.Path, name: str) -> dict | None:
@@ -50,10 +50,16 @@ def seed_records(raw: pathlib.Path, algo: str, evader: str, reading: str = "defa
 
 
 class Column:
-    """One column of ours: the per-seed metrics of a cell group (several seeds, or the heuristic's one)."""
+    """One column of ours: the per-seed metrics of a cell group, or a fixed policy's one evaluation (`seeded=False`)."""
 
-    def __init__(self, label: str, per_seed: list[dict], paper_values: dict | None = None):
-        self.label, self.per_seed, self.paper = label, per_seed, paper_values or {}
+    def __init__(self, label: str, per_seed: list[dict], paper_values: dict | None = None, seeded: bool = True):
+        self.label, self.per_seed, self.paper, self.seeded = label, per_seed, paper_values or {}, seeded
+
+    @property
+    def head(self) -> str:
+        """The column's heading: ours, with its seed count when it has seeds."""
+        n = len(self.per_seed)
+        return f"{self.label} (ours, {n} seed{'s' if n != 1 else ''})" if self.seeded else f"{self.label} (ours)"
 
     def values(self, key: str) -> list[float]:
         """The metric over seeds (those that have it)."""
@@ -88,7 +94,7 @@ def _markdown(title: str, columns: list[Column], with_paper: list[bool]) -> list
     """A table: rows are metrics; each column of ours is followed by the paper's where it has one."""
     heads = []
     for c, p in zip(columns, with_paper):
-        heads.append(f"{c.label} (ours, {len(c.per_seed)} seed{'s' if len(c.per_seed) != 1 else ''})")
+        heads.append(c.head)
         heads += [f"{c.label} (paper)"] if p else []
     lines = [f"| {title} | " + " | ".join(heads) + " |", "|---" * (len(heads) + 1) + "|"]
     for label, key, paper_name, scale in ROWS:
@@ -106,18 +112,21 @@ def _markdown(title: str, columns: list[Column], with_paper: list[bool]) -> list
 
 
 def _csv_rows(table: str, setting: str, columns: list[Column]) -> list[dict]:
-    """Every figure of every column as a CSV row."""
+    """Every figure of every column as a CSV row, in the tables' units (rates in %, like the paper's)."""
     rows = []
     for c in columns:
-        for label, key, paper_name, _ in ROWS:
+        for label, key, paper_name, scale in ROWS:
             v = c.values(key)
             if not v:
                 continue
             mean, sd = stats.mean_sd(v)
             iqm, lo, hi = stats.iqm_ci(v) if key == "success_rate" and len(v) > 1 else (None, None, None)
             ref = c.paper.get(paper_name) if paper_name else None
-            rows.append({"table": table, "setting": setting, "column": c.label, "metric": key, "seeds": len(v),
-                         "mean": mean, "sd": sd, "iqm": iqm, "ci_low": lo, "ci_high": hi,
+            scaled = lambda x: None if x is None else scale * x  # noqa: E731
+            rows.append({"table": table, "setting": setting, "column": c.label, "metric": key,
+                         "unit": "%" if scale == 100.0 else ("s" if "time" in key else ""),
+                         "seeds": len(v) if c.seeded else None, "mean": scaled(mean), "sd": scaled(sd),
+                         "iqm": scaled(iqm), "ci_low": scaled(lo), "ci_high": scaled(hi),
                          "paper": ref[0] if ref else None})  # fmt: skip
     return rows
 
@@ -152,10 +161,11 @@ def table3(raw: pathlib.Path) -> tuple[str, list[dict]]:
             with_paper.append(False)
         heuristic = _load(raw, f"heuristic_{evader}")
         if heuristic:
-            columns.append(Column("heuristic", [heuristic["scenarios"]["S0"]]))
+            columns.append(Column("heuristic", [heuristic["scenarios"]["S0"]], seeded=False))
             with_paper.append(False)
         lines += [f"### Table 3, {evader} evader (S0)", ""] + _markdown("metric", columns, with_paper)
-        lines += ["", _improvement(columns), ""]
+        improvement = _improvement(columns)
+        lines += ["", improvement, ""] if improvement else [""]
         rows += _csv_rows("table3", evader, columns)
     return "\n".join(lines), rows
 
@@ -167,11 +177,13 @@ def table4(raw: pathlib.Path) -> tuple[str, list[dict]]:
     if not records:
         return "", []
     lines = ["### Table 4, the evasive-trained NGASAC on each scenario (evasive evader)", ""]
-    lines += ["| metric | " + " | ".join(f"{s} (ours, {len(records)} seeds) | {s} (paper) | {s} heuristic"
-                                        for s in TABLE4_SCENARIOS) + " |", "|---" * (3 * len(TABLE4_SCENARIOS) + 1) + "|"]  # fmt: skip
+    seeds = f"{len(records)} seed{'s' if len(records) != 1 else ''}"
+    heads = " | ".join(f"{s} (ours, {seeds}) | {s} (paper) | {s} heuristic" for s in TABLE4_SCENARIOS)
+    lines += [f"| metric | {heads} |", "|---" * (3 * len(TABLE4_SCENARIOS) + 1) + "|"]
     rows = []
     columns = {s: Column(s, _results(records, s), paper.table4(s)) for s in TABLE4_SCENARIOS}
-    baselines = {s: Column(f"{s} heuristic", [heuristic["scenarios"][s]] if heuristic else []) for s in TABLE4_SCENARIOS}
+    baselines = {s: Column(f"{s} heuristic", [heuristic["scenarios"][s]] if heuristic else [], seeded=False)
+                 for s in TABLE4_SCENARIOS}  # fmt: skip
     for label, key, paper_name, scale in ROWS:
         cells = [f"{columns[s].cell(key, scale)} | {columns[s].paper_cell(paper_name)} | {baselines[s].cell(key, scale)}"
                  for s in TABLE4_SCENARIOS]  # fmt: skip
@@ -190,7 +202,8 @@ def table5(raw: pathlib.Path) -> tuple[str, list[dict]]:
     if not columns:
         return "", []
     lines = ["### Table 5, ablations (S0, evasive evader)", ""] + _markdown("metric", columns, [True] * len(columns))
-    return "\n".join(lines + ["", _improvement(columns)]), _csv_rows("table5", "evasive", columns)
+    improvement = _improvement(columns)
+    return "\n".join(lines + (["", improvement] if improvement else [])), _csv_rows("table5", "evasive", columns)
 
 
 TABLES = {"table3": table3, "table4": table4, "table5": table5}
