@@ -68,7 +68,7 @@ def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
 
 def with_retry(fn, *args, attempts: int = 2) -> dict:
     """fn(*args), tried up to `attempts` times; the last error becomes a failed status."""
-    for attempt in range(attempts):
+    for _ in range(attempts):
         try:
             return fn(*args)
         except Exception as e:  # noqa: BLE001 - a failed cell must not stop the plan; its error is reported
