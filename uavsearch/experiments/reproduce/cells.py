@@ -69,7 +69,7 @@ def train_cell(cell: Cell, runs: pathlib.Path, budget: Budget, progress: bool = 
 
     config = cell.config(budget.steps, budget.quick)
     run_dir = runs / cell.name
-    train_unless_finished(TRAINERS[config.algo][1](config), run_dir, cell.seed, progress=progress, tensorboard=False)
+    train_unless_finished(TRAINERS[config.algo][1](config), run_dir, cell.seed, progress=progress)  # TensorBoard as `train`
     return json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
 
 
