@@ -1,15 +1,22 @@
-"""Where a committed result came from: the git commit of the working tree."""
+"""Where a committed result came from: the git commit of the code that ran."""
 
 from __future__ import annotations
 
 import subprocess
+from pathlib import Path
+
+# The package's own directory, not the caller's: an editable install imports its checkout whatever the
+# working directory, so a commit read from the working directory can name code that did not run.
+PACKAGE_DIR = Path(__file__).resolve().parent
 
 
-def git_commit() -> str:
-    """Short commit of the working tree, '+dirty' if tracked files differ, 'unknown' outside a checkout."""
+def git_commit(where: Path | str = PACKAGE_DIR) -> str:
+    """Short commit of the checkout holding `where` (the imported package by default), '+dirty' if
+    tracked files differ, 'unknown' outside a checkout (an installed, non-editable package)."""
+    run = {"cwd": where, "stderr": subprocess.DEVNULL}
     try:
-        head = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], text=True, stderr=subprocess.DEVNULL).strip()
-        dirty = subprocess.call(["git", "diff", "--quiet", "HEAD"], stderr=subprocess.DEVNULL) != 0
+        head = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], text=True, **run).strip()
+        dirty = subprocess.call(["git", "diff", "--quiet", "HEAD"], **run) != 0
         return head + ("+dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

@@ -1,0 +1,35 @@
+"""The recorded commit is that of the checkout holding the code, whatever the working directory."""
+
+import subprocess
+
+from uavsearch.provenance import PACKAGE_DIR, git_commit
+
+
+def _git(repo, *args):
+    return subprocess.check_output(["git", "-C", str(repo), *args], text=True).strip()
+
+
+def test_commit_of_a_given_checkout_and_its_dirty_mark(tmp_path):
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    _git(repo, "init", "-q")
+    (repo / "a.txt").write_text("one\n")
+    _git(repo, "add", "a.txt")
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "one")
+    assert git_commit(repo) == _git(repo, "rev-parse", "--short", "HEAD")
+    (repo / "a.txt").write_text("two\n")
+    assert git_commit(repo) == _git(repo, "rev-parse", "--short", "HEAD") + "+dirty"
+
+
+def test_outside_a_checkout_is_unknown(tmp_path):
+    assert git_commit(tmp_path) == "unknown"
+
+
+def test_default_is_the_imported_package_not_the_working_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # not a checkout: a commit read from here would be 'unknown'
+    expected = subprocess.run(["git", "-C", str(PACKAGE_DIR), "rev-parse", "--short", "HEAD"], text=True,
+                              capture_output=True)
+    if expected.returncode != 0:
+        assert git_commit() == "unknown"
+    else:
+        assert git_commit().split("+")[0] == expected.stdout.strip()
