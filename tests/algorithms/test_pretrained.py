@@ -17,7 +17,7 @@ from tests.helpers import leaves_equal, tiny_trainer
 
 
 def test_the_package_ships_pretrained_policies():
-    assert {"mappo-evasive", "mappo-random", "ngasac-evasive"} <= set(pretrained.names())
+    assert {"mappo-evasive", "mappo-random", "ngasac-evasive", "ngasac-random"} <= set(pretrained.names())
 
 
 @pytest.mark.parametrize("name", pretrained.names())
