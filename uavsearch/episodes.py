@@ -80,21 +80,29 @@ def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None
             "candidates": {s: {k: c[k] for k in ("training_eval", "selection")} for s, c in sorted(candidates.items())}}
 
 
+def record_policy(policy: str, scenario: str = "S0", evader: str | None = None, seed: int = 0) -> dict:
+    """One episode of a policy: its states (the initial one and one per step), env params, outcome and a title."""
+    from uavsearch.evaluation.rollout import record_episode
+    from uavsearch.plotting.trajectories import episode_states
+
+    params, pol = setup(policy, scenario, evader)
+    rec, s0, traj = record_episode(jax.random.PRNGKey(seed), pol, params)
+    outcome = "success" if bool(rec.success) else ("collision/departure" if bool(rec.collision | rec.departure) else "timeout")
+    title = f"{policy} on {scenario} ({params.evader}), seed {seed}: {outcome} at t = {int(rec.length) * params.dt:.0f} s"
+    return {"states": episode_states(s0, traj, int(rec.length)), "params": params, "outcome": outcome,
+            "return": float(rec.ret), "title": title}  # fmt: skip
+
+
 def render_policy(policy: str, out: str | pathlib.Path, scenario: str = "S0", evader: str | None = None, seed: int = 0,
                   every: int = 1) -> dict:  # fmt: skip
     """Record one episode and write its GIF to `out` and its trajectory PNG beside it; returns its outcome."""
-    from uavsearch.evaluation.rollout import record_episode
-    from uavsearch.plotting.trajectories import episode_gif, episode_states, trajectory_figure
+    from uavsearch.plotting.trajectories import episode_gif, trajectory_figure
 
     if every <= 0:
         raise ValueError(f"every={every} must be > 0")
-    params, pol = setup(policy, scenario, evader)
-    rec, s0, traj = record_episode(jax.random.PRNGKey(seed), pol, params)
-    states = episode_states(s0, traj, int(rec.length))
+    ep = record_policy(policy, scenario, evader, seed)
     gif = pathlib.Path(out)
     gif.parent.mkdir(parents=True, exist_ok=True)
-    outcome = "success" if bool(rec.success) else ("collision/departure" if bool(rec.collision | rec.departure) else "timeout")
-    title = f"{policy} on {scenario} ({params.evader}), seed {seed}: {outcome} at t = {int(rec.length) * params.dt:.0f} s"
-    trajectory_figure(states, params, gif.with_suffix(".png"), title)
-    episode_gif(states, params, gif, every=every)
-    return {"gif": str(gif), "png": str(gif.with_suffix(".png")), "outcome": outcome, "return": float(rec.ret)}
+    trajectory_figure(ep["states"], ep["params"], gif.with_suffix(".png"), ep["title"])
+    episode_gif(ep["states"], ep["params"], gif, every=every)
+    return {"gif": str(gif), "png": str(gif.with_suffix(".png")), "outcome": ep["outcome"], "return": ep["return"]}

@@ -3,6 +3,7 @@ from hand-made raw records, and the pipeline end to end on the quick budget."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -106,6 +107,10 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     assert (out / "table3.csv").read_text().startswith("table,setting,column,metric,unit,seeds,mean,sd,iqm,ci_low,ci_high,paper")
     plan = json.loads((out / "plan.json").read_text())
     assert [c["status"] for c in plan["cells"]] == ["done"] * 4
+    figures = json.loads((out / "figures" / "figures.json").read_text())
+    expected = {f"fig{n}.{ext}" for n in (8, 9, 10, 11, 12) for ext in ("png", "pdf")} | {"episode_random.gif", "episode_evasive.gif"}
+    assert set(figures) == expected and all((out / "figures" / f).stat().st_size > 1000 for f in expected)
+    assert figures["episode_evasive.gif"].startswith(f"{runs}/mappo_evasive_s0:")  # no NGASAC in this plan: the first algorithm
 
 
 def test_table4_gives_each_scenario_beside_the_paper_and_the_heuristic(tmp_path):
@@ -127,3 +132,61 @@ def test_table4_gives_each_scenario_beside_the_paper_and_the_heuristic(tmp_path)
     success = next(line for line in text.splitlines() if line.startswith("| success % |"))
     # S0: seeds 0.5, 0.6; S5: 1.0, 1.1 (rates as given); the paper's Table 4: 77.4 and 90
     assert success.startswith("| success % | 55.0 ± 7.1 | 77.4 | 90.0 |") and success.endswith("| 105.0 ± 7.1 | 90.0 | 90.0 |")
+
+
+def _full_record(raw, cell: Cell, shift: float):
+    """A raw record with every figure's keys; its chosen policy is the heuristic (no run needed to draw it)."""
+    keys = ("reward_mean", "success_rate", "task_time_mean", "collision_departure_rate", "search_time_mean",
+            "disappearance_time_mean")  # fmt: skip
+    curve = [{"step": s, "eval/success_rate": 0.5 + shift, "eval/reward_mean": s / 100 + shift} for s in (0, 100, 200)]
+    record = {"identity": {"cell": dataclasses.asdict(cell)}, "results": {k: 0.5 + shift for k in keys},
+              "curve": curve, "selection": {"chosen": "heuristic"}}  # fmt: skip
+    raw.mkdir(parents=True, exist_ok=True)
+    (raw / f"{cell.name}.json").write_text(json.dumps(record))
+
+
+def test_curve_band_is_mean_and_range_over_the_steps_every_seed_has():
+    from uavsearch.experiments.reproduce.figures import curve_band
+
+    records = [{"curve": [{"step": 0, "k": 1.0}, {"step": 10, "k": 3.0}, {"step": 20, "k": 5.0}]},
+               {"curve": [{"step": 0, "k": 2.0}, {"step": 10, "k": 6.0}]}]  # fmt: skip
+    steps, mean, lo, hi = curve_band(records, "k")
+    assert steps.tolist() == [0, 10] and mean.tolist() == [1.5, 4.5] and lo.tolist() == [1.0, 3.0] and hi.tolist() == [2.0, 6.0]
+
+
+def test_every_figure_of_the_raw_records_is_written_from_hand_made_ones(tmp_path):
+    """Figures 8-11 and 14 need only raw records; the trajectories (12, 13, GIFs) are the end-to-end tests' part."""
+    from uavsearch.experiments.reproduce.figures import write_figures
+
+    raw, out = tmp_path / "raw", tmp_path / "out"
+    for evader in ("random", "evasive"):
+        for seed in (0, 1):
+            for algo in ("ngasac", "masac", "mappo", "maddpg"):
+                _full_record(raw, Cell(algo, evader, seed), 0.1 * seed)
+    for seed in (0, 1):
+        for algo in ("ablation1", "ablation2"):
+            _full_record(raw, Cell(algo, "evasive", seed), 0.05)
+    assert write_figures(raw, out, ["table5"]).keys() == {"fig14.png", "fig14.pdf"}
+    sources = write_figures(raw, out, ["table3", "table4", "table5"], episodes=False)
+    names = {f"fig{n}.{ext}" for n in (8, 9, 10, 11, 14) for ext in ("png", "pdf")}
+    assert set(sources) == names
+    for name in names:
+        assert (out / "figures" / name).stat().st_size > 1000, name
+    assert json.loads((out / "figures" / "figures.json").read_text()) == dict(sorted(sources.items()))
+    write_figures(raw, out, ["table3"], episodes=False)  # a later call adds to the index, never drops from it
+    assert set(json.loads((out / "figures" / "figures.json").read_text())) == names
+
+
+@pytest.mark.slow
+def test_quick_plan_of_everything_writes_every_table_and_figure(tmp_path):
+    from uavsearch.experiments.reproduce.run import main
+
+    out = tmp_path / "out"
+    result = main(["all", "--quick", "--seeds", "1", "--out", str(out), "--runs", str(tmp_path / "runs"), "--no-progress"])
+    assert {c["status"] for c in result["cells"]} == {"done"}
+    for table in ("table3", "table4", "table5"):
+        assert (out / f"{table}.md").stat().st_size > 0 and (out / f"{table}.csv").stat().st_size > 0
+    expected = {f"fig{n}.{ext}" for n in range(8, 15) for ext in ("png", "pdf")} | {"episode_random.gif", "episode_evasive.gif"}
+    assert set(json.loads((out / "figures" / "figures.json").read_text())) == expected
+    assert all((out / "figures" / f).stat().st_size > 1000 for f in expected)
+    assert result["figures"]["fig13.png"].startswith(f"{tmp_path / 'runs'}/ngasac_evasive_s0:")

@@ -16,10 +16,8 @@ from uavsearch.env.state import PHASE_NAMES
 
 def episode_states(s0, traj, length: int) -> list:
     """The initial state and the `length` states of a recorded episode, as a list of pytrees."""
-    states = [s0]
-    for t in range(length):
-        states.append(jax.tree.map(lambda x: np.asarray(x[t]), traj.state))
-    return states
+    steps = jax.tree.map(np.asarray, traj.state)  # one transfer, then views
+    return [s0] + [jax.tree.map(lambda x: x[t], steps) for t in range(length)]
 
 
 def _history(states) -> tuple[np.ndarray, np.ndarray]:
@@ -27,9 +25,8 @@ def _history(states) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([np.asarray(s.pos) for s in states]), np.array([int(s.phase) for s in states])
 
 
-def trajectory_figure(states, params, path: str | pathlib.Path, title: str = "") -> None:
-    """Save the whole episode's paths by phase, with the evader's path, as a PNG."""
-    fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
+def draw_trajectory(ax, states, params, title: str = "") -> None:
+    """Draw a whole episode's paths by phase, with the evader's path, on a matplotlib axis."""
     draw_state(ax, states[-1], params, show_grid=False)
     draw_paths(ax, *_history(states))
     evader = np.stack([np.asarray(s.target_pos) for s in states])  # [t, T, 2]
@@ -40,6 +37,12 @@ def trajectory_figure(states, params, path: str | pathlib.Path, title: str = "")
     ax.legend(handles=handles, loc="upper left", fontsize=8)
     if title:
         ax.set_title(title, fontsize=9)
+
+
+def trajectory_figure(states, params, path: str | pathlib.Path, title: str = "") -> None:
+    """Save the whole episode's paths by phase, with the evader's path, as a PNG."""
+    fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
+    draw_trajectory(ax, states, params, title)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -1,4 +1,4 @@
-"""`uavsearch reproduce`: train what a table needs that is missing, evaluate it, write the tables.
+"""`uavsearch reproduce`: train what a table needs that is missing, evaluate it, write the tables and figures.
 
     uavsearch reproduce all --out results/paper --runs runs/paper --seeds 3
     uavsearch reproduce table3 --quick --out /tmp/paper --runs /tmp/paper_runs   # the pipeline on a tiny budget
@@ -7,7 +7,8 @@ Each cell of the plan (`plan.py`) trains in its run directory, which is reused w
 resumed when not, then is evaluated into `<out>/raw/<cell>.json` (`cells.py`), reused while it
 describes the same finished run. A failed cell is retried once and then reported (its error in
 `<out>/plan.json`); the tables are written from whatever raw records exist, with the seed count
-of every column.
+of every column, and each table's figures (`figures.py`: Table 3 gives Figures 8-12 and a GIF per
+evader, Table 4 Figure 13, Table 5 Figure 14). `figures` plans every cell and writes the figures only.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import tyro
 
 from uavsearch.experiments.reproduce import plan
 from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_heuristic, evaluate_table4, train_cell
+from uavsearch.experiments.reproduce.figures import write_figures
 from uavsearch.experiments.reproduce.tables import write_tables
 
 QUICK_EPISODES = {"episodes": 20, "table4_episodes": 4, "select_episodes": 4}
@@ -32,9 +34,9 @@ QUICK_EPISODES = {"episodes": 20, "table4_episodes": 4, "select_episodes": 4}
 class Args:
     """Reproduce the paper's tables: train the missing cells, evaluate them, write the tables."""
 
-    which: tyro.conf.Positional[Literal["table3", "table4", "table5", "all"]] = "all"
+    which: tyro.conf.Positional[Literal["table3", "table4", "table5", "figures", "all"]] = "all"
     out: str = "results/paper"
-    """where raw/, the tables (markdown and CSV) and plan.json go"""
+    """where raw/, the tables (markdown and CSV), figures/ and plan.json go"""
     runs: str = "runs/paper"
     """where the cells' run directories go"""
     seeds: int = 3
@@ -80,9 +82,9 @@ def with_retry(fn, *args, attempts: int = 2) -> dict:
 def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, budget: Budget, progress: bool = True,
               algos: tuple[str, ...] = ()) -> dict:  # fmt: skip
     """Run the plan of `which` (only `algos`' cells if any are named); returns {"cells": statuses,
-    "tables": {name: markdown}}."""
-    cells = plan.cells(which, seeds, algos)
-    wanted = plan.TABLES if which == "all" else (which,)
+    "tables": {name: markdown}, "figures": {file: source}}."""
+    cells = plan.cells("all" if which == "figures" else which, seeds, algos)
+    wanted = plan.TABLES if which in ("all", "figures") else (which,)
     raw = out / "raw"
     raw.mkdir(parents=True, exist_ok=True)
     statuses = []
@@ -93,10 +95,11 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
         evaluate_heuristic(evader, raw, budget)
     if "table4" in wanted:
         evaluate_heuristic("evasive", raw, budget, table4=True)
-    texts = write_tables(raw, out, list(wanted))
+    texts = {} if which == "figures" else write_tables(raw, out, list(wanted))
+    figures = write_figures(raw, out, list(wanted))
     summary = {"which": which, "seeds": seeds, "algos": list(algos), "budget": dataclasses.asdict(budget), "cells": statuses}
     (out / "plan.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return {"cells": statuses, "tables": texts}
+    return {"cells": statuses, "tables": texts, "figures": figures}
 
 
 def main(argv=None) -> dict:
