@@ -17,6 +17,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 test-slow: $(STAMP)
+	$(BIN)/pip install -q -e ".[dev,bench,ray]"
 	$(BIN)/python -m pytest -q -m slow
 
 bench: $(STAMP)

@@ -1,8 +1,10 @@
-"""`make demo`: a short NGASAC training on S0, evaluated beside the heuristic and random policies.
+"""`make demo`: a short NGASAC training on S0, evaluated beside the shipped pretrained policies, the
+heuristic and random.
 
 Writes under --out: ngasac/ (the run: config, metrics.jsonl, tb/, checkpoints/), metrics.json and
 metrics.md (the table), curves.png (the learning curve), episode.gif / episode.png (the trained
-policy) and heuristic.gif / heuristic.png. A finished demo run is reused, never overwritten.
+policy), pretrained_<evader>.gif / .png (the pretrained NGASAC of each evader) and heuristic.gif /
+heuristic.png. A finished demo run is reused, never overwritten.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import time
 
 import tyro
 
+from uavsearch.algorithms import pretrained
 from uavsearch.algorithms.common.logger import read
 from uavsearch.algorithms.common.runner import RunDirError, train_unless_finished
 from uavsearch.algorithms.sac.config import SACConfig
@@ -55,6 +58,8 @@ class DemoArgs:
     """evaluation episodes per policy and evader"""
     seed: int = 0
     """PRNG seed of the training and the evaluations"""
+    pretrained: bool = True
+    """evaluate the shipped pretrained policies of each evader too (`uavsearch list` names them)"""
 
 
 def main(argv=None) -> None:
@@ -66,18 +71,22 @@ def main(argv=None) -> None:
     run_dir = out / "ngasac"
     if a.train_steps > 0:
         _train(run_dir, a.train_steps, a.seed)
-    policies = (["ngasac"] if a.train_steps > 0 else []) + ["heuristic", "random"]
-    results = {}
+    results, gifs = {}, ["heuristic.gif"]
     for evader in ("random", "evasive"):
+        shipped = [pretrained.PREFIX + n for n in pretrained.names() if pretrained.reported(n)["evader"] == evader]
+        policies = (["ngasac"] if a.train_steps > 0 else []) + (shipped if a.pretrained else []) + ["heuristic", "random"]
         for policy in policies:
             name = str(run_dir) if policy == "ngasac" else policy
             results[f"{policy}/{evader}"] = evaluate_policy(name, "S0", evader, a.episodes, a.seed)[0]
+        if a.pretrained and (ngasac := [p for p in shipped if "ngasac" in p]):
+            render_policy(ngasac[0], out / f"pretrained_{evader}.gif", "S0", evader, a.seed)
+            gifs.append(f"pretrained_{evader}.gif")
     render_policy("heuristic", out / "heuristic.gif", "S0", "evasive", a.seed)
     if a.train_steps > 0:
         render_policy(str(run_dir), out / "episode.gif", "S0", "evasive", a.seed)
         learning_curves({"ngasac": read(run_dir)}, out / "curves.png", f"NGASAC on S0 (evasive), {a.train_steps} steps, seed {a.seed}")
     meta = {"command": f"python -m uavsearch.demo --out {a.out} --train-steps {a.train_steps} --episodes {a.episodes} "
-            f"--seed {a.seed}", "commit": git_commit(), "seed": a.seed, "wall_clock_s": round(time.perf_counter() - t0, 1),
+            f"--seed {a.seed}" + ("" if a.pretrained else " --no-pretrained"), "commit": git_commit(), "seed": a.seed, "wall_clock_s": round(time.perf_counter() - t0, 1),
             "machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
     (out / "metrics.json").write_text(json.dumps({"results": results, "meta": meta}, indent=2) + "\n")
     lines = ["| policy / evader | " + " | ".join(KEYS) + " |", "|---" * (len(KEYS) + 1) + "|"]
@@ -86,7 +95,7 @@ def main(argv=None) -> None:
     lines += ["", f"S0, {a.episodes} episodes each, seed {a.seed}; {trained}commit {meta['commit']}; {meta['wall_clock_s']} s."]
     (out / "metrics.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    print(f"wrote {out}/metrics.json, metrics.md, heuristic.gif" + (", curves.png, episode.gif" if a.train_steps > 0 else ""))
+    print(f"wrote {out}/metrics.json, metrics.md, {', '.join(gifs)}" + (", curves.png, episode.gif" if a.train_steps > 0 else ""))
 
 
 if __name__ == "__main__":

@@ -190,3 +190,34 @@ def test_quick_plan_of_everything_writes_every_table_and_figure(tmp_path):
     assert set(json.loads((out / "figures" / "figures.json").read_text())) == expected
     assert all((out / "figures" / f).stat().st_size > 1000 for f in expected)
     assert result["figures"]["fig13.png"].startswith(f"{tmp_path / 'runs'}/ngasac_evasive_s0:")
+
+
+def test_an_unknown_backend_is_a_clear_error(tmp_path):
+    from uavsearch.experiments.reproduce.cells import Budget
+    from uavsearch.experiments.reproduce.run import reproduce
+
+    with pytest.raises(ValueError, match="backend='slurm' is unknown; valid: local, ray"):
+        reproduce("table3", tmp_path / "out", tmp_path / "runs", 1, Budget(quick=True), backend="slurm")
+
+
+@pytest.mark.slow
+def test_the_ray_backend_lands_the_same_runs_and_tables_as_the_local_one(tmp_path):
+    ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'uavsearch[ray]')")
+    from uavsearch.experiments.reproduce.run import main
+
+    try:
+        ray.init(num_cpus=2, log_to_driver=False)
+    except Exception as e:  # noqa: BLE001 - any failure to start is the reason to skip
+        pytest.skip(f"Ray cannot start a local instance here: {type(e).__name__}: {e}")
+    args = ["table3", "--quick", "--algos", "mappo", "--seeds", "1", "--no-progress"]
+    try:
+        local = main([*args, "--out", str(tmp_path / "local"), "--runs", str(tmp_path / "local_runs")])
+        remote = main([*args, "--backend", "ray", "--out", str(tmp_path / "ray"), "--runs", str(tmp_path / "ray_runs")])
+    finally:
+        ray.shutdown()
+    assert [s["status"] for s in remote["cells"]] == ["done", "done"] and remote["tables"] == local["tables"]
+    for name in ("mappo_evasive_s0", "mappo_random_s0"):
+        metas = [json.loads((tmp_path / d / name / "checkpoints" / "last" / "meta.json").read_text()) for d in ("local_runs", "ray_runs")]
+        assert metas[0]["step"] == metas[1]["step"] == 800 and metas[1]["finished"]
+        records = [json.loads((tmp_path / d / "raw" / f"{name}.json").read_text()) for d in ("local", "ray")]
+        assert records[0]["results"] == records[1]["results"]

@@ -16,14 +16,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import pathlib
-import time
-import traceback
 from typing import Literal
 
 import tyro
 
 from uavsearch.experiments.reproduce import plan
-from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_heuristic, evaluate_table4, train_cell
+from uavsearch.experiments.reproduce.backends import BACKENDS, run_local, run_ray
+from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic
 from uavsearch.experiments.reproduce.figures import write_figures
 from uavsearch.experiments.reproduce.tables import write_tables
 
@@ -54,50 +53,39 @@ class Args:
     quick: bool = False
     """the whole pipeline on a tiny budget (a test of the plumbing): tiny networks and runs, few episodes"""
     progress: bool = True
-    """a progress bar per training"""
-
-
-def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, table4: bool,
-             progress: bool) -> dict:  # fmt: skip
-    """Train (or reuse) and evaluate one cell; returns its status."""
-    t0 = time.perf_counter()
-    last = train_cell(cell, runs, budget, progress)
-    evaluate_cell(cell, runs, raw, budget)
-    if table4:
-        evaluate_table4(cell, runs, raw, budget)
-    return {"cell": cell.name, "status": "done", "train_steps": last["step"], "wall_clock_s": round(time.perf_counter() - t0, 1)}
-
-
-def with_retry(fn, *args, attempts: int = 2) -> dict:
-    """fn(*args), tried up to `attempts` times; the last error becomes a failed status."""
-    for _ in range(attempts):
-        try:
-            return fn(*args)
-        except Exception as e:  # noqa: BLE001 - a failed cell must not stop the plan; its error is reported
-            error = f"{type(e).__name__}: {e}"
-            detail = traceback.format_exc()
-    return {"cell": args[0].name, "status": "failed", "attempts": attempts, "error": error, "traceback": detail}
+    """a progress bar per training (local backend only)"""
+    backend: Literal["local", "ray"] = "local"
+    """local: the cells one after another here; ray: each cell a Ray task (`pip install 'uavsearch[ray]'`)"""
+    address: str | None = None
+    """the Ray cluster to submit to (e.g. auto); none: a local Ray instance for this plan"""
+    cpus_per_cell: float = 1.0
+    """the CPUs each cell's Ray task holds"""
 
 
 def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, budget: Budget, progress: bool = True,
-              algos: tuple[str, ...] = ()) -> dict:  # fmt: skip
+              algos: tuple[str, ...] = (), backend: str = "local", address: str | None = None,
+              cpus_per_cell: float = 1.0) -> dict:  # fmt: skip
     """Run the plan of `which` (only `algos`' cells if any are named); returns {"cells": statuses,
     "tables": {name: markdown}, "figures": {file: source}}."""
     cells = plan.cells("all" if which == "figures" else which, seeds, algos)
     wanted = plan.TABLES if which in ("all", "figures") else (which,)
+    if backend not in BACKENDS:
+        raise ValueError(f"backend={backend!r} is unknown; valid: {', '.join(BACKENDS)}")
+    if backend == "ray":
+        out, runs = out.resolve(), runs.resolve()  # a Ray worker's working directory need not be ours
     raw = out / "raw"
     raw.mkdir(parents=True, exist_ok=True)
-    statuses = []
-    for cell in cells:
-        table4 = "table4" in wanted and (cell.algo, cell.evader, cell.reading) == ("ngasac", "evasive", "default")
-        statuses.append(with_retry(run_cell, cell, runs, raw, budget, table4, progress))
+    in_table4 = {c for c in cells if "table4" in wanted and (c.algo, c.evader, c.reading) == ("ngasac", "evasive", "default")}
+    tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local") for c in cells]
+    statuses = run_local(tasks) if backend == "local" else run_ray(tasks, address, cpus_per_cell)
     for evader in sorted({c.evader for c in cells}):
         evaluate_heuristic(evader, raw, budget)
     if "table4" in wanted:
         evaluate_heuristic("evasive", raw, budget, table4=True)
     texts = {} if which == "figures" else write_tables(raw, out, list(wanted))
     figures = write_figures(raw, out, list(wanted))
-    summary = {"which": which, "seeds": seeds, "algos": list(algos), "budget": dataclasses.asdict(budget), "cells": statuses}
+    summary = {"which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "budget": dataclasses.asdict(budget),
+               "cells": statuses}  # fmt: skip
     (out / "plan.json").write_text(json.dumps(summary, indent=2) + "\n")
     return {"cells": statuses, "tables": texts, "figures": figures}
 
@@ -111,7 +99,8 @@ def main(argv=None) -> dict:
     sizes = QUICK_EPISODES if a.quick else {k: getattr(a, k) for k in QUICK_EPISODES}
     budget = Budget(steps=a.steps, quick=a.quick, **sizes)
     try:
-        result = reproduce(a.which, pathlib.Path(a.out), pathlib.Path(a.runs), a.seeds, budget, a.progress, a.algos)
+        result = reproduce(a.which, pathlib.Path(a.out), pathlib.Path(a.runs), a.seeds, budget, a.progress, a.algos,
+                           a.backend, a.address, a.cpus_per_cell)  # fmt: skip
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
     for text in result["tables"].values():

@@ -1,0 +1,74 @@
+"""Where the plan's cells run: one after another in this process (`local`), or as Ray tasks (`ray`).
+
+Both run the same function per cell (`run_cell`: train or reuse, then evaluate) with the same retry
+(`with_retry`: a failed cell is tried once more, then reported with its error), and write the same
+run directories and raw records. Under Ray each cell is a task holding `cpus_per_cell` CPUs, on a
+running cluster (`address`, e.g. "auto" or "ray://head:10001") or, without one, on a local instance
+started for the plan; the run and output directories must then be on a filesystem every node sees,
+and every node needs this package installed (`pip install 'uavsearch[ray]'`).
+"""
+
+from __future__ import annotations
+
+import pathlib
+import time
+import traceback
+
+from uavsearch.experiments.reproduce import plan
+from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_table4, train_cell
+
+BACKENDS = ("local", "ray")
+
+
+def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, table4: bool,
+             progress: bool) -> dict:  # fmt: skip
+    """Train (or reuse) and evaluate one cell; returns its status."""
+    t0 = time.perf_counter()
+    last = train_cell(cell, runs, budget, progress)
+    evaluate_cell(cell, runs, raw, budget)
+    if table4:
+        evaluate_table4(cell, runs, raw, budget)
+    return {"cell": cell.name, "status": "done", "train_steps": last["step"], "wall_clock_s": round(time.perf_counter() - t0, 1)}
+
+
+def with_retry(fn, *args, attempts: int = 2) -> dict:
+    """fn(*args), tried up to `attempts` times; the last error becomes a failed status."""
+    for _ in range(attempts):
+        try:
+            return fn(*args)
+        except Exception as e:  # noqa: BLE001 - a failed cell must not stop the plan; its error is reported
+            error = f"{type(e).__name__}: {e}"
+            detail = traceback.format_exc()
+    return {"cell": args[0].name, "status": "failed", "attempts": attempts, "error": error, "traceback": detail}
+
+
+def _task(*args) -> dict:
+    """One cell with its retry (what a Ray worker runs)."""
+    return with_retry(run_cell, *args)
+
+
+def run_local(tasks: list[tuple]) -> list[dict]:
+    """Each task's cell in turn, in this process."""
+    return [_task(*t) for t in tasks]
+
+
+def run_ray(tasks: list[tuple], address: str | None = None, cpus_per_cell: float = 1.0) -> list[dict]:
+    """Each task's cell as a Ray task; returns the statuses in the tasks' order. A task lost to the
+    cluster itself (a dead worker or node) is reported failed with Ray's error."""
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("backend='ray' needs Ray: pip install 'uavsearch[ray]'") from None
+    if cpus_per_cell <= 0:
+        raise ValueError(f"cpus_per_cell={cpus_per_cell!r} must be > 0")
+    if not ray.is_initialized():
+        ray.init(address=address, log_to_driver=False)
+    remote = ray.remote(num_cpus=cpus_per_cell, max_retries=1)(_task)
+    refs = [remote.remote(*t) for t in tasks]
+    statuses = []
+    for t, ref in zip(tasks, refs):
+        try:
+            statuses.append(ray.get(ref))
+        except ray.exceptions.RayError as e:
+            statuses.append({"cell": t[0].name, "status": "failed", "attempts": 2, "error": f"{type(e).__name__}: {e}"})
+    return statuses
