@@ -96,6 +96,10 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     main([*args, "--seeds", "1"])
     first = {p: p.stat().st_mtime_ns for p in [*runs.glob("*/checkpoints/last/meta.json"), *out.glob("raw/*.json")]}
     assert sorted(p.parent.parent.parent.name for p in first if p.name == "meta.json") == ["mappo_evasive_s0", "mappo_random_s0"]
+    untrained = main([*args, "--seeds", "2", "--no-train"])
+    assert [(c["cell"], c["status"]) for c in untrained["cells"]] == [
+        ("mappo_evasive_s0", "done"), ("mappo_evasive_s1", "missing"), ("mappo_random_s0", "done"), ("mappo_random_s1", "missing")]
+    assert not (runs / "mappo_evasive_s1").exists() and "(ours, 1 seed)" in (out / "table3.md").read_text()
     main([*args, "--seeds", "2"])
     assert {p: p.stat().st_mtime_ns for p in first} == first  # nothing finished was trained or evaluated again
     for d in runs.iterdir():
@@ -107,6 +111,8 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     assert (out / "table3.csv").read_text().startswith("table,setting,column,metric,unit,seeds,mean,sd,iqm,ci_low,ci_high,paper")
     plan = json.loads((out / "plan.json").read_text())
     assert [c["status"] for c in plan["cells"]] == ["done"] * 4
+    readme = (out / "README.md").read_text()
+    assert "| mappo_random_s1 | done | 800 |" in readme and "## Table 3" in readme and "![fig12.png](figures/fig12.png)" in readme
     figures = json.loads((out / "figures" / "figures.json").read_text())
     expected = {f"fig{n}.{ext}" for n in (8, 9, 10, 11, 12) for ext in ("png", "pdf")} | {"episode_random.gif", "episode_evasive.gif"}
     assert set(figures) == expected and all((out / "figures" / f).stat().st_size > 1000 for f in expected)
@@ -221,3 +227,15 @@ def test_the_ray_backend_lands_the_same_runs_and_tables_as_the_local_one(tmp_pat
         assert metas[0]["step"] == metas[1]["step"] == 800 and metas[1]["finished"]
         records = [json.loads((tmp_path / d / "raw" / f"{name}.json").read_text()) for d in ("local", "ray")]
         assert records[0]["results"] == records[1]["results"]
+
+
+def test_verdicts_give_the_difference_and_its_direction_for_the_task():
+    from uavsearch.experiments.reproduce.report import verdicts
+
+    rows = [{"setting": "evasive", "column": "ngasac", "metric": "success_rate", "mean": "80.0", "paper": "77.4", "seeds": "3"},
+            {"setting": "evasive", "column": "ngasac", "metric": "task_time_mean", "mean": "99.0", "paper": "95.19", "seeds": "1"},
+            {"setting": "evasive", "column": "heuristic", "metric": "success_rate", "mean": "93.9", "paper": "", "seeds": ""},
+            {"setting": "evasive", "column": "ngasac", "metric": "reward_mean", "mean": "80.0", "paper": "52.03", "seeds": "3"}]
+    lines = verdicts(rows)
+    assert lines[2:] == ["| evasive | ngasac | success % | 80.0 | 77.4 | +2.6 | better | 3 seeds |",
+                         "| evasive | ngasac | task time s | 99.0 | 95.2 | +3.8 | worse | 1 seed |"]  # fmt: skip

@@ -10,6 +10,7 @@ and every node needs this package installed (`pip install 'uavsearch[ray]'`).
 
 from __future__ import annotations
 
+import json
 import pathlib
 import time
 import traceback
@@ -20,10 +21,19 @@ from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluat
 BACKENDS = ("local", "ray")
 
 
+def finished(run_dir: pathlib.Path) -> bool:
+    """Whether run_dir holds a finished training."""
+    meta = run_dir / "checkpoints" / "last" / "meta.json"
+    return meta.exists() and bool(json.loads(meta.read_text()).get("finished"))
+
+
 def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, table4: bool,
-             progress: bool) -> dict:  # fmt: skip
-    """Train (or reuse) and evaluate one cell; returns its status."""
+             progress: bool, train: bool = True) -> dict:  # fmt: skip
+    """Train (or reuse) and evaluate one cell; returns its status. With train=False a cell whose run
+    is not finished is left alone and reported "missing"."""
     t0 = time.perf_counter()
+    if not train and not finished(runs / cell.name):
+        return {"cell": cell.name, "status": "missing"}
     last = train_cell(cell, runs, budget, progress)
     evaluate_cell(cell, runs, raw, budget)
     if table4:

@@ -9,6 +9,7 @@ describes the same finished run. A failed cell is retried once and then reported
 `<out>/plan.json`); the tables are written from whatever raw records exist, with the seed count
 of every column, and each table's figures (`figures.py`: Table 3 gives Figures 8-12 and a GIF per
 evader, Table 4 Figure 13, Table 5 Figure 14). `figures` plans every cell and writes the figures only.
+`<out>/README.md` reports it all (`report.py`).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import pathlib
+import sys
 from typing import Literal
 
 import tyro
@@ -24,6 +26,7 @@ from uavsearch.experiments.reproduce import plan
 from uavsearch.experiments.reproduce.backends import BACKENDS, run_local, run_ray
 from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic
 from uavsearch.experiments.reproduce.figures import write_figures
+from uavsearch.experiments.reproduce.report import write_report
 from uavsearch.experiments.reproduce.tables import write_tables
 
 QUICK_EPISODES = {"episodes": 20, "table4_episodes": 4, "select_episodes": 4}
@@ -35,7 +38,7 @@ class Args:
 
     which: tyro.conf.Positional[Literal["table3", "table4", "table5", "figures", "all"]] = "all"
     out: str = "results/paper"
-    """where raw/, the tables (markdown and CSV), figures/ and plan.json go"""
+    """where raw/, the tables (markdown and CSV), figures/, plan.json and the report README.md go"""
     runs: str = "runs/paper"
     """where the cells' run directories go"""
     seeds: int = 3
@@ -60,11 +63,13 @@ class Args:
     """the Ray cluster to submit to (e.g. auto); none: a local Ray instance for this plan"""
     cpus_per_cell: float = 1.0
     """the CPUs each cell's Ray task holds"""
+    train: bool = True
+    """train the missing cells; --no-train evaluates and tabulates only the finished ones (the rest: "missing")"""
 
 
 def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, budget: Budget, progress: bool = True,
               algos: tuple[str, ...] = (), backend: str = "local", address: str | None = None,
-              cpus_per_cell: float = 1.0) -> dict:  # fmt: skip
+              cpus_per_cell: float = 1.0, train: bool = True, command: str = "") -> dict:  # fmt: skip
     """Run the plan of `which` (only `algos`' cells if any are named); returns {"cells": statuses,
     "tables": {name: markdown}, "figures": {file: source}}."""
     cells = plan.cells("all" if which == "figures" else which, seeds, algos)
@@ -76,7 +81,7 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
     raw = out / "raw"
     raw.mkdir(parents=True, exist_ok=True)
     in_table4 = {c for c in cells if "table4" in wanted and (c.algo, c.evader, c.reading) == ("ngasac", "evasive", "default")}
-    tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local") for c in cells]
+    tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local", train) for c in cells]
     statuses = run_local(tasks) if backend == "local" else run_ray(tasks, address, cpus_per_cell)
     for evader in sorted({c.evader for c in cells}):
         evaluate_heuristic(evader, raw, budget)
@@ -84,8 +89,8 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
         evaluate_heuristic("evasive", raw, budget, table4=True)
     texts = {} if which == "figures" else write_tables(raw, out, list(wanted))
     figures = write_figures(raw, out, list(wanted))
-    summary = {"which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "budget": dataclasses.asdict(budget),
-               "cells": statuses}  # fmt: skip
+    summary = {"command": command, "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "train": train,
+               "budget": dataclasses.asdict(budget), "cells": statuses}  # fmt: skip
     (out / "plan.json").write_text(json.dumps(summary, indent=2) + "\n")
     return {"cells": statuses, "tables": texts, "figures": figures}
 
@@ -96,18 +101,23 @@ def main(argv=None) -> dict:
     for name in ("seeds", "steps", "episodes", "table4_episodes", "select_episodes"):
         if getattr(a, name) <= 0:
             raise SystemExit(f"error: {name}={getattr(a, name)!r} must be > 0")
+    command = "uavsearch reproduce " + " ".join(sys.argv[1:] if argv is None else argv)
     sizes = QUICK_EPISODES if a.quick else {k: getattr(a, k) for k in QUICK_EPISODES}
     budget = Budget(steps=a.steps, quick=a.quick, **sizes)
     try:
         result = reproduce(a.which, pathlib.Path(a.out), pathlib.Path(a.runs), a.seeds, budget, a.progress, a.algos,
-                           a.backend, a.address, a.cpus_per_cell)  # fmt: skip
+                           a.backend, a.address, a.cpus_per_cell, a.train, command)  # fmt: skip
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
+    write_report(pathlib.Path(a.out))
     for text in result["tables"].values():
         print(text + "\n")
     failed = [s for s in result["cells"] if s["status"] == "failed"]
     for s in failed:
         print(f"failed: {s['cell']} after {s['attempts']} attempts: {s['error']}")
+    missing = [s["cell"] for s in result["cells"] if s["status"] == "missing"]
+    if missing:
+        print(f"not trained (--no-train), so not in the tables: {', '.join(missing)}")
     if failed:
         raise SystemExit(1)
     return result
