@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import textwrap
 
 import matplotlib
 
@@ -168,7 +169,7 @@ def trajectories(panels: list[tuple[str, str, str]], out: pathlib.Path, name: st
     episodes = []
     for ax, (policy, scenario, evader) in zip(axes.flat, panels):
         ep = record_policy(policy, scenario, evader, EPISODE_SEED)
-        draw_trajectory(ax, ep["states"], ep["params"], ep["title"])
+        draw_trajectory(ax, ep["states"], ep["params"], "\n".join(textwrap.wrap(ep["title"], 56)))
         episodes.append(ep)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")

@@ -81,7 +81,7 @@ def write_report(out: pathlib.Path) -> str:
     summary = json.loads((out / "plan.json").read_text())
     done = sum(s["status"] == "done" for s in summary["cells"])
     lines = ["# Reproducing the paper: Tables 3-5 and Figures 8-14", "",
-             f"Written by `{summary['command']}`: {done} of {len(summary['cells'])} planned cells evaluated "
+             f"Written by `{summary['command']}` at {summary['commit']}: {done} of {len(summary['cells'])} planned cells evaluated "
              f"({summary['budget']['episodes']} episodes each, Table 4 {summary['budget']['table4_episodes']} per "
              f"scenario; the checkpoint chosen among each run's top candidates on {summary['budget']['select_episodes']} "
              "episodes of their own).", "", NOTES, "", "## Cells", "", *_cells(out)]  # fmt: skip

@@ -27,6 +27,7 @@ from uavsearch.experiments.reproduce.backends import BACKENDS, run_local, run_ra
 from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic
 from uavsearch.experiments.reproduce.figures import write_figures
 from uavsearch.experiments.reproduce.report import write_report
+from uavsearch.provenance import git_commit
 from uavsearch.experiments.reproduce.tables import write_tables
 
 QUICK_EPISODES = {"episodes": 20, "table4_episodes": 4, "select_episodes": 4}
@@ -89,7 +90,7 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
         evaluate_heuristic("evasive", raw, budget, table4=True)
     texts = {} if which == "figures" else write_tables(raw, out, list(wanted))
     figures = write_figures(raw, out, list(wanted))
-    summary = {"command": command, "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "train": train,
+    summary = {"command": command, "commit": git_commit(), "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "train": train,
                "budget": dataclasses.asdict(budget), "cells": statuses}  # fmt: skip
     (out / "plan.json").write_text(json.dumps(summary, indent=2) + "\n")
     return {"cells": statuses, "tables": texts, "figures": figures}
