@@ -28,7 +28,21 @@ How to read this report:
   started from the heuristic planner, which match or beat it, are reported in `results/` beside
   this directory, not here.
 - A cell the plan lists but that has no raw record is missing from its table: its training has not
-  been run yet (see the cells table)."""
+  been run yet (see the cells table).
+
+Why ours differ from the paper where they do (our reading of the evidence; the figures are in the
+tables above and in `results/` beside this directory):
+- Fewer collisions/departures: the default reading charges a collision or departure as much as a
+  success pays, so every learner here avoids them more than the paper's do.
+- Longer disappearance times, more losses per found episode and long focused searches: the learners
+  lose the evader more often than the heuristic and spend long in focused search. Swapping the
+  heuristic in for a learned policy during tracking alone closes most of the success gap, so the
+  shortfall is in holding a fleeing evader in view, which needs full speed and teammates cutting
+  ahead; the paper does not say how its policies manage it.
+- Table 4 falls off away from S0: the policy trained on S0's fixed layout meets denser and other
+  obstacles (S2, S3) and, in S4, a fourth searcher that reuses the first searcher's actor
+  (searcher i uses actor i mod 3), a team the critic never trained with. The paper does not say
+  how its 3-searcher policy flew four searchers."""
 
 
 def _cells(out: pathlib.Path) -> list[str]:
