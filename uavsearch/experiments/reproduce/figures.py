@@ -27,6 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from uavsearch.experiments import paper  # noqa: E402
+from uavsearch.experiments.reproduce import stats  # noqa: E402
 from uavsearch.experiments.reproduce.plan import EVADERS, TABLE3_ALGOS, TABLE4_SCENARIOS, TABLE5_ALGOS  # noqa: E402
 from uavsearch.experiments.reproduce.tables import seed_records  # noqa: E402
 
@@ -83,9 +84,9 @@ def learning_curves(groups: dict, out: pathlib.Path, name: str, key: str, label:
 
 
 def _ours(records: list[dict], key: str) -> tuple[float, float]:
-    """(mean, sd) over seeds of a result key (sd 0 for one seed)."""
-    v = np.array([r["results"][key] for r in records], dtype=float)
-    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+    """(mean, sd) over seeds of a result key (sd 0 for one seed), as the tables compute them."""
+    mean, sd = stats.mean_sd([r["results"][key] for r in records])
+    return mean, sd or 0.0
 
 
 def metric_lines(groups: dict, out: pathlib.Path) -> list[str]:
