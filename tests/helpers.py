@@ -70,11 +70,9 @@ def leaves_equal(a, b) -> bool:
     return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
 
 
-# the tiny config of every registered trainer: each field is set where the algorithm's config has it.
-# 216 off-policy steps with a batch of 16 make 201 updates; MAPPO's 50 iterations of 80 steps make
-# 50 x 2 epochs x 2 minibatches = 200 updates
-TINY_FIELDS = {"buffer_size": 400, "batch_size": 16, "hidden": 16, "gat_features": 4, "eval_episodes": 2,
-               "num_envs": 4, "rollout_steps": 20, "epochs": 2, "minibatches": 2}  # fmt: skip
+# the tiny config of every registered trainer (`registry.TINY_FIELDS`): 216 off-policy steps with a
+# batch of 16 make 201 updates; MAPPO's 50 iterations of 80 steps make 50 x 2 epochs x 2 minibatches
+# = 200 updates
 TINY_BUDGET = {"mappo": (4000, 2000)}  # algo -> (steps, eval_every); others (216, 108)
 # the tiny runs keep the defaults their digests were recorded under (tests/bitwise.py)
 TINY_LEGACY = {"value_norm": False}
@@ -84,14 +82,14 @@ def tiny_config(algo: str):
     """A registered algorithm's config at the tiny test size."""
     import dataclasses
 
-    from uavsearch.algorithms.registry import TRAINERS
+    from uavsearch.algorithms.registry import TRAINERS, tiny_fields
 
     cls = TRAINERS[algo][0]
     names = {f.name for f in dataclasses.fields(cls)}
     steps, every = TINY_BUDGET.get(algo, (216, 108))
     from tests.bitwise import LEGACY_ENV
 
-    fields = {k: v for k, v in {**TINY_FIELDS, **TINY_LEGACY}.items() if k in names}
+    fields = {**tiny_fields(algo), **{k: v for k, v in TINY_LEGACY.items() if k in names}}
     env_set = tuple(f"{k}={v}" for k, v in LEGACY_ENV.items())  # bools as True/False: read as the field's type
     return cls(algo=algo, steps=steps, eval_every=every, env_set=env_set, **fields)
 

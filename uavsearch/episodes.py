@@ -47,6 +47,14 @@ def evaluate_policy(policy: str, scenario: str = "S0", evader: str | None = None
     return metrics, meta
 
 
+def evaluate_both_readings(policy: str, scenario: str, evader: str | None, episodes: int, seed: int) -> tuple[dict, dict]:
+    """evaluate_policy's (metrics, meta), the same episodes' returns in the paper's reading added to the
+    metrics as paper_reward_mean and paper_reward_std."""
+    metrics, meta = evaluate_policy(policy, scenario, evader, episodes, seed)
+    paper, _ = evaluate_policy(policy, scenario, evader, episodes, seed, reward="paper")
+    return {**metrics, "paper_reward_mean": paper["reward_mean"], "paper_reward_std": paper["reward_std"]}, meta
+
+
 def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None, episodes: int = 300,
                       seed: int = 0) -> dict:  # fmt: skip
     """Re-evaluate a run's top candidates (checkpoints/top, else its best) on `episodes` fresh episodes.

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import time
 
 import numpy as np
 import pytest
@@ -198,6 +200,42 @@ def test_quick_plan_of_everything_writes_every_table_and_figure(tmp_path):
     assert result["figures"]["fig13.png"].startswith(f"{tmp_path / 'runs'}/ngasac_evasive_s0:")
 
 
+def _where(cell: Cell) -> dict:
+    """A stand-in for a cell's work (module level, so a spawned worker can import it)."""
+    time.sleep(1.0)  # long enough that every worker takes a task
+    return {"cell": cell.name, "status": "done", "pid": os.getpid(), "seen": sorted(os.sched_getaffinity(0))}
+
+
+def test_pinned_jobs_each_keep_to_their_own_share_of_the_cores():
+    from uavsearch.experiments.reproduce.backends import core_groups, run_pinned
+
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) < 2:
+        pytest.skip(f"needs 2 cores, this process may use {len(cores)}")
+    assert core_groups(2) == [cores[0::2], cores[1::2]] and core_groups(1) == [cores]
+    tasks = [(Cell("mappo", "evasive", seed),) for seed in range(4)]
+    statuses = run_pinned(_where, tasks, 2)
+    assert [s["cell"] for s in statuses] == [t[0].name for t in tasks]  # the tasks' order, whoever ran them
+    assert all(s["cores"] == s["seen"] and s["cores"] in core_groups(2) for s in statuses)
+    by_pid = {}
+    for s in statuses:
+        by_pid.setdefault(s["pid"], set()).add(tuple(s["cores"]))
+    assert all(len(g) == 1 for g in by_pid.values())  # a worker keeps its cores
+    assert len({next(iter(g)) for g in by_pid.values()}) == len(by_pid) <= 2  # no two workers share them
+
+
+def test_bad_jobs_are_clear_errors(tmp_path):
+    from uavsearch.experiments.reproduce.cells import Budget
+    from uavsearch.experiments.reproduce.run import reproduce
+
+    n = len(os.sched_getaffinity(0))
+    with pytest.raises(ValueError, match=f"jobs={n + 1} must be between 1 and the {n} cores"):
+        reproduce("table3", tmp_path / "out", tmp_path / "runs", 1, Budget(quick=True), jobs=n + 1)
+    with pytest.raises(ValueError, match="jobs=2 applies to the local backend only"):
+        reproduce("table3", tmp_path / "out", tmp_path / "runs", 1, Budget(quick=True), backend="ray", jobs=2)
+    assert not (tmp_path / "runs").exists()
+
+
 def test_an_unknown_backend_is_a_clear_error(tmp_path):
     from uavsearch.experiments.reproduce.cells import Budget
     from uavsearch.experiments.reproduce.run import reproduce
@@ -226,6 +264,22 @@ def test_the_ray_backend_lands_the_same_runs_and_tables_as_the_local_one(tmp_pat
         metas = [json.loads((tmp_path / d / name / "checkpoints" / "last" / "meta.json").read_text()) for d in ("local_runs", "ray_runs")]
         assert metas[0]["step"] == metas[1]["step"] == 800 and metas[1]["finished"]
         records = [json.loads((tmp_path / d / "raw" / f"{name}.json").read_text()) for d in ("local", "ray")]
+        assert records[0]["results"] == records[1]["results"]
+
+
+@pytest.mark.slow
+def test_two_pinned_jobs_land_the_same_runs_and_tables_as_one(tmp_path):
+    from uavsearch.experiments.reproduce.run import main
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("needs 2 cores")
+    args = ["table3", "--quick", "--algos", "mappo", "--seeds", "1", "--no-progress"]
+    one = main([*args, "--out", str(tmp_path / "one"), "--runs", str(tmp_path / "one_runs")])
+    two = main([*args, "--jobs", "2", "--out", str(tmp_path / "two"), "--runs", str(tmp_path / "two_runs")])
+    assert [s["status"] for s in two["cells"]] == ["done", "done"] and two["tables"] == one["tables"]
+    assert all(len(s["cores"]) == 1 for s in two["cells"])
+    for name in ("mappo_evasive_s0", "mappo_random_s0"):
+        records = [json.loads((tmp_path / d / "raw" / f"{name}.json").read_text()) for d in ("one", "two")]
         assert records[0]["results"] == records[1]["results"]
 
 

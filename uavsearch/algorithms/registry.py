@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import pathlib
 from typing import Callable
@@ -31,6 +32,15 @@ TRAINERS: dict[str, tuple[type, Callable]] = {
     "maddpg": (MADDPGConfig, make_maddpg_trainer),
 }
 ALGORITHMS: tuple[str, ...] = tuple(TRAINERS)
+# the tiny size of every trainer, for the tests and `reproduce --quick` (the plumbing, not learning)
+TINY_FIELDS = {"buffer_size": 400, "batch_size": 16, "hidden": 16, "gat_features": 4, "eval_episodes": 2,
+               "num_envs": 4, "rollout_steps": 20, "epochs": 2, "minibatches": 2}  # fmt: skip
+
+
+def tiny_fields(algo: str) -> dict:
+    """The TINY_FIELDS that the algorithm's config has."""
+    names = {f.name for f in dataclasses.fields(TRAINERS[algo][0])}
+    return {k: v for k, v in TINY_FIELDS.items() if k in names}
 
 
 def make_config(algo: str, **fields):

@@ -24,7 +24,7 @@ import time
 import tyro
 
 from uavsearch.algorithms.common.logger import copy_record, read
-from uavsearch.episodes import evaluate_policy, render_policy, select_checkpoint
+from uavsearch.episodes import evaluate_both_readings, render_policy, select_checkpoint
 from uavsearch.experiments.paper import reported
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
@@ -116,9 +116,7 @@ def main(argv=None) -> None:
     if (run / "checkpoints" / "start" / "state.npz").exists():  # the imitated actors training started from
         columns.append((f"{algo} (start)", "start", f"{run}:start"))
     for label, _, name in (*columns, ("heuristic", None, "heuristic")):
-        results[label], evaluated = evaluate_policy(name, scenario, asked, a.episodes, a.seed)
-        paper_reading, _ = evaluate_policy(name, scenario, asked, a.episodes, a.seed, reward="paper")
-        results[label].update(paper_reward_mean=paper_reading["reward_mean"], paper_reward_std=paper_reading["reward_std"])
+        results[label], evaluated = evaluate_both_readings(name, scenario, asked, a.episodes, a.seed)
     evader = evaluated["evader"]  # the one the run trained against: its own, or the scenario's when it named none
     paper = reported(algo, evader)
     records = read(run)

@@ -1,8 +1,12 @@
-"""Where the plan's cells run: one after another in this process (`local`), or as Ray tasks (`ray`).
+"""Where the plan's cells run: one after another in this process (`local`), several at once in
+worker processes pinned to their own cores (`local` with jobs > 1), or as Ray tasks (`ray`).
 
-Both run the same function per cell (`run_cell`: train or reuse, then evaluate) with the same retry
+All run the same function per cell (`run_cell`: train or reuse, then evaluate) with the same retry
 (`with_retry`: a failed cell is tried once more, then reported with its error), and write the same
-run directories and raw records. Under Ray each cell is a task holding `cpus_per_cell` CPUs, on a
+run directories and raw records. With jobs > 1 the cores this process may use are dealt out to the
+workers (worker i gets cores i, i + jobs, ...) before JAX starts in them; on this 2-core machine
+two pinned trainings give more steps per second together than one training on both cores
+(`benchmarks/pinned_jobs.py`). Under Ray each cell is a task holding `cpus_per_cell` CPUs, on a
 running cluster (`address`, e.g. "auto" or "ray://head:10001") or, without one, on a local instance
 started for the plan; the run and output directories must then be on a filesystem every node sees,
 and every node needs this package installed (`pip install 'uavsearch[ray]'`).
@@ -11,9 +15,13 @@ and every node needs this package installed (`pip install 'uavsearch[ray]'`).
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import pathlib
 import time
 import traceback
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 from uavsearch.experiments.reproduce import plan
 from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_table4, train_cell
@@ -57,9 +65,47 @@ def _task(*args) -> dict:
     return with_retry(run_cell, *args)
 
 
-def run_local(tasks: list[tuple]) -> list[dict]:
-    """Each task's cell in turn, in this process."""
-    return [_task(*t) for t in tasks]
+def run_local(tasks: list[tuple], jobs: int = 1) -> list[dict]:
+    """Each task's cell in turn in this process, or with jobs > 1 in `jobs` pinned worker processes."""
+    return [_task(*t) for t in tasks] if jobs == 1 else run_pinned(_task, tasks, jobs)
+
+
+def core_groups(jobs: int) -> list[list[int]]:
+    """The cores this process may use, dealt out to `jobs` workers."""
+    cores = sorted(os.sched_getaffinity(0))
+    if not 1 <= jobs <= len(cores):
+        raise ValueError(f"jobs={jobs!r} must be between 1 and the {len(cores)} cores this process may use")
+    return [cores[i::jobs] for i in range(jobs)]
+
+
+def _pin(slots) -> None:
+    """A worker's initializer: take one group of cores and keep to it (before JAX's first computation
+    sizes its thread pool)."""
+    os.sched_setaffinity(0, slots.get())
+
+
+def _pinned(fn, *args) -> dict:
+    """fn(*args) in a pinned worker, its status naming the worker's cores."""
+    return {**fn(*args), "cores": sorted(os.sched_getaffinity(0))}
+
+
+def run_pinned(fn, tasks: list[tuple], jobs: int) -> list[dict]:
+    """fn(*task) for every task in `jobs` spawned worker processes, each pinned to its own cores;
+    returns the statuses in the tasks' order. A worker that dies fails its task and those still queued."""
+    groups = core_groups(jobs)
+    ctx = multiprocessing.get_context("spawn")  # JAX's threads do not survive a fork
+    slots = ctx.Queue()
+    for g in groups:
+        slots.put(g)
+    statuses = []
+    with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_pin, initargs=(slots,)) as pool:
+        futures = [pool.submit(_pinned, fn, *t) for t in tasks]
+        for t, f in zip(tasks, futures):
+            try:
+                statuses.append(f.result())
+            except BrokenProcessPool as e:
+                statuses.append({"cell": t[0].name, "status": "failed", "attempts": 1, "error": f"{type(e).__name__}: {e}"})
+    return statuses
 
 
 def run_ray(tasks: list[tuple], address: str | None = None, cpus_per_cell: float = 1.0) -> list[dict]:

@@ -33,7 +33,7 @@ class Budget:
     select_episodes: int = 300
     """episodes per candidate checkpoint when choosing the reported one"""
     quick: bool = False
-    """the tiny budget of `plan.QUICK_FIELDS` (a test of the pipeline)"""
+    """the tiny size and budget (`registry.TINY_FIELDS`, `plan.QUICK_BUDGET`) (a test of the pipeline)"""
 
 
 def _write(path: pathlib.Path, record: dict) -> dict:
@@ -54,12 +54,10 @@ def _fresh(path: pathlib.Path, identity: dict) -> dict | None:
 
 
 def _both_readings(policy: str, scenario: str, evader: str, episodes: int) -> dict:
-    """The metrics of `episodes` episodes, with the same episodes' returns in the paper's reading beside."""
-    from uavsearch.episodes import evaluate_policy
+    """The metrics of `episodes` episodes (evaluation seed EVAL_SEED), the paper's reading beside."""
+    from uavsearch.episodes import evaluate_both_readings
 
-    metrics, _ = evaluate_policy(policy, scenario, evader, episodes, EVAL_SEED)
-    paper, _ = evaluate_policy(policy, scenario, evader, episodes, EVAL_SEED, reward="paper")
-    return {**metrics, "paper_reward_mean": paper["reward_mean"], "paper_reward_std": paper["reward_std"]}
+    return evaluate_both_readings(policy, scenario, evader, episodes, EVAL_SEED)[0]
 
 
 def train_cell(cell: Cell, runs: pathlib.Path, budget: Budget, progress: bool = False) -> dict:

@@ -17,10 +17,7 @@ TABLE3_ALGOS = ("ngasac", "masac", "mappo", "maddpg")
 TABLE5_ALGOS = ("ngasac", "ablation1", "ablation2", "masac")
 TABLE4_SCENARIOS = ("S0", "S1", "S2", "S3", "S4", "S5")
 
-# --quick: the whole pipeline on a tiny budget (a test of the plumbing, not of learning); every
-# field is set where the algorithm's config has it
-QUICK_FIELDS = {"buffer_size": 400, "batch_size": 16, "hidden": 16, "gat_features": 4, "eval_episodes": 2,
-                "num_envs": 4, "rollout_steps": 20, "epochs": 2, "minibatches": 2}  # fmt: skip
+# --quick: the whole pipeline at the trainers' tiny size (`registry.TINY_FIELDS`) on a tiny budget
 QUICK_BUDGET = {"mappo": (800, 400)}  # algo -> (steps, eval_every); the others (216, 108)
 
 
@@ -41,14 +38,13 @@ class Cell:
 
     def config(self, steps: int, quick: bool = False):
         """The algorithm's validated config of this cell (S0; `quick`: the tiny budget, `steps` ignored)."""
-        from uavsearch.algorithms.registry import TRAINERS, make_config
+        from uavsearch.algorithms.registry import make_config, tiny_fields
 
         fields = {"scenario": "S0", "evader": self.evader, "steps": steps}
         if self.reading != "default":
             fields["env_set"] = (f"reward={self.reading}",)
         if quick:
-            names = {f.name for f in dataclasses.fields(TRAINERS[self.algo][0])}
-            fields.update({k: v for k, v in QUICK_FIELDS.items() if k in names})
+            fields.update(tiny_fields(self.algo))
             fields["steps"], fields["eval_every"] = QUICK_BUDGET.get(self.algo, (216, 108))
         return make_config(self.algo, **fields)
 

@@ -23,7 +23,7 @@ from typing import Literal
 import tyro
 
 from uavsearch.experiments.reproduce import plan
-from uavsearch.experiments.reproduce.backends import BACKENDS, run_local, run_ray
+from uavsearch.experiments.reproduce.backends import BACKENDS, core_groups, run_local, run_ray
 from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic
 from uavsearch.experiments.reproduce.figures import write_figures
 from uavsearch.experiments.reproduce.report import write_report
@@ -57,9 +57,11 @@ class Args:
     quick: bool = False
     """the whole pipeline on a tiny budget (a test of the plumbing): tiny networks and runs, few episodes"""
     progress: bool = True
-    """a progress bar per training (local backend only)"""
+    """a progress bar per training (local backend with one job only)"""
     backend: Literal["local", "ray"] = "local"
-    """local: the cells one after another here; ray: each cell a Ray task (`pip install 'uavsearch[ray]'`)"""
+    """local: the cells here, `jobs` at a time; ray: each cell a Ray task (`pip install 'uavsearch[ray]'`)"""
+    jobs: int = 1
+    """local backend: how many cells run at once, each in a worker pinned to its share of the cores"""
     address: str | None = None
     """the Ray cluster to submit to (e.g. auto); none: a local Ray instance for this plan"""
     cpus_per_cell: float = 1.0
@@ -70,27 +72,30 @@ class Args:
 
 def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, budget: Budget, progress: bool = True,
               algos: tuple[str, ...] = (), backend: str = "local", address: str | None = None,
-              cpus_per_cell: float = 1.0, train: bool = True, command: str = "") -> dict:  # fmt: skip
+              cpus_per_cell: float = 1.0, train: bool = True, command: str = "", jobs: int = 1) -> dict:  # fmt: skip
     """Run the plan of `which` (only `algos`' cells if any are named); returns {"cells": statuses,
     "tables": {name: markdown}, "figures": {file: source}}."""
     cells = plan.cells("all" if which == "figures" else which, seeds, algos)
     wanted = plan.TABLES if which in ("all", "figures") else (which,)
     if backend not in BACKENDS:
         raise ValueError(f"backend={backend!r} is unknown; valid: {', '.join(BACKENDS)}")
+    if jobs != 1 and backend != "local":
+        raise ValueError(f"jobs={jobs!r} applies to the local backend only (backend={backend!r}: use cpus_per_cell)")
+    core_groups(jobs)  # a bad jobs fails before anything runs
     if backend == "ray":
         out, runs = out.resolve(), runs.resolve()  # a Ray worker's working directory need not be ours
     raw = out / "raw"
     raw.mkdir(parents=True, exist_ok=True)
     in_table4 = {c for c in cells if "table4" in wanted and (c.algo, c.evader, c.reading) == ("ngasac", "evasive", "default")}
-    tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local", train) for c in cells]
-    statuses = run_local(tasks) if backend == "local" else run_ray(tasks, address, cpus_per_cell)
+    tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local" and jobs == 1, train) for c in cells]
+    statuses = run_local(tasks, jobs) if backend == "local" else run_ray(tasks, address, cpus_per_cell)
     for evader in sorted({c.evader for c in cells}):
         evaluate_heuristic(evader, raw, budget)
     if "table4" in wanted:
         evaluate_heuristic("evasive", raw, budget, table4=True)
     texts = {} if which == "figures" else write_tables(raw, out, list(wanted))
     figures = write_figures(raw, out, list(wanted))
-    summary = {"command": command, "commit": git_commit(), "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "train": train,
+    summary = {"command": command, "commit": git_commit(), "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "jobs": jobs, "train": train,
                "budget": dataclasses.asdict(budget), "cells": statuses}  # fmt: skip
     (out / "plan.json").write_text(json.dumps(summary, indent=2) + "\n")
     return {"cells": statuses, "tables": texts, "figures": figures}
@@ -107,7 +112,7 @@ def main(argv=None) -> dict:
     budget = Budget(steps=a.steps, quick=a.quick, **sizes)
     try:
         result = reproduce(a.which, pathlib.Path(a.out), pathlib.Path(a.runs), a.seeds, budget, a.progress, a.algos,
-                           a.backend, a.address, a.cpus_per_cell, a.train, command)  # fmt: skip
+                           a.backend, a.address, a.cpus_per_cell, a.train, command, a.jobs)  # fmt: skip
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
     write_report(pathlib.Path(a.out))
