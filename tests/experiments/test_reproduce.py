@@ -206,7 +206,7 @@ def _where(cell: Cell) -> dict:
     return {"cell": cell.name, "status": "done", "pid": os.getpid(), "seen": sorted(os.sched_getaffinity(0))}
 
 
-def test_pinned_jobs_each_keep_to_their_own_share_of_the_cores():
+def test_pinned_jobs_each_keep_to_their_own_share_of_the_cores(capsys):
     from uavsearch.experiments.reproduce.backends import core_groups, run_pinned
 
     cores = sorted(os.sched_getaffinity(0))
@@ -214,8 +214,12 @@ def test_pinned_jobs_each_keep_to_their_own_share_of_the_cores():
         pytest.skip(f"needs 2 cores, this process may use {len(cores)}")
     assert core_groups(2) == [cores[0::2], cores[1::2]] and core_groups(1) == [cores]
     tasks = [(Cell("mappo", "evasive", seed),) for seed in range(4)]
-    statuses = run_pinned(_where, tasks, 2)
+    statuses = run_pinned(_where, tasks, 2, announce=True)
     assert [s["cell"] for s in statuses] == [t[0].name for t in tasks]  # the tasks' order, whoever ran them
+    lines = capsys.readouterr().err.splitlines()
+    names = [line.split(": done (")[0] for line in lines]  # one line per task as it ends, counted
+    assert sorted(names) == sorted(t[0].name for t in tasks)
+    assert lines == [f"{name}: done ({n}/4)" for n, name in enumerate(names, 1)]
     assert all(s["cores"] == s["seen"] and s["cores"] in core_groups(2) for s in statuses)
     by_pid = {}
     for s in statuses:

@@ -18,9 +18,10 @@ import json
 import multiprocessing
 import os
 import pathlib
+import sys
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
 from uavsearch.experiments.reproduce import plan
@@ -66,8 +67,9 @@ def _task(*args) -> dict:
 
 
 def run_local(tasks: list[tuple], jobs: int = 1) -> list[dict]:
-    """Each task's cell in turn in this process, or with jobs > 1 in `jobs` pinned worker processes."""
-    return [_task(*t) for t in tasks] if jobs == 1 else run_pinned(_task, tasks, jobs)
+    """Each task's cell in turn in this process, or with jobs > 1 in `jobs` pinned worker processes
+    (a line on stderr as each cell ends, in place of the progress bars)."""
+    return [_task(*t) for t in tasks] if jobs == 1 else run_pinned(_task, tasks, jobs, announce=True)
 
 
 def core_groups(jobs: int) -> list[list[int]]:
@@ -89,23 +91,27 @@ def _pinned(fn, *args) -> dict:
     return {**fn(*args), "cores": sorted(os.sched_getaffinity(0))}
 
 
-def run_pinned(fn, tasks: list[tuple], jobs: int) -> list[dict]:
+def run_pinned(fn, tasks: list[tuple], jobs: int, announce: bool = False) -> list[dict]:
     """fn(*task) for every task in `jobs` spawned worker processes, each pinned to its own cores;
-    returns the statuses in the tasks' order. A worker that dies fails its task and those still queued."""
+    returns the statuses in the tasks' order (`announce`: a line on stderr as each one ends). A
+    worker that dies fails its task and those still queued."""
     groups = core_groups(jobs)
     ctx = multiprocessing.get_context("spawn")  # JAX's threads do not survive a fork
     slots = ctx.Queue()
     for g in groups:
         slots.put(g)
-    statuses = []
+    statuses = {}
     with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_pin, initargs=(slots,)) as pool:
-        futures = [pool.submit(_pinned, fn, *t) for t in tasks]
-        for t, f in zip(tasks, futures):
+        futures = {pool.submit(_pinned, fn, *t): i for i, t in enumerate(tasks)}
+        for f in as_completed(futures):
+            i = futures[f]
             try:
-                statuses.append(f.result())
+                statuses[i] = f.result()
             except BrokenProcessPool as e:
-                statuses.append({"cell": t[0].name, "status": "failed", "attempts": 1, "error": f"{type(e).__name__}: {e}"})
-    return statuses
+                statuses[i] = {"cell": tasks[i][0].name, "status": "failed", "attempts": 1, "error": f"{type(e).__name__}: {e}"}
+            if announce:
+                print(f"{statuses[i]['cell']}: {statuses[i]['status']} ({len(statuses)}/{len(tasks)})", file=sys.stderr, flush=True)
+    return [statuses[i] for i in range(len(tasks))]
 
 
 def run_ray(tasks: list[tuple], address: str | None = None, cpus_per_cell: float = 1.0) -> list[dict]:
