@@ -240,6 +240,20 @@ def test_bad_jobs_are_clear_errors(tmp_path):
     assert not (tmp_path / "runs").exists()
 
 
+def test_the_plan_records_the_commit_it_started_at(tmp_path, monkeypatch):
+    """The plan's own outputs may be tracked files (results/paper): writing them must not make its commit dirty."""
+    from uavsearch.experiments.reproduce import run
+    from uavsearch.experiments.reproduce.cells import Budget
+
+    written = []  # the outputs written so far: once there are any, the checkout reads dirty
+    monkeypatch.setattr(run, "git_commit", lambda: "abc1234" + ("+dirty" if written else ""))
+    for name in ("evaluate_heuristic", "write_tables", "write_figures"):
+        monkeypatch.setattr(run, name, lambda *a, name=name, **k: written.append(name) or {})
+    run.reproduce("table3", tmp_path / "out", tmp_path / "runs", 1, Budget(quick=True), algos=("mappo",), train=False)
+    plan = json.loads((tmp_path / "out" / "plan.json").read_text())
+    assert written and plan["commit"] == "abc1234" and [c["status"] for c in plan["cells"]] == ["missing", "missing"]
+
+
 def test_an_unknown_backend_is_a_clear_error(tmp_path):
     from uavsearch.experiments.reproduce.cells import Budget
     from uavsearch.experiments.reproduce.run import reproduce

@@ -75,6 +75,7 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
               cpus_per_cell: float = 1.0, train: bool = True, command: str = "", jobs: int = 1) -> dict:  # fmt: skip
     """Run the plan of `which` (only `algos`' cells if any are named); returns {"cells": statuses,
     "tables": {name: markdown}, "figures": {file: source}}."""
+    commit = git_commit()  # before this plan writes anything: its outputs may be tracked files of the checkout
     cells = plan.cells("all" if which == "figures" else which, seeds, algos)
     wanted = plan.TABLES if which in ("all", "figures") else (which,)
     if backend not in BACKENDS:
@@ -95,7 +96,7 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
         evaluate_heuristic("evasive", raw, budget, table4=True)
     texts = {} if which == "figures" else write_tables(raw, out, list(wanted))
     figures = write_figures(raw, out, list(wanted))
-    summary = {"command": command, "commit": git_commit(), "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "jobs": jobs, "train": train,
+    summary = {"command": command, "commit": commit, "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "jobs": jobs, "train": train,
                "budget": dataclasses.asdict(budget), "cells": statuses}  # fmt: skip
     (out / "plan.json").write_text(json.dumps(summary, indent=2) + "\n")
     return {"cells": statuses, "tables": texts, "figures": figures}
