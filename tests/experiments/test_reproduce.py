@@ -228,6 +228,22 @@ def test_pinned_jobs_each_keep_to_their_own_share_of_the_cores(capsys):
     assert len({next(iter(g)) for g in by_pid.values()}) == len(by_pid) <= 2  # no two workers share them
 
 
+def test_a_failing_cell_is_tried_twice_then_reported_with_its_error():
+    from uavsearch.experiments.reproduce.backends import with_retry
+
+    calls = []
+
+    def boom(cell):
+        calls.append(cell.name)
+        raise ValueError(f"boom {len(calls)}")
+
+    status = with_retry(boom, Cell("mappo", "random", 1))
+    assert calls == ["mappo_random_s1"] * 2
+    assert {k: status[k] for k in ("cell", "status", "attempts", "error")} == {
+        "cell": "mappo_random_s1", "status": "failed", "attempts": 2, "error": "ValueError: boom 2"}
+    assert "ValueError: boom 2" in status["traceback"]
+
+
 def test_bad_jobs_are_clear_errors(tmp_path):
     from uavsearch.experiments.reproduce.cells import Budget
     from uavsearch.experiments.reproduce.run import reproduce

@@ -2,11 +2,12 @@
 measurement behind `uavsearch reproduce --jobs`.
 
 Worker processes each build one trainer's training step (S0, evasive, Table 2 otherwise; NGASAC by
-default), pin themselves to their cores before JAX starts, fill the replay past a batch and compile
-once. Then, round after round, the worker on every core times `--steps` training steps alone, and
-the pinned workers (one per core) time theirs at the same moment. A round's throughput is the
-environment steps per second summed over the workers that ran; medians over `--repeats` rounds,
-every round kept, all in this one session, interleaved.
+default), pin themselves to their cores before JAX starts, fill the replay past a batch as the
+update-latency benchmark does (`update_latency.filled_run`) and compile once. Then, round after
+round, the worker on every core times `--steps` training steps alone, and the pinned workers (one
+per core) time theirs at the same moment. A round's throughput is the environment steps per second
+summed over the workers that ran; medians over `--repeats` rounds, every round kept, all in this one
+session, interleaved.
 """
 
 from __future__ import annotations
@@ -21,21 +22,16 @@ import time
 
 from uavsearch.bench.report import emit
 
-WARMUP_STEPS = 300  # > batch 256: every timed step updates
-
-
 def worker(algo: str, cores: list[int], steps: int) -> None:
     """Pin to `cores`, compile the training step, print "ready", then per line read time `steps`
     steps and print the seconds they took."""
     os.sched_setaffinity(0, cores)
     import jax
 
-    from uavsearch.algorithms.common.trainer import jit_run
     from uavsearch.algorithms.registry import TRAINERS, make_config
+    from uavsearch.bench.update_latency import filled_run
 
-    trainer = TRAINERS[algo][1](make_config(algo))
-    run = jit_run(trainer)
-    state, _ = run(trainer.init(jax.random.PRNGKey(0)), WARMUP_STEPS)
+    run, state = filled_run(TRAINERS[algo][1](make_config(algo)))
     jax.block_until_ready(run(state, steps))  # compile
     print("ready", flush=True)
     for _ in sys.stdin:

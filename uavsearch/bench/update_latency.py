@@ -34,11 +34,17 @@ from uavsearch.bench.report import emit, interleaved
 WARMUP_STEPS = 300  # > batch 256: every measured step updates
 
 
+def filled_run(trainer):
+    """(the trainer's jitted run, a state after WARMUP_STEPS): from that state every step updates."""
+    run = jit_run(trainer)
+    state, _ = run(trainer.init(jax.random.PRNGKey(0)), WARMUP_STEPS)
+    return run, state
+
+
 def _timers(trainer, updates: int, steps: int):
     """(update timer, train-step timer) of an off-policy trainer, jitted with its compiler options;
     each returns ms per update / per step."""
-    run = jit_run(trainer)
-    state, _ = run(trainer.init(jax.random.PRNGKey(0)), WARMUP_STEPS)
+    run, state = filled_run(trainer)
 
     @partial(jax.jit, compiler_options=trainer.compiler_options or None)
     def many_updates(state, key):

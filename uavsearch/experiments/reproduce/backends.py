@@ -50,15 +50,19 @@ def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
     return {"cell": cell.name, "status": "done", "train_steps": last["step"], "wall_clock_s": round(time.perf_counter() - t0, 1)}
 
 
+def failed(cell: plan.Cell, attempts: int, e: BaseException, **detail) -> dict:
+    """The status of a cell that failed `attempts` times, the last time with `e`."""
+    return {"cell": cell.name, "status": "failed", "attempts": attempts, "error": f"{type(e).__name__}: {e}", **detail}
+
+
 def with_retry(fn, *args, attempts: int = 2) -> dict:
     """fn(*args), tried up to `attempts` times; the last error becomes a failed status."""
     for _ in range(attempts):
         try:
             return fn(*args)
         except Exception as e:  # noqa: BLE001 - a failed cell must not stop the plan; its error is reported
-            error = f"{type(e).__name__}: {e}"
-            detail = traceback.format_exc()
-    return {"cell": args[0].name, "status": "failed", "attempts": attempts, "error": error, "traceback": detail}
+            error, detail = e, traceback.format_exc()
+    return failed(args[0], attempts, error, traceback=detail)
 
 
 def _task(*args) -> dict:
@@ -108,7 +112,7 @@ def run_pinned(fn, tasks: list[tuple], jobs: int, announce: bool = False) -> lis
             try:
                 statuses[i] = f.result()
             except BrokenProcessPool as e:
-                statuses[i] = {"cell": tasks[i][0].name, "status": "failed", "attempts": 1, "error": f"{type(e).__name__}: {e}"}
+                statuses[i] = failed(tasks[i][0], 1, e)
             if announce:
                 print(f"{statuses[i]['cell']}: {statuses[i]['status']} ({len(statuses)}/{len(tasks)})", file=sys.stderr, flush=True)
     return [statuses[i] for i in range(len(tasks))]
@@ -132,5 +136,5 @@ def run_ray(tasks: list[tuple], address: str | None = None, cpus_per_cell: float
         try:
             statuses.append(ray.get(ref))
         except ray.exceptions.RayError as e:
-            statuses.append({"cell": t[0].name, "status": "failed", "attempts": 2, "error": f"{type(e).__name__}: {e}"})
+            statuses.append(failed(t[0], 2, e))
     return statuses

@@ -27,8 +27,8 @@ from uavsearch.experiments.reproduce.backends import BACKENDS, core_groups, run_
 from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic
 from uavsearch.experiments.reproduce.figures import write_figures
 from uavsearch.experiments.reproduce.report import write_report
-from uavsearch.provenance import git_commit
 from uavsearch.experiments.reproduce.tables import write_tables
+from uavsearch.provenance import git_commit
 
 QUICK_EPISODES = {"episodes": 20, "table4_episodes": 4, "select_episodes": 4}
 
