@@ -37,16 +37,16 @@ def finished(run_dir: pathlib.Path) -> bool:
 
 
 def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, table4: bool,
-             progress: bool, train: bool = True) -> dict:  # fmt: skip
+             progress: bool, train: bool, commit: str) -> dict:  # fmt: skip
     """Train (or reuse) and evaluate one cell; returns its status. With train=False a cell whose run
-    is not finished is left alone and reported "missing"."""
+    is not finished is left alone and reported "missing". `commit` (the plan's) goes in the raw records."""
     t0 = time.perf_counter()
     if not train and not finished(runs / cell.name):
         return {"cell": cell.name, "status": "missing"}
     last = train_cell(cell, runs, budget, progress)
-    evaluate_cell(cell, runs, raw, budget)
+    evaluate_cell(cell, runs, raw, budget, commit)
     if table4:
-        evaluate_table4(cell, runs, raw, budget)
+        evaluate_table4(cell, runs, raw, budget, commit)
     return {"cell": cell.name, "status": "done", "train_steps": last["step"], "wall_clock_s": round(time.perf_counter() - t0, 1)}
 
 

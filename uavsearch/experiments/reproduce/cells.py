@@ -16,7 +16,6 @@ import platform
 import time
 
 from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS, Cell
-from uavsearch.provenance import git_commit
 
 EVAL_SEED = 0
 
@@ -71,13 +70,13 @@ def train_cell(cell: Cell, runs: pathlib.Path, budget: Budget, progress: bool = 
     return json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
 
 
-def _meta(t0: float, **fields) -> dict:
-    """Where and when a raw record was evaluated."""
-    return {**fields, "eval_commit": git_commit(), "eval_wall_clock_s": round(time.perf_counter() - t0, 1),
+def _meta(t0: float, commit: str, **fields) -> dict:
+    """Where and when a raw record was evaluated; `commit` is the plan's, read before it wrote anything."""
+    return {**fields, "eval_commit": commit, "eval_wall_clock_s": round(time.perf_counter() - t0, 1),
             "eval_machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
 
 
-def evaluate_cell(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget) -> dict:
+def evaluate_cell(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, commit: str) -> dict:
     """The cell's raw record (raw/<name>.json): the checkpoint chosen among its top candidates, on S0."""
     from uavsearch.algorithms.common.logger import read
     from uavsearch.episodes import select_checkpoint
@@ -96,13 +95,13 @@ def evaluate_cell(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
     results = _both_readings(selection["chosen"], "S0", cell.evader, budget.episodes)
     curve = [{k: r[k] for k in ("step", "eval/success_rate", "eval/reward_mean") if k in r}
              for r in read(run_dir) if "eval/success_rate" in r]  # fmt: skip
-    meta = _meta(t0, run=str(run_dir), train_wall_clock_s=last["wall_clock_s"], train_machine=last.get("machine"))
+    meta = _meta(t0, commit, run=str(run_dir), train_wall_clock_s=last["wall_clock_s"], train_machine=last.get("machine"))
     return _write(path, {"identity": identity, "selection": selection, "results": results, "curve": curve, "meta": meta})
 
 
-def evaluate_table4(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget) -> dict:
+def evaluate_table4(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, commit: str) -> dict:
     """raw/<name>_table4.json: the cell's chosen checkpoint (see evaluate_cell) on each of S0-S5."""
-    chosen = evaluate_cell(cell, runs, raw, budget)
+    chosen = evaluate_cell(cell, runs, raw, budget, commit)
     identity = {"of": chosen["identity"], "table4_episodes": budget.table4_episodes}
     path = raw / f"{cell.name}_table4.json"
     if (record := _fresh(path, identity)) is not None:
@@ -110,10 +109,10 @@ def evaluate_table4(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: B
     t0 = time.perf_counter()
     policy = chosen["selection"]["chosen"]
     scenarios = {s: _both_readings(policy, s, cell.evader, budget.table4_episodes) for s in TABLE4_SCENARIOS}
-    return _write(path, {"identity": identity, "scenarios": scenarios, "meta": _meta(t0, policy=policy)})
+    return _write(path, {"identity": identity, "scenarios": scenarios, "meta": _meta(t0, commit, policy=policy)})
 
 
-def evaluate_heuristic(evader: str, raw: pathlib.Path, budget: Budget, table4: bool = False) -> dict:
+def evaluate_heuristic(evader: str, raw: pathlib.Path, budget: Budget, commit: str, table4: bool = False) -> dict:
     """The heuristic on the cells' episodes: S0 (raw/heuristic_<evader>.json), or with `table4` each of
     S0-S5 on Table 4's episodes (raw/heuristic_<evader>_table4.json)."""
     scenarios = TABLE4_SCENARIOS if table4 else ("S0",)
@@ -124,4 +123,4 @@ def evaluate_heuristic(evader: str, raw: pathlib.Path, budget: Budget, table4: b
         return record
     t0 = time.perf_counter()
     results = {s: _both_readings("heuristic", s, evader, episodes) for s in scenarios}
-    return _write(path, {"identity": identity, "scenarios": results, "meta": _meta(t0)})
+    return _write(path, {"identity": identity, "scenarios": results, "meta": _meta(t0, commit)})

@@ -88,12 +88,12 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
     raw = out / "raw"
     raw.mkdir(parents=True, exist_ok=True)
     in_table4 = {c for c in cells if "table4" in wanted and (c.algo, c.evader, c.reading) == ("ngasac", "evasive", "default")}
-    tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local" and jobs == 1, train) for c in cells]
+    tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local" and jobs == 1, train, commit) for c in cells]
     statuses = run_local(tasks, jobs) if backend == "local" else run_ray(tasks, address, cpus_per_cell)
     for evader in sorted({c.evader for c in cells}):
-        evaluate_heuristic(evader, raw, budget)
+        evaluate_heuristic(evader, raw, budget, commit)
     if "table4" in wanted:
-        evaluate_heuristic("evasive", raw, budget, table4=True)
+        evaluate_heuristic("evasive", raw, budget, commit, table4=True)
     texts = {} if which == "figures" else write_tables(raw, out, list(wanted))
     figures = write_figures(raw, out, list(wanted))
     summary = {"command": command, "commit": commit, "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "jobs": jobs, "train": train,
