@@ -181,8 +181,11 @@ def test_every_figure_of_the_raw_records_is_written_from_hand_made_ones(tmp_path
     for name in names:
         assert (out / "figures" / name).stat().st_size > 1000, name
     assert json.loads((out / "figures" / "figures.json").read_text()) == dict(sorted(sources.items()))
+    drawn = {name: (out / "figures" / name).read_bytes() for name in names}
+    time.sleep(1.1)  # a PDF's creation date counts seconds: a later second must not change the bytes
     write_figures(raw, out, ["table3"], episodes=False)  # a later call adds to the index, never drops from it
     assert set(json.loads((out / "figures" / "figures.json").read_text())) == names
+    assert all((out / "figures" / name).read_bytes() == drawn[name] for name in names)  # the same records, the same files
 
 
 @pytest.mark.slow

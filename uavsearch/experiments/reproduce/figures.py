@@ -42,11 +42,12 @@ FIGURES = {"table3": ("fig8", "fig9", "fig10", "fig11", "fig12"), "table4": ("fi
 
 
 def _save(fig, out: pathlib.Path, name: str) -> list[str]:
-    """Save a figure as <name>.png and <name>.pdf under out; returns the paths."""
+    """Save a figure as <name>.png and <name>.pdf under out; returns the paths. The PDF carries no
+    creation date, so a refresh that draws the same figure writes the same bytes."""
     fig.tight_layout()
     paths = [out / f"{name}.{ext}" for ext in ("png", "pdf")]
     for p in paths:
-        fig.savefig(p, dpi=120)
+        fig.savefig(p, dpi=120, metadata={"CreationDate": None} if p.suffix == ".pdf" else None)
     plt.close(fig)
     return [str(p) for p in paths]
 
