@@ -20,13 +20,16 @@ How to read this report:
 - Ours are the mean ± sample standard deviation over the seeds each column names. One seed has no
   spread, and between seeds the success rate moves by several points, so a small difference from
   the paper on one seed says little.
-- "reward" is the return under the reward each run trained on (this package's default reading);
-  "reward (paper's reading)" counts the same episodes' returns under the paper's reward as written.
+- "reward" is the return under this package's default reading (the reward every learned column
+  but "ngasac, paper's reward" trained on); "reward (paper's reading)" counts the same episodes'
+  returns under the paper's reward as written.
   Neither is on the paper's scale (its returns are higher and far less spread than any reading of
   its equations that we found gives), so the reward rows are not compared below.
-- Every learned column is trained from scratch under the defaults, as the paper trains; the runs
-  started from the heuristic planner, which match or beat it, are reported in `results/` beside
-  this directory, not here.
+- Every learned column is trained from scratch under the defaults, as the paper trains, except
+  "ngasac, paper's reward": NGASAC trained from scratch under the paper's reward as written
+  (`--env-set reward=paper`), the reading whose shaping pays more for not finishing
+  (`results/alignment/` shows it with scripted policies). The runs started from the heuristic
+  planner, which match or beat it, are reported in `results/` beside this directory, not here.
 - A cell the plan lists but that has no raw record is missing from its table: its training has not
   been run yet (see the cells table).
 
