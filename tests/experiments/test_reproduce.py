@@ -266,14 +266,24 @@ def test_the_plan_records_the_commit_it_started_at(tmp_path, monkeypatch):
 
     written, commits = [], []  # the outputs written so far (once there are any, the checkout reads dirty); the commits handed on
     monkeypatch.setattr(run, "git_commit", lambda: "abc1234" + ("+dirty" if written else ""))
-    for name in ("evaluate_heuristic", "write_tables", "write_figures"):
-        monkeypatch.setattr(run, name, lambda *a, name=name, **k: written.append((name, a)) or {})
     local = run.run_local
-    monkeypatch.setattr(run, "run_local", lambda tasks, jobs: commits.extend(t[-1] for t in tasks) or written.append(("cells", ())) or local(tasks, jobs))
+
+    def cells(tasks, jobs):  # each task's last item is the commit its cell's raw record names
+        commits.extend(t[-1] for t in tasks)
+        written.append("cells")
+        return local(tasks, jobs)
+
+    def heuristic(evader, raw, budget, commit, **_):
+        commits.append(commit)
+        written.append("evaluate_heuristic")
+
+    monkeypatch.setattr(run, "run_local", cells)
+    monkeypatch.setattr(run, "evaluate_heuristic", heuristic)
+    for name in ("write_tables", "write_figures"):
+        monkeypatch.setattr(run, name, lambda *a, name=name, **k: written.append(name) or {})
     run.reproduce("table3", tmp_path / "out", tmp_path / "runs", 1, Budget(quick=True), algos=("mappo",), train=False)
     plan = json.loads((tmp_path / "out" / "plan.json").read_text())
     assert written and plan["commit"] == "abc1234" and [c["status"] for c in plan["cells"]] == ["missing", "missing"]
-    commits += [a[3] for name, a in written[1:] if name == "evaluate_heuristic"]
     assert commits == ["abc1234"] * 4  # every raw record (2 cells, 2 heuristics) names the plan's commit, not one read after others wrote
 
 
