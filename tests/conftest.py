@@ -1,11 +1,37 @@
-"""Shared fixtures: small parameter sets and a state builder for hand-made situations."""
+"""Shared fixtures: small parameter sets and a state builder for hand-made situations; one XLA
+compilation cache for the whole run.
+
+Most of the suite's time is XLA compiling, and many tests compile the same programs (the same
+environment rollouts, the tiny trainers): JAX's persistent compilation cache, pointed at one
+directory for the run, compiles each of them once. The directory is a fresh temporary one that is
+removed at the end, so every run starts cold as on a clean clone; `UAVSEARCH_TEST_JAX_CACHE=DIR`
+keeps one across runs instead. It is set in the environment before JAX is imported, so spawned
+workers (pinned jobs, Ray) use it too. A cached executable is the compiled program itself, so
+results are bitwise those of a fresh compilation (the recorded digests of tests/bitwise.py hold).
+"""
 
 from __future__ import annotations
 
-import pytest
+import os
+import shutil
+import tempfile
 
-from uavsearch.env import make
-from uavsearch.env.params import EnvParams
+_KEPT = os.environ.get("UAVSEARCH_TEST_JAX_CACHE")
+_CACHE = _KEPT or tempfile.mkdtemp(prefix="uavsearch-jax-cache-")
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", _CACHE)
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")  # the many small programs add up too
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES", "0")
+
+import pytest  # noqa: E402
+
+from uavsearch.env import make  # noqa: E402
+from uavsearch.env.params import EnvParams  # noqa: E402
+
+
+def pytest_unconfigure(config):
+    """Remove the run's temporary compilation cache (not a kept one)."""
+    if not _KEPT:
+        shutil.rmtree(_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
