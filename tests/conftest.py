@@ -3,11 +3,12 @@ compilation cache for the whole run.
 
 Most of the suite's time is XLA compiling, and many tests compile the same programs (the same
 environment rollouts, the tiny trainers): JAX's persistent compilation cache, pointed at one
-directory for the run, compiles each of them once. The directory is a fresh temporary one that is
-removed at the end, so every run starts cold as on a clean clone; `UAVSEARCH_TEST_JAX_CACHE=DIR`
-keeps one across runs instead. It is set in the environment before JAX is imported, so spawned
-workers (pinned jobs, Ray) use it too. A cached executable is the compiled program itself, so
-results are bitwise those of a fresh compilation (the recorded digests of tests/bitwise.py hold).
+directory for the run, XLA-compiles each of them once (each test still traces its own). The
+directory is a fresh temporary one that is removed at the end, so every run starts cold as on a
+clean clone; `UAVSEARCH_TEST_JAX_CACHE=DIR` keeps one across runs instead. It is set in the
+environment before JAX is imported, so spawned workers (pinned jobs, Ray) use it too. A cached
+executable is the compiled program itself, so results are bitwise those of a fresh compilation
+(the recorded digests of tests/bitwise.py hold).
 """
 
 from __future__ import annotations
