@@ -85,7 +85,8 @@ def test_all_masked_row_gives_finite_output_and_gradients():
 def _critic_batch(s0, n_batch=3):
     """Joint obs/actions and graph inputs of a few reset states of S0."""
     keys = jax.random.split(jax.random.PRNGKey(0), n_batch)
-    obs, states = jax.jit(jax.vmap(lambda k: reset(k, s0)))(keys)  # jitted: one compilation, not one per operation
+    # jitted: one compilation, not one per operation
+    obs, states = jax.jit(jax.vmap(lambda k: reset(k, s0)))(keys)
     graph = jax.jit(jax.vmap(lambda s: graph_inputs(s, s0)))(states)
     # put a known target in the middle of the batch so MHGAT-T has a live node
     graph = graph._replace(target_mask=graph.target_mask.at[1].set(True), target=graph.target.at[1, :2].set(0.3))
