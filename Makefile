@@ -13,12 +13,15 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/python -m uavsearch.demo --out runs/demo
 
+# one pytest-xdist worker per core, each test file on one worker (its module fixtures made once)
+XDIST := -n auto --dist loadfile
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(XDIST)
 
 test-slow: $(STAMP)
 	$(BIN)/pip install -q -e ".[dev,bench,ray]"
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m slow $(XDIST)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py --repeats 11 --out benchmarks/results/env_throughput.json
