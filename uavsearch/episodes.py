@@ -88,17 +88,36 @@ def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None
             "candidates": {s: {k: c[k] for k in ("training_eval", "selection")} for s, c in sorted(candidates.items())}}
 
 
-def record_policy(policy: str, scenario: str = "S0", evader: str | None = None, seed: int = 0) -> dict:
-    """One episode of a policy: its states (the initial one and one per step), env params, outcome and a title."""
+def record_policy(policy: str, scenario: str = "S0", evader: str | None = None, seed: int = 0,
+                  min_success_s: float | None = None, tries: int = 20) -> dict:  # fmt: skip
+    """One episode of a policy: its states (the initial one and one per step), env params, outcome, its
+    episode seed and a title.
+
+    With `min_success_s`, the episode is the first of seeds seed, seed + 1, ... (at most `tries`) that
+    succeeds after at least that many seconds, or seed's own if none does: a figure then shows a typical
+    success rather than whatever the first seed gives (one compiled program runs every try).
+    """
     from uavsearch.evaluation.rollout import record_episode
     from uavsearch.plotting.trajectories import episode_states
 
+    if tries <= 0:
+        raise ValueError(f"tries={tries} must be > 0")
     params, pol = setup(policy, scenario, evader)
-    rec, s0, traj = record_episode(jax.random.PRNGKey(seed), pol, params)
-    outcome = "success" if bool(rec.success) else ("collision/departure" if bool(rec.collision | rec.departure) else "timeout")
-    title = f"{policy} on {scenario} ({params.evader}), seed {seed}: {outcome} at t = {int(rec.length) * params.dt:.0f} s"
+    first = None
+    for s in range(seed, seed + (1 if min_success_s is None else tries)):
+        episode = (s, *record_episode(jax.random.PRNGKey(s), pol, params))
+        first = first or episode
+        rec = episode[1]
+        if min_success_s is None or (bool(rec.success) and int(rec.length) * params.dt >= min_success_s):
+            break
+    else:
+        episode = first  # none qualified: seed's own
+    s, rec, s0, traj = episode
+    fell = bool(rec.collision | rec.departure)
+    outcome = "success" if bool(rec.success) else ("collision/departure" if fell else "timeout")
+    title = f"{policy} on {scenario} ({params.evader}), seed {s}: {outcome} at t = {int(rec.length) * params.dt:.0f} s"
     return {"states": episode_states(s0, traj, int(rec.length)), "params": params, "outcome": outcome,
-            "return": float(rec.ret), "title": title}  # fmt: skip
+            "return": float(rec.ret), "seed": s, "title": title}  # fmt: skip
 
 
 def render_policy(policy: str, out: str | pathlib.Path, scenario: str = "S0", evader: str | None = None, seed: int = 0,

@@ -152,25 +152,28 @@ def ablation_bars(algos: dict[str, list[dict]], out: pathlib.Path) -> list[str]:
     return _save(fig, out, "fig14")
 
 
-def _trajectory_policy(raw: pathlib.Path, evader: str) -> tuple[str, str] | None:
-    """(algo, chosen checkpoint) of seed 0 of NGASAC, else of the first Table 3 algorithm with a seed-0 record."""
+def _trajectory_policy(raw: pathlib.Path, evader: str) -> tuple[str, str, float] | None:
+    """(algo, chosen checkpoint, its mean task time in s) of seed 0 of NGASAC, else of the first Table 3
+    algorithm with a seed-0 record."""
     for algo in TABLE3_ALGOS:
         records = seed_records(raw, algo, evader)
         if records and records[0]["identity"]["cell"]["seed"] == 0:
-            return algo, records[0]["selection"]["chosen"]
+            return algo, records[0]["selection"]["chosen"], records[0]["results"]["task_time_mean"]
     return None
 
 
-def trajectories(panels: list[tuple[str, str, str]], out: pathlib.Path, name: str, cols: int) -> tuple[list[str], list[dict]]:
-    """Trajectory panels, each (policy, scenario, evader) on episode EPISODE_SEED; returns the paths and the episodes."""
+def trajectories(panels: list[tuple], out: pathlib.Path, name: str, cols: int) -> tuple[list, list[dict]]:
+    """Trajectory panels, each (policy, scenario, evader, min_success_s): the first episode from seed
+    EPISODE_SEED on that succeeds after at least min_success_s (None: EPISODE_SEED's own; see
+    `episodes.record_policy`); returns the paths and the episodes."""
     from uavsearch.episodes import record_policy
     from uavsearch.plotting.trajectories import draw_trajectory
 
     rows = -(-len(panels) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 5 * rows), squeeze=False)
     episodes = []
-    for ax, (policy, scenario, evader) in zip(axes.flat, panels):
-        ep = record_policy(policy, scenario, evader, EPISODE_SEED)
+    for ax, (policy, scenario, evader, min_success_s) in zip(axes.flat, panels):
+        ep = record_policy(policy, scenario, evader, EPISODE_SEED, min_success_s)
         draw_trajectory(ax, ep["states"], ep["params"], "\n".join(textwrap.wrap(ep["title"], 56)))
         episodes.append(ep)
     for ax in list(axes.flat)[len(panels):]:
@@ -197,16 +200,18 @@ def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episod
         note(learning_curves(groups, fig_dir, "fig9", "eval/success_rate", "evaluation success %", 100.0), "raw/*.json curves")
         note(metric_lines(groups, fig_dir), "raw/*.json results")
         note(time_bars(groups, fig_dir), "raw/*.json results")
-    panels = [(p[1], "S0", e) for e in groups if (p := _trajectory_policy(raw, e))]
+    # Figure 12 and the GIFs: a typical success, the first one at least as long as the policy's mean task time
+    panels = [(p[1], "S0", e, p[2]) for e in groups if (p := _trajectory_policy(raw, e))]
     if "table3" in which and episodes and panels:
         paths, recorded = trajectories(panels, fig_dir, "fig12", len(panels))
-        note(paths, "; ".join(f"{p} on S0 ({e}), episode seed {EPISODE_SEED}" for p, _, e in panels))
-        for (policy, _, evader), ep in zip(panels, recorded):
+        shown = zip(panels, recorded)
+        note(paths, "; ".join(f"{p[0]} on S0 ({p[2]}), episode seed {e['seed']}" for p, e in shown))
+        for (policy, _, evader, _), ep in zip(panels, recorded):
             gif = fig_dir / f"episode_{evader}.gif"
             episode_gif(ep["states"], ep["params"], gif, every=2)
-            note([gif], f"{policy} on S0 ({evader}), episode seed {EPISODE_SEED}: {ep['outcome']}")
+            note([gif], f"{policy} on S0 ({evader}), episode seed {ep['seed']}: {ep['outcome']}")
     if "table4" in which and episodes and (p := _trajectory_policy(raw, "evasive")):
-        panels = [(p[1], s, "evasive") for s in TABLE4_SCENARIOS[1:]]
+        panels = [(p[1], s, "evasive", None) for s in TABLE4_SCENARIOS[1:]]
         paths, _ = trajectories(panels, fig_dir, "fig13", 3)
         note(paths, f"{p[1]} on S1-S5 (evasive), episode seed {EPISODE_SEED}")
     ablations = {a: r for a in TABLE5_ALGOS if (r := seed_records(raw, a, "evasive"))}
