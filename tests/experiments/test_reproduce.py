@@ -56,6 +56,21 @@ def test_iqm_interval_matches_an_independent_percentile_bootstrap():
     assert lo == pytest.approx(np.percentile(boot, 2.5), abs=0.01) and hi == pytest.approx(np.percentile(boot, 97.5), abs=0.01)
 
 
+def test_intervals_do_not_depend_on_numpys_global_state_and_leave_it_alone():
+    """rliable resamples with np.random's global generator: two callers in different global states get
+    the same intervals (interior percentiles of 10 runs, which a different resample would move), and
+    each caller's own next draw is what it would have been."""
+    values, other = np.linspace(0.6, 0.97, 10) ** 2, np.linspace(0.5, 0.9, 10)
+    got = []
+    for seed in (1, 2):
+        np.random.seed(seed)
+        got.append((stats.iqm_ci(values), stats.probability_of_improvement(values, other)))
+        after = np.random.random()
+        np.random.seed(seed)
+        assert after == np.random.random()  # the global state is given back untouched
+    assert got[0] == got[1]
+
+
 def _record(path, cell: Cell, success: float, reward: float):
     """A raw record as cells.evaluate_cell writes it, with only the figures the test reads."""
     path.mkdir(parents=True, exist_ok=True)

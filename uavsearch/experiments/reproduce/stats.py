@@ -3,7 +3,10 @@
 Each seed's figure is one run's evaluation (one task, so the stratified bootstrap resamples runs).
 The interquartile mean trims a quarter at each end (scipy's trim_mean, as rliable), so with fewer
 than four seeds it is the plain mean; its interval is the percentile interval of `REPS` bootstrap
-resamples from a fixed random state, so a table is the same every time it is made.
+resamples from a fixed random state, so a table is the same every time it is made. rliable's
+bootstraps draw their resamples from numpy's global generator whatever `random_state` they are
+given (`StratifiedBootstrap.update_indices` calls `np.random.choice`), so each interval seeds that
+generator for its own call and gives the caller's state back afterwards.
 """
 
 from __future__ import annotations
@@ -20,11 +23,16 @@ def _interval(scores: dict, func) -> tuple[float, float, float]:
     """(point, CI low, high) of func over one entry's stratified bootstrap (rliable, fixed random state)."""
     from rliable import library
 
-    with warnings.catch_warnings():  # arch's notice that rliable hands it a RandomState
-        warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
-        point, ci = library.get_interval_estimates(scores, lambda *s: np.array([func(*s)]), reps=REPS,
-                                                   confidence_interval_size=CONFIDENCE,
-                                                   random_state=np.random.RandomState(0))  # fmt: skip
+    caller = np.random.get_state()
+    np.random.seed(0)  # the resamples rliable draws from the global generator (module docstring)
+    try:
+        with warnings.catch_warnings():  # arch's notice that rliable hands it a RandomState
+            warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
+            point, ci = library.get_interval_estimates(scores, lambda *s: np.array([func(*s)]), reps=REPS,
+                                                       confidence_interval_size=CONFIDENCE,
+                                                       random_state=np.random.RandomState(0))  # fmt: skip
+    finally:
+        np.random.set_state(caller)
     (name,) = scores
     return float(point[name][0]), float(ci[name][0, 0]), float(ci[name][1, 0])
 
