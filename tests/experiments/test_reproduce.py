@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import shutil
 import time
 
 import numpy as np
@@ -117,7 +118,7 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     assert [(c["cell"], c["status"]) for c in untrained["cells"]] == [
         ("mappo_evasive_s0", "done"), ("mappo_evasive_s1", "missing"), ("mappo_random_s0", "done"), ("mappo_random_s1", "missing")]
     assert not (runs / "mappo_evasive_s1").exists() and "(ours, 1 seed)" in (out / "table3.md").read_text()
-    main([*args, "--seeds", "2"])
+    finished = main([*args, "--seeds", "2"])
     assert {p: p.stat().st_mtime_ns for p in first} == first  # nothing finished was trained or evaluated again
     for d in runs.iterdir():
         meta = json.loads((d / "checkpoints" / "last" / "meta.json").read_text())
@@ -134,6 +135,26 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     expected = {f"fig{n}.{ext}" for n in (8, 9, 10, 11, 12) for ext in ("png", "pdf")} | {"episode_random.gif", "episode_evasive.gif"}
     assert set(figures) == expected and all((out / "figures" / f).stat().st_size > 1000 for f in expected)
     assert figures["episode_evasive.gif"].startswith(f"{runs}/mappo_evasive_s0:")  # no NGASAC in this plan: the first algorithm
+
+    # A fresh clone of the reproduction: the raw records and figures, not the runs. Nothing is trained
+    # or evaluated again, the trajectory figures are kept, and the tables are the same.
+    from uavsearch.experiments.reproduce.cells import Budget, recorded
+    from uavsearch.experiments.reproduce.run import QUICK_EPISODES
+
+    shutil.move(runs, tmp_path / "elsewhere")
+    episodes = ("fig12.png", "episode_random.gif", "episode_evasive.gif")
+    kept = [*out.glob("raw/*.json"), *(out / "figures" / f for f in episodes)]
+    stamps = {p: p.stat().st_mtime_ns for p in kept}
+    for flags in (["--no-train"], []):
+        clone = main([*args, "--seeds", "2", *flags])
+        assert [c["status"] for c in clone["cells"]] == ["done"] * 4 and not runs.exists()
+        assert {p: p.stat().st_mtime_ns for p in kept} == stamps and clone["tables"] == finished["tables"]
+    assert json.loads((out / "figures" / "figures.json").read_text()) == figures
+    budget = Budget(quick=True, **QUICK_EPISODES)
+    assert recorded(Cell("mappo", "random", 1), out / "raw", budget) is not None
+    for other in (dataclasses.replace(budget, episodes=21), dataclasses.replace(budget, select_episodes=5)):
+        assert recorded(Cell("mappo", "random", 1), out / "raw", other) is None  # another budget's record
+    assert recorded(Cell("mappo", "random", 1), out / "raw", budget, table4=True) is None  # no Table 4 record
 
 
 def test_table4_gives_each_scenario_beside_the_paper_and_the_heuristic(tmp_path):

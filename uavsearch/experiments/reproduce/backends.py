@@ -25,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
 from uavsearch.experiments.reproduce import plan
-from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_table4, train_cell
+from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_table4, recorded, train_cell
 
 BACKENDS = ("local", "ray")
 
@@ -39,8 +39,13 @@ def finished(run_dir: pathlib.Path) -> bool:
 def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, table4: bool,
              progress: bool, train: bool, commit: str) -> dict:  # fmt: skip
     """Train (or reuse) and evaluate one cell; returns its status. With train=False a cell whose run
-    is not finished is left alone and reported "missing". `commit` (the plan's) goes in the raw records."""
+    is not finished is left alone and reported "missing". A cell whose run is not on this machine but
+    whose raw records were made on this budget is done: its records are kept as they are (a committed
+    reproduction on a fresh clone). `commit` (the plan's) goes in the raw records."""
     t0 = time.perf_counter()
+    if not (runs / cell.name).exists() and (record := recorded(cell, raw, budget, table4)) is not None:
+        return {"cell": cell.name, "status": "done", "train_steps": record["identity"]["train_steps"],
+                "wall_clock_s": 0.0, "run": "not on this machine: its raw records are reused"}  # fmt: skip
     if not train and not finished(runs / cell.name):
         return {"cell": cell.name, "status": "missing"}
     last = train_cell(cell, runs, budget, progress)

@@ -52,6 +52,25 @@ def _fresh(path: pathlib.Path, identity: dict) -> dict | None:
     return record if record.get("identity") == identity else None
 
 
+def recorded(cell: Cell, raw: pathlib.Path, budget: Budget, table4: bool = False) -> dict | None:
+    """The cell's raw record if it was made on this budget (and, with `table4`, its Table 4 record too),
+    else None: what a committed reproduction keeps of a cell whose run is on another machine (a fresh
+    clone has the raw records, not the run directories)."""
+    path = raw / f"{cell.name}.json"
+    if not path.exists():
+        return None
+    record = json.loads(path.read_text())
+    identity = record.get("identity", {})
+    wanted = {"cell": dataclasses.asdict(cell), "train_steps": cell.config(budget.steps, budget.quick).steps,
+              "episodes": budget.episodes, "select_episodes": budget.select_episodes, "quick": budget.quick}
+    if any(identity.get(k) != v for k, v in wanted.items()):
+        return None
+    of_table4 = {"of": identity, "table4_episodes": budget.table4_episodes}
+    if table4 and _fresh(raw / f"{cell.name}_table4.json", of_table4) is None:
+        return None
+    return record
+
+
 def _both_readings(policy: str, scenario: str, evader: str, episodes: int) -> dict:
     """The metrics of `episodes` episodes (evaluation seed EVAL_SEED), the paper's reading beside."""
     from uavsearch.episodes import evaluate_both_readings

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import sys
 import textwrap
 
 import matplotlib
@@ -162,6 +163,15 @@ def _trajectory_policy(raw: pathlib.Path, evader: str) -> tuple[str, str, float]
     return None
 
 
+def _here(policy: str, figure: str) -> bool:
+    """Whether a chosen checkpoint's run directory is on this machine; if not, says on stderr that
+    `figure` keeps its earlier files (a fresh clone has the raw records, not the runs)."""
+    if pathlib.Path(policy.partition(":")[0]).is_dir():
+        return True
+    print(f"{figure}: {policy} is not on this machine; its earlier files (if any) are kept", file=sys.stderr)
+    return False
+
+
 def trajectories(panels: list[tuple], out: pathlib.Path, name: str, cols: int) -> tuple[list, list[dict]]:
     """Trajectory panels, each (policy, scenario, evader, min_success_s): the first episode from seed
     EPISODE_SEED on that succeeds after at least min_success_s (None: EPISODE_SEED's own; see
@@ -202,7 +212,7 @@ def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episod
         note(time_bars(groups, fig_dir), "raw/*.json results")
     # Figure 12 and the GIFs: a typical success, the first one at least as long as the policy's mean task time
     panels = [(p[1], "S0", e, p[2]) for e in groups if (p := _trajectory_policy(raw, e))]
-    if "table3" in which and episodes and panels:
+    if "table3" in which and episodes and panels and all(_here(p[0], "fig12 and the GIFs") for p in panels):
         paths, recorded = trajectories(panels, fig_dir, "fig12", len(panels))
         shown = zip(panels, recorded)
         note(paths, "; ".join(f"{p[0]} on S0 ({p[2]}), episode seed {e['seed']}" for p, e in shown))
@@ -210,7 +220,7 @@ def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episod
             gif = fig_dir / f"episode_{evader}.gif"
             episode_gif(ep["states"], ep["params"], gif, every=2)
             note([gif], f"{policy} on S0 ({evader}), episode seed {ep['seed']}: {ep['outcome']}")
-    if "table4" in which and episodes and (p := _trajectory_policy(raw, "evasive")):
+    if "table4" in which and episodes and (p := _trajectory_policy(raw, "evasive")) and _here(p[1], "fig13"):
         panels = [(p[1], s, "evasive", None) for s in TABLE4_SCENARIOS[1:]]
         paths, _ = trajectories(panels, fig_dir, "fig13", 3)
         note(paths, f"{p[1]} on S1-S5 (evasive), episode seed {EPISODE_SEED}")
