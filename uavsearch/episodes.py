@@ -30,14 +30,23 @@ def evaluate_policy(policy: str, scenario: str = "S0", evader: str | None = None
 
     `overrides` change the scenario's EnvParams, e.g. reward="paper" to count the same episodes' returns in the paper's reading.
     """
+    from uavsearch.algorithms.registry import POLICIES, resolve_weights
+    from uavsearch.env.make import make
     from uavsearch.evaluation.metrics import aggregate
-    from uavsearch.evaluation.rollout import evaluate
+    from uavsearch.evaluation.rollout import evaluate, evaluate_weights
 
     if episodes <= 0:
         raise ValueError(f"episodes={episodes} must be > 0")
-    params, pol = setup(policy, scenario, evader, **overrides)
-    t0 = time.perf_counter()
-    metrics = aggregate(evaluate(jax.random.PRNGKey(seed), pol, params, episodes), params)
+    key = jax.random.PRNGKey(seed)
+    if policy in POLICIES:
+        params, pol = setup(policy, scenario, evader, **overrides)
+        t0 = time.perf_counter()
+        records = evaluate(key, pol, params, episodes)
+    else:  # the weights as an argument: one compiled program for every checkpoint of a config
+        params, make_policy, weights = resolve_weights(policy, make(scenario, evader, **overrides))
+        t0 = time.perf_counter()
+        records = evaluate_weights(key, make_policy, weights, params, episodes)
+    metrics = aggregate(records, params)
     meta = {"policy": policy, "scenario": scenario, "evader": params.evader, "seed": seed,
             "wall_clock_s": round(time.perf_counter() - t0, 3)}  # fmt: skip
     if out:
@@ -65,7 +74,7 @@ def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None
     "episodes", "candidates": {step: {"training_eval", "selection"}}}.
     """
     from uavsearch.algorithms.common import checkpoint
-    from uavsearch.algorithms.registry import load_run, resolve
+    from uavsearch.algorithms.registry import resolve_weights
     from uavsearch.env.make import make
     from uavsearch.evaluation.metrics import aggregate
     from uavsearch.evaluation.rollout import evaluate_weights
@@ -73,9 +82,8 @@ def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None
     run = pathlib.Path(run)
     tops = sorted((run / "checkpoints" / "top").glob("step_*"), key=lambda d: int(d.name[5:]))
     dirs = tops or [run / "checkpoints" / "best"]
-    trainer, template = load_run(f"{run}:best")
-    params, _ = resolve(f"{run}:best", make(scenario, evader))  # the scenario as this policy observes and acts in it
-    builder = trainer.policy.for_params(params)
+    # the scenario as this policy observes and acts in it; the best checkpoint's weights as the template
+    params, builder, template = resolve_weights(f"{run}:best", make(scenario, evader))
     key = jax.random.fold_in(jax.random.PRNGKey(seed), SELECTION_STREAM)
     candidates = {}
     for d in dirs:

@@ -88,6 +88,17 @@ def resolve(name: str, params) -> tuple[object, Policy]:
     """
     if name in POLICIES:
         return params, POLICIES[name](params)
+    params, make_policy, weights = resolve_weights(name, params)
+    return params, make_policy(weights)
+
+
+def resolve_weights(name: str, params) -> tuple[object, object, object]:
+    """(env params, make_policy, weights) of a trained policy (a run directory or `pretrained:NAME`),
+    whose policy is make_policy(weights), as `resolve` adjusts the parameters. With the weights as
+    an argument (`rollout.evaluate_weights`), every checkpoint of one config evaluates with one
+    compiled program, where a policy holding its weights compiles one program per checkpoint."""
+    if name in POLICIES:
+        raise ValueError(f"policy={name!r} is scripted: it has no weights")
     if name in TRAINERS:
         raise ValueError(f"policy={name!r} is an algorithm; train it first and pass the run directory")
     if "/" not in name and ":" not in name and not pathlib.Path(name).is_dir():
@@ -96,4 +107,4 @@ def resolve(name: str, params) -> tuple[object, Policy]:
     trainer, weights = load_run(name)
     trained = trainer.env_params.n_agents
     params = for_scenario(params, trained).replace(**policy_interface(trainer.env_params))
-    return params, trainer.policy.for_params(params)(weights)
+    return params, trainer.policy.for_params(params), weights
