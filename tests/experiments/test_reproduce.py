@@ -31,6 +31,10 @@ def test_plans_name_their_cells_and_reject_bad_input():
         cells("table9", 1)
     with pytest.raises(ValueError, match="seeds=0 must be > 0"):
         cells("table3", 0)
+    named = cells("table5", 2, names=("masac_evasive_s0", "ablation2_evasive_s1"))
+    assert [c.name for c in named] == ["ablation2_evasive_s1", "masac_evasive_s0"]  # the plan's order
+    with pytest.raises(ValueError, match="cells item 'ablation2_evasive_s2' is not in the plan of which='table5', seeds=2"):
+        cells("table5", 2, names=("ablation2_evasive_s2",))
 
 
 def test_iqm_and_probability_of_improvement_by_hand():

@@ -49,9 +49,9 @@ class Cell:
         return make_config(self.algo, **fields)
 
 
-def cells(which: str, seeds: int, algos: tuple[str, ...] = ()) -> list[Cell]:
+def cells(which: str, seeds: int, algos: tuple[str, ...] = (), names: tuple[str, ...] = ()) -> list[Cell]:
     """The cells `which` (a table or all) needs, seeds 0..seeds-1, sorted and without repeats;
-    only those of `algos` if any are named."""
+    only those of `algos` if any are named, and only those called `names` if any are named."""
     if which not in (*TABLES, "all"):
         raise ValueError(f"which={which!r} is unknown; valid: {', '.join((*TABLES, 'all'))}")
     if seeds <= 0:
@@ -70,4 +70,10 @@ def cells(which: str, seeds: int, algos: tuple[str, ...] = ()) -> list[Cell]:
             out |= {Cell("ngasac", "evasive", s) for s in range(seeds)}
         if table == "table5":
             out |= {Cell(a, "evasive", s) for a in TABLE5_ALGOS for s in range(seeds)}
-    return sorted(c for c in out if not algos or c.algo in algos)
+    chosen = sorted(c for c in out if not algos or c.algo in algos)
+    planned = {c.name for c in chosen}
+    for n in names:
+        if n not in planned:
+            valid = ", ".join(sorted(planned))
+            raise ValueError(f"cells item {n!r} is not in the plan of which={which!r}, seeds={seeds}; valid: {valid}")
+    return [c for c in chosen if not names or c.name in names]

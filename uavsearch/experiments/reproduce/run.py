@@ -46,6 +46,8 @@ class Args:
     """seeds 0..seeds-1 of every cell"""
     algos: tuple[str, ...] = ()
     """only the cells of these algorithms (default: every one the tables need)"""
+    cells: tuple[str, ...] = ()
+    """only these cells, by name (e.g. ablation2_evasive_s0; default: every one the tables need)"""
     steps: int = 500_000
     """environment steps per training"""
     episodes: int = 1000
@@ -72,11 +74,12 @@ class Args:
 
 def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, budget: Budget, progress: bool = True,
               algos: tuple[str, ...] = (), backend: str = "local", address: str | None = None,
-              cpus_per_cell: float = 1.0, train: bool = True, command: str = "", jobs: int = 1) -> dict:  # fmt: skip
-    """Run the plan of `which` (only `algos`' cells if any are named); returns {"cells": statuses,
-    "tables": {name: markdown}, "figures": {file: source}}."""
+              cpus_per_cell: float = 1.0, train: bool = True, command: str = "", jobs: int = 1,
+              names: tuple[str, ...] = ()) -> dict:  # fmt: skip
+    """Run the plan of `which` (only `algos`' cells if any are named, only the cells called `names` if
+    any are); returns {"cells": statuses, "tables": {name: markdown}, "figures": {file: source}}."""
     commit = git_commit()  # before this plan writes anything: its outputs may be tracked files of the checkout
-    cells = plan.cells("all" if which == "figures" else which, seeds, algos)
+    cells = plan.cells("all" if which == "figures" else which, seeds, algos, names)
     wanted = plan.TABLES if which in ("all", "figures") else (which,)
     if backend not in BACKENDS:
         raise ValueError(f"backend={backend!r} is unknown; valid: {', '.join(BACKENDS)}")
@@ -113,7 +116,7 @@ def main(argv=None) -> dict:
     budget = Budget(steps=a.steps, quick=a.quick, **sizes)
     try:
         result = reproduce(a.which, pathlib.Path(a.out), pathlib.Path(a.runs), a.seeds, budget, a.progress, a.algos,
-                           a.backend, a.address, a.cpus_per_cell, a.train, command, a.jobs)  # fmt: skip
+                           a.backend, a.address, a.cpus_per_cell, a.train, command, a.jobs, a.cells)  # fmt: skip
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
     write_report(pathlib.Path(a.out))
