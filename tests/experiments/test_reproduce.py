@@ -380,7 +380,11 @@ def test_verdicts_give_the_difference_and_its_direction_for_the_task():
     rows = [{"setting": "evasive", "column": "ngasac", "metric": "success_rate", "mean": "80.0", "paper": "77.4", "seeds": "3"},
             {"setting": "evasive", "column": "ngasac", "metric": "task_time_mean", "mean": "99.0", "paper": "95.19", "seeds": "1"},
             {"setting": "evasive", "column": "heuristic", "metric": "success_rate", "mean": "93.9", "paper": "", "seeds": ""},
-            {"setting": "evasive", "column": "ngasac", "metric": "reward_mean", "mean": "80.0", "paper": "52.03", "seeds": "3"}]
+            {"setting": "evasive", "column": "ngasac", "metric": "reward_mean", "mean": "80.0", "paper": "52.03", "seeds": "3"},
+            {"setting": "random", "column": "ngasac", "metric": "task_time_mean", "mean": "95.22", "paper": "95.19", "seeds": "3"},
+            {"setting": "random", "column": "masac", "metric": "task_time_mean", "mean": "95.17", "paper": "95.19", "seeds": "3"}]
     lines = verdicts(rows)
     assert lines[2:] == ["| evasive | ngasac | success % | 80.0 | 77.4 | +2.6 | better | 3 seeds |",
-                         "| evasive | ngasac | task time s | 99.0 | 95.2 | +3.8 | worse | 1 seed |"]  # fmt: skip
+                         "| evasive | ngasac | task time s | 99.0 | 95.2 | +3.8 | worse | 1 seed |",
+                         "| random | ngasac | task time s | 95.2 | 95.2 | +0.0 | equal | 3 seeds |",  # 0.03 apart: equal as shown
+                         "| random | masac | task time s | 95.2 | 95.2 | +0.0 | equal | 3 seeds |"]  # fmt: skip

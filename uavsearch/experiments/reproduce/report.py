@@ -73,9 +73,9 @@ def verdicts(rows: list[dict]) -> list[str]:
         for r in rows:
             if r["metric"] != metric or r["paper"] in ("", None) or r["mean"] in ("", None):
                 continue
-            diff = float(r["mean"]) - float(r["paper"])
+            diff = round(float(r["mean"]) - float(r["paper"]), 1) + 0.0  # as shown (+ 0.0: no "-0.0")
             better = diff > 0 if higher else diff < 0
-            verdict = "equal" if diff == 0 else ("better" if better else "worse")
+            verdict = "equal" if diff == 0 else ("better" if better else "worse")  # equal to the shown 0.1
             seeds = f"{r['seeds']} seed{'s' if int(r['seeds']) != 1 else ''}" if r["seeds"] not in ("", None) else ""
             lines.append(f"| {r['setting']} | {r['column']} | {label} | {float(r['mean']):.1f} | {float(r['paper']):.1f} "
                          f"| {diff:+.1f} | {verdict} | {seeds} |")  # fmt: skip
