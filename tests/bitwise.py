@@ -8,6 +8,13 @@ out of the digests: the replay is digested by its transition fields (and the loo
 input is left out), episode records without their loss-time field, MAPPO's state without the return
 statistics of value normalisation. Later defaults that change results (the aligned reward, value
 normalisation) are pinned back to the recorded ones (`LEGACY_ENV`, `tests.helpers.TINY_LEGACY`).
+
+XLA compiles for the CPU it runs on, so the rounding of a training (its dots and reductions) differs
+between CPUs with other vector units, at the same code: `digests` are the reference machine's, and
+`hosts` holds, by `host_key()`, those of other machines, each recorded there at a named commit (the
+reference's code, or one that left the numbers alone), with the shipped policies' success on their
+reports' episodes. `recorded()` gives this machine's. `python -m tests.bitwise --record-host` adds
+this machine's entry; `--record` rewrites the reference.
 """
 
 from __future__ import annotations
@@ -31,6 +38,47 @@ HEURISTIC_CASES = (("S0", "evasive"), ("S4", "random"))
 ENV_STEPS, ENV_COUNT, EPISODES = 300, 4, 32
 # the defaults the digests were recorded under, where later defaults differ
 LEGACY_ENV = GENERATION_1
+
+
+def host_key() -> str:
+    """What XLA's CPU code depends on here: the architecture, jaxlib's version and a hash of the CPU's
+    instruction-set extensions (vector, matrix and fused-multiply units)."""
+    import platform
+
+    import jaxlib
+
+    flags = set()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith(("flags", "Features")):
+                    flags = set(line.split(":", 1)[1].split())
+                    break
+    except OSError:
+        pass
+    isa = sorted(x for x in flags if x.startswith(("sse", "ssse", "avx", "amx", "fma", "f16c", "asimd", "sve", "neon")))
+    return f"{platform.machine()}-jaxlib{jaxlib.__version__}-{hashlib.sha256(' '.join(isa).encode()).hexdigest()[:12]}"
+
+
+def recorded() -> dict:
+    """{"digests": ..., "pretrained_success": ... (None: the reports' own)} recorded for this machine."""
+    data = json.loads(PATH.read_text())
+    host = data.get("hosts", {}).get(host_key())
+    if host is not None:
+        return host
+    return {"digests": data["digests"], "pretrained_success": None}
+
+
+def pretrained_success() -> dict:
+    """The success rate of every shipped policy on its report's episodes, evaluated here."""
+    from uavsearch.algorithms import pretrained
+    from uavsearch.episodes import evaluate_policy
+
+    out = {}
+    for name in pretrained.names():
+        r = pretrained.reported(name)
+        out[name] = evaluate_policy(pretrained.PREFIX + name, r["scenario"], r["evader"], r["episodes"], r["seed"])[0]["success_rate"]
+    return out
 
 
 def digest(tree) -> str:
@@ -122,10 +170,16 @@ def all_digests() -> dict:
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] != ["--record"]:
-        raise SystemExit("usage: python -m tests.bitwise --record")
+    if sys.argv[1:] not in (["--record"], ["--record-host"]):
+        raise SystemExit("usage: python -m tests.bitwise --record | --record-host")
     from uavsearch.provenance import git_commit
 
+    data = json.loads(PATH.read_text()) if PATH.exists() else {}
+    if sys.argv[1:] == ["--record"]:
+        data.update({"commit": git_commit(), "digests": all_digests()})
+    else:
+        data.setdefault("hosts", {})[host_key()] = {"commit": git_commit(), "digests": all_digests(),
+                                                    "pretrained_success": pretrained_success()}  # fmt: skip
     PATH.parent.mkdir(exist_ok=True)
-    PATH.write_text(json.dumps({"commit": git_commit(), "digests": all_digests()}, indent=2) + "\n")
-    print(f"wrote {PATH}")
+    PATH.write_text(json.dumps(data, indent=2) + "\n")
+    print(f"wrote {PATH} ({host_key()})")

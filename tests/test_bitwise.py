@@ -4,13 +4,11 @@ The digests (tests/data/bitwise.json) were written by `python -m tests.bitwise -
 commit the file names; the trainings' digests are checked in tests/algorithms/test_contract.py.
 """
 
-import json
-
 import pytest
 
 from tests import bitwise
 
-RECORDED = json.loads(bitwise.PATH.read_text())["digests"]
+RECORDED = bitwise.recorded()["digests"]  # this machine's (see tests/bitwise.py)
 
 
 @pytest.mark.parametrize("scenario,evader", bitwise.ENV_CASES)

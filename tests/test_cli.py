@@ -36,6 +36,38 @@ def test_render_writes_gif_and_png(tmp_path):
     assert gif.exists() and (tmp_path / "episode.png").exists()
     frames = imageio.mimread(gif)
     assert len(frames) >= 2 and frames[0].shape[2] == 3
+    from PIL import Image, ImageSequence
+
+    with Image.open(gif) as im:  # 10 frames a second: every frame's delay is 100 ms, as the file stores it
+        assert [f.info["duration"] for f in ImageSequence.Iterator(im)] == [100] * len(frames)
+
+
+def test_frames_drawn_on_one_figure_equal_a_figure_per_frame_and_the_png_has_its_legend():
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from uavsearch.env.render import render_frame
+    from uavsearch.episodes import record_policy
+    from uavsearch.plotting.trajectories import _history, draw_trajectory, gif_frames
+
+    ep = record_policy("heuristic", "S0", "evasive", 0)
+    states, params = ep["states"], ep["params"]
+    positions, phases = _history(states)
+    every = max(1, len(states) // 4)
+    reused = gif_frames(states, params, every=every)
+    idx = [*range(0, len(states), every)]
+    idx += [len(states) - 1] if idx[-1] != len(states) - 1 else []
+    fresh = [render_frame(states[k], params, (positions[: k + 1], phases[: k + 1])) for k in idx]
+    assert len(reused) == len(fresh) >= 3
+    for a, b in zip(reused, fresh):
+        np.testing.assert_array_equal(a, b)
+    fig, ax = plt.subplots()
+    draw_trajectory(ax, states, params)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "searcher start" in labels and "evader, last position (white: unfound)" in labels
+    starts = [line for line in ax.lines if line.get_marker() == "o"]
+    assert len(starts) == 1 and np.array_equal(np.asarray(starts[0].get_xydata()), positions[0])
+    plt.close(fig)
 
 
 @pytest.mark.parametrize(
@@ -105,9 +137,54 @@ def test_train_then_evaluate_and_render_the_run(tmp_path, capsys):
         out = tmp_path / "m.json"
         main(["evaluate", "--policy", spec, "--episodes", "8", "--out", str(out)])
         assert json.loads(out.read_text())["episodes"] == 8
-    # a 3-searcher policy flies S4's four searchers (searcher 4 uses actor 1, observing 2 teammates)
+    # a 3-searcher policy flies S4's four searchers (searcher 4 uses actor 1, observing 2 teammates), with a warning
+    capsys.readouterr()
     main(["evaluate", "--policy", str(run), "--scenario", "S4", "--episodes", "4"])
+    assert capsys.readouterr().err == (f"warning: policy {str(run)!r} was trained with 3 searchers and flies 4 here "
+                                       f"(searcher i uses actor i mod 3): outside what it was trained on\n")  # fmt: skip
+    for m, starts, noun in ((1, "[[80, 80]]", "searcher"), (2, "[[80, 80], [100, 100]]", "searchers")):
+        world = tmp_path / f"team_{m}.yaml"
+        world.write_text(f"starts: {starts}\n")
+        with pytest.raises(SystemExit) as e:
+            main(["evaluate", "--policy", str(run), "--scenario", str(world), "--episodes", "4"])
+        assert str(e.value.code) == (f"error: policy={str(run)!r} was trained with 3 searchers and observes 2 teammates; "
+                                     f"this world has {m} {noun}, so it needs at least 3")  # fmt: skip
     main(["render", "--policy", str(run), "--out", str(tmp_path / "e.gif"), "--every", "30"])
     assert (tmp_path / "e.gif").exists()
     with pytest.raises(SystemExit, match="no last checkpoint|neither a policy name"):
         main(["evaluate", "--policy", str(tmp_path / "nothing"), "--episodes", "2"])
+
+
+def test_a_finished_run_is_a_no_op_and_a_damaged_checkpoint_is_named(tmp_path, capsys):
+    """Rerunning a finished training says so (rc 0); a truncated checkpoints/last is named with the run's intact
+    checkpoints by train (resume) and evaluate, which change nothing; `--from` then goes on from one."""
+    run = tmp_path / "run"
+    argv = ["train", "--algo", "masac", *TRAIN_TINY, "--run-dir", str(run)]
+    main(argv)
+    capsys.readouterr()
+    files = lambda: {p: p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}  # noqa: E731
+    before = files()
+    main(argv)
+    assert "holds this config's finished run (216 steps); nothing to do" in capsys.readouterr().out
+    assert files() == before
+    meta = run / "checkpoints" / "last" / "meta.json"
+    meta.write_text(meta.read_text().replace('"finished": true', '"finished": false'))  # stopped before its end
+    state = run / "checkpoints" / "last" / "state.npz"
+    state.write_bytes(state.read_bytes()[: state.stat().st_size // 2])  # a copy cut short
+    before = files()
+    for command in (argv, ["evaluate", "--policy", f"{run}:last", "--episodes", "2"]):
+        with pytest.raises(SystemExit) as e:
+            main(command)
+        message = str(e.value.code)
+        assert f"checkpoint file {str(state)!r} is damaged (BadZipFile" in message and "nothing was changed" in message
+        assert "best (step 108)" in message and "step_216 (step 216)" in message and "\n" not in message
+        assert files() == before
+    with pytest.raises(SystemExit, match="rerun with --from best or --from step_216"):
+        main(argv)
+    main([*argv, "--from", "step_108"])
+    meta_after = json.loads(meta.read_text())
+    assert meta_after["finished"] and meta_after["step"] == 216
+    assert meta_after["history"][0]["event"].startswith("restarted from step_108")
+    assert (run / "checkpoints" / "last.damaged" / "state.npz").read_bytes() == before[state]  # kept, not lost
+    with pytest.raises(SystemExit, match="is intact"):
+        main([*argv, "--from", "best"])

@@ -38,7 +38,7 @@ class EpisodeArgs:
     scenario: str = "S0"
     """scenario name S0-S5 or a .yaml/.json map file"""
     evader: str | None = None
-    """evader strategy: random or evasive (default: the scenario's own; evasive for S0-S5)"""
+    """evader strategy: random or evasive; None keeps the scenario's own (evasive for S0-S5)"""
     seed: int = 0
     """PRNG seed"""
 
@@ -90,6 +90,15 @@ def _metrics_table(metrics: dict, title: str) -> None:
     Console().print(table)
 
 
+def _warn_unread(scenario: str, evader: str | None, overrides: dict | None = None) -> None:
+    """A one-line warning for each change of the user's (a map file's key, an --env-set item) that changes nothing."""
+    from uavsearch.env.make import unread_changes
+    from uavsearch.notices import warn
+
+    for line in unread_changes(scenario, evader, **(overrides or {})):
+        warn(line)
+
+
 def cmd_list(_: ListArgs) -> None:
     """Print what is available."""
     from uavsearch.algorithms import pretrained
@@ -109,9 +118,10 @@ def cmd_list(_: ListArgs) -> None:
               f"{r['episodes']} episodes, seed {r['seed']}; trained by `{r['train_command']}`")
 
 
-def cmd_train(argv: list[str]) -> dict:
-    """Parse `train` arguments (every algorithm's options, see cli_train.py), then train or resume the run."""
-    from uavsearch.algorithms.common.runner import RunDirError, train_run
+def cmd_train(argv: list[str]) -> dict | None:
+    """Parse `train` arguments (every algorithm's options, see cli_train.py), then train, resume or extend the run
+    (None, and nothing touched, when it holds this config's finished run)."""
+    from uavsearch.algorithms.common.runner import FinishedRunError, RunDirError, train_run
     from uavsearch.algorithms.registry import TRAINERS
     from uavsearch.cli_train import config_of, train_args_class
 
@@ -119,8 +129,13 @@ def cmd_train(argv: list[str]) -> dict:
     a = tyro.cli(train_args_class(configs), args=argv, prog="uavsearch train")
     try:
         config, run = config_of(a, configs)
+        _warn_unread(config.scenario, config.evader, config.env_overrides())
         trainer = TRAINERS[config.algo][1](config)
-        meta = train_run(trainer, run.run_dir, run.seed, progress=run.progress, tensorboard=run.tensorboard)
+        meta = train_run(trainer, run.run_dir, run.seed, progress=run.progress, tensorboard=run.tensorboard,
+                         start_from=run.start_from)  # fmt: skip
+    except FinishedRunError as e:
+        print(e)
+        return None
     except (ValueError, RunDirError) as e:
         raise SystemExit(f"error: {e}") from None
     print(f"{config.algo}: {meta['step']} steps in {meta['wall_clock_s']} s, best eval success {meta['best_success']:.3f}; "
@@ -133,6 +148,7 @@ def cmd_evaluate(a: EvaluateArgs) -> dict:
     from uavsearch.episodes import evaluate_policy
 
     try:
+        _warn_unread(a.scenario, a.evader)
         metrics, meta = evaluate_policy(a.policy, a.scenario, a.evader, a.episodes, a.seed, a.out)
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
@@ -145,6 +161,7 @@ def cmd_render(a: RenderArgs) -> None:
     from uavsearch.episodes import render_policy
 
     try:
+        _warn_unread(a.scenario, a.evader)
         r = render_policy(a.policy, a.out, a.scenario, a.evader, a.seed, a.every)
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
@@ -159,6 +176,20 @@ def cmd_bench(a: BenchArgs) -> None:
     cmd += ["--out", a.out] if a.out else []
     raise SystemExit(subprocess.call(cmd))
 
+
+@dataclasses.dataclass(frozen=True)
+class TrainHelp:
+    """Train (or resume) a run of any algorithm; `uavsearch train --help` lists every option."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ReproduceHelp:
+    """Regenerate the paper's tables and figures beside its numbers; `uavsearch reproduce --help` for its options."""
+
+
+# train and reproduce parse their own arguments (their option lists are built from the registry and the
+# plan); they stand here so that the top-level help and the hint on a mistyped command name them
+OWN_PARSERS = {"train": TrainHelp, "reproduce": ReproduceHelp}
 
 COMMANDS = {
     "list": (ListArgs, cmd_list),
@@ -179,7 +210,8 @@ def main(argv: list[str] | None = None) -> None:
 
         reproduce(argv[1:])
         return
-    args = tyro.extras.subcommand_cli_from_dict({k: v[0] for k, v in COMMANDS.items()}, args=argv)
+    classes = {"list": ListArgs, **OWN_PARSERS, **{k: v[0] for k, v in COMMANDS.items()}}
+    args = tyro.extras.subcommand_cli_from_dict(classes, args=argv, prog="uavsearch")
     COMMANDS[{v[0]: k for k, v in COMMANDS.items()}[type(args)]][1](args)
 
 

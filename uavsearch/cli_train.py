@@ -46,6 +46,11 @@ class RunArgs:
     """draw a progress bar"""
     tensorboard: bool = True
     """also write TensorBoard scalars (JSONL is always written)"""
+    start_from: str | None = None
+    """only when the run's checkpoints/last is damaged: go on from this intact checkpoint (best, start or step_N) at its step, critics, optimisers and replay anew"""
+
+
+OPTION_NAMES = {"start_from": "from"}  # RunArgs fields whose option is not their name (`from` is a Python keyword)
 
 
 def _merged_fields(configs: dict[str, type]) -> dict[str, dict]:
@@ -88,7 +93,8 @@ def train_args_class(configs: dict[str, type]) -> type:
         specs.append((name, Annotated[kind, tyro.conf.arg(help=text)], dataclasses.field(default=default)))
     docs, hints = field_docs(RunArgs), typing.get_type_hints(RunArgs)
     for f in dataclasses.fields(RunArgs):
-        specs.append((f.name, Annotated[hints[f.name], tyro.conf.arg(help=docs[f.name])], dataclasses.field(default=f.default)))
+        arg = tyro.conf.arg(help=docs[f.name], name=OPTION_NAMES.get(f.name))
+        specs.append((f.name, Annotated[hints[f.name], arg], dataclasses.field(default=f.default)))
     cls = dataclasses.make_dataclass("TrainArgs", specs, frozen=True)
     cls.__doc__ = "Train (or resume) a run; every Table 2 value is a default and can be overridden."
     return cls

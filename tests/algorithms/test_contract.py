@@ -8,8 +8,6 @@ algorithm is covered by registering it (and, if needed, giving it a tiny budget 
 
 from __future__ import annotations
 
-import json
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -93,7 +91,7 @@ def test_resume_continues_exactly(runs):
 
 def test_final_state_is_bitwise_the_recorded_one(runs):
     algo, trainer, root, _ = runs
-    recorded = json.loads(bitwise.PATH.read_text())["digests"]
+    recorded = bitwise.recorded()["digests"]
     now = bitwise.training_digests(trainer, root / "straight", read(root / "straight"))
     assert now == {k: recorded[f"train/{algo}/{k}"] for k in now}
 

@@ -60,3 +60,18 @@ def test_render_and_bad_mode(env):
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8 and frame.std() > 0
     with pytest.raises(ValueError, match="render_mode='human'"):
         parallel_env(render_mode="human")
+
+
+@pytest.mark.parametrize("mapping,u_v,expected_dv", [
+    ("symmetric", 0.0, 0.0), ("symmetric", 0.5, 0.5), ("symmetric", -0.5, -0.5), ("symmetric", 1.0, 1.0),
+    ("thrust", 0.0, 1.0), ("thrust", 0.5, 1.0), ("thrust", -0.25, 0.5), ("thrust", -1.0, -1.0),
+])  # fmt: skip
+def test_the_action_box_maps_as_documented(mapping, u_v, expected_dv):
+    # by hand (Table 1, dt = 1 s, start speed 10 m/s inside [9, 11]): linear a_v = u_v m/s^2 by default,
+    # our learners' a_v = clip(1 + 2 u_v, -1, 1) when asked; the speed changes by a_v dt in one step
+    env = parallel_env("S0", "evasive") if mapping == "symmetric" else parallel_env("S0", "evasive", accel_action=mapping)
+    assert env.params.accel_action == mapping
+    env.reset(seed=0)
+    before = np.asarray(env._state.speed).copy()
+    env.step({a: np.array([u_v, 0.0], np.float32) for a in env.agents})
+    np.testing.assert_allclose(np.asarray(env._state.speed) - before, expected_dv, atol=1e-5)

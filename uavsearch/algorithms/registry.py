@@ -50,10 +50,13 @@ def make_config(algo: str, **fields):
     return TRAINERS[algo][0](algo=algo, **fields).validate()
 
 
-def load_run(spec: str):
+def load_run(spec: str, check: Callable | None = None):
     """(trainer, weights) of a run directory's best checkpoint, its last with 'runs/x:last', one of its
     top candidates with 'runs/x:step_N', the imitated actors it started from with 'runs/x:start', or a
-    policy shipped in the package with 'pretrained:NAME' (see algorithms/pretrained.py)."""
+    policy shipped in the package with 'pretrained:NAME' (see algorithms/pretrained.py).
+
+    `check(trainer)`, if given, runs before anything is traced or read from the checkpoint (it may raise).
+    A damaged checkpoint is a ValueError naming its file and the run's intact checkpoints."""
     if spec.startswith(pretrained.PREFIX):
         spec = f"{pretrained.run_dir(spec)}:best"
     path_str, _, which = spec.partition(":")
@@ -68,14 +71,19 @@ def load_run(spec: str):
     config = make_config(**fields)
     trainer = TRAINERS[config.algo][1](config)
     ckpt = run_dir / "checkpoints" / ("top/" + which if which.startswith("step_") else which)
-    if not (ckpt / "state.npz").exists():
+    if not checkpoint.present(ckpt):
         raise ValueError(f"policy={spec!r}: no {which} checkpoint in {run_dir} yet")
+    if check is not None:
+        check(trainer)
     state = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
-    if which != "last":
-        weights, _, _ = checkpoint.load(ckpt, trainer.weights(state))
-    else:
-        tree, _, _ = checkpoint.load(ckpt, without_replay(state))
-        weights = trainer.weights(tree)
+    try:
+        if which != "last":
+            weights, _, _ = checkpoint.load(ckpt, trainer.weights(state))
+        else:
+            tree, _, _ = checkpoint.load(ckpt, without_replay(state))
+            weights = trainer.weights(tree)
+    except checkpoint.DamagedCheckpoint as e:
+        raise ValueError(f"policy={spec!r}: {e}; {checkpoint.intact_note(run_dir, 'evaluate')}") from None
     return trainer, weights
 
 
@@ -92,6 +100,21 @@ def resolve(name: str, params) -> tuple[object, Policy]:
     return params, make_policy(weights)
 
 
+def check_team(name: str, trainer, params) -> None:
+    """Whether the policy of `trainer` can fly the team of `params`: a ValueError naming both
+    team sizes where it cannot (too few searchers to fill the teammates it observes), a one-line warning
+    where it runs outside what it was trained on (more searchers)."""
+    n, m, seen = trainer.env_params.n_agents, params.n_agents, trainer.env_params.n_teammates
+    if m - 1 < seen:
+        raise ValueError(f"policy={name!r} was trained with {n} searchers and observes {seen} teammates; this world "
+                         f"has {m} searcher{'s' * (m != 1)}, so it needs at least {seen + 1}")  # fmt: skip
+    if m != n:
+        from uavsearch.notices import warn
+
+        how = "one shared actor" if trainer.config.share_actor else f"searcher i uses actor i mod {n}"
+        warn(f"policy {name!r} was trained with {n} searchers and flies {m} here ({how}): outside what it was trained on")
+
+
 def resolve_weights(name: str, params) -> tuple[object, object, object]:
     """(env params, make_policy, weights) of a trained policy (a run directory or `pretrained:NAME`),
     whose policy is make_policy(weights), as `resolve` adjusts the parameters. With the weights as
@@ -104,7 +127,7 @@ def resolve_weights(name: str, params) -> tuple[object, object, object]:
     if "/" not in name and ":" not in name and not pathlib.Path(name).is_dir():
         valid = [*POLICIES, *(pretrained.PREFIX + n for n in pretrained.names())]
         raise ValueError(f"policy={name!r} is unknown; valid: {', '.join(valid)} or a run directory")
-    trainer, weights = load_run(name)
+    trainer, weights = load_run(name, check=lambda t: check_team(name, t, params))
     trained = trainer.env_params.n_agents
     params = for_scenario(params, trained).replace(**policy_interface(trainer.env_params))
     return params, trainer.policy.for_params(params), weights

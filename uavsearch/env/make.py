@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from uavsearch.env.maps import load_map
-from uavsearch.env.params import EnvParams
+from uavsearch.env.maps import load_map, map_keys
+from uavsearch.env.params import EnvParams, unread
 from uavsearch.env.scenarios import EVADERS, SCENARIOS
 
 
@@ -40,3 +40,11 @@ def make(scenario: str = "S0", evader: str | None = None, **overrides) -> EnvPar
             f"scenario={scenario!r} is unknown; valid: {', '.join(SCENARIOS)} or a .yaml/.json file"
         )
     return params.replace(**overrides) if overrides else params
+
+
+def unread_changes(scenario: str = "S0", evader: str | None = None, **overrides) -> list[str]:
+    """Why each change a user made (a map file's key, an override) changes nothing in these parameters, if any does."""
+    named = list(overrides)
+    if scenario not in SCENARIOS and scenario.endswith((".yaml", ".yml", ".json")):
+        named = map_keys(scenario) + named
+    return unread(make(scenario, evader, **overrides), named)

@@ -11,7 +11,9 @@ import dataclasses
 import math
 import types
 import typing
-from typing import Literal
+from typing import Annotated, Literal
+
+from uavsearch.env.fieldcheck import Count, NonNegative, NonNegativeCount, Positive, Range, field_errors
 
 Rect = tuple[float, float, float, float]
 
@@ -20,11 +22,11 @@ Rect = tuple[float, float, float, float]
 class RandomObstacles:
     """Rectangles re-drawn at every reset (scenario S3)."""
 
-    count: int = 10
-    side_min: float = 40.0  # m, §5.4
-    side_max: float = 120.0  # m, §5.4
-    min_gap: float = 30.0  # m between rectangles (choice: keeps every gap passable)
-    start_clearance: float = 50.0  # m from every searcher start (choice)
+    count: Count = 10
+    side_min: Positive = 40.0  # m, §5.4
+    side_max: Positive = 120.0  # m, §5.4
+    min_gap: NonNegative = 30.0  # m between rectangles (choice: keeps every gap passable)
+    start_clearance: NonNegative = 50.0  # m from every searcher start (choice)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -32,42 +34,42 @@ class EnvParams:
     """Everything that defines a scenario; frozen so that it can be a static jit argument."""
 
     # --- area, time (§5.1) ---
-    size: float = 1000.0  # m, square area [0, size]^2
-    dt: float = 1.0  # s (choice)
-    max_steps: int = 140  # T_max / dt, T_max = 140 s (§5.1)
+    size: Positive = 1000.0  # m, square area [0, size]^2
+    dt: Positive = 1.0  # s (choice)
+    max_steps: Count = 140  # T_max / dt, T_max = 140 s (§5.1)
     # --- searchers (§5.1, Table 1) ---
     starts: tuple[tuple[float, float], ...] = ((80.0, 80.0), (80.0, 100.0), (100.0, 80.0))
     start_heading: float = math.pi / 4  # rad (choice)
-    start_speed: float = 10.0  # m/s (choice)
-    speed_min: float = 9.0
-    speed_max: float = 11.0
-    accel_max: float = 1.0  # m/s^2
-    turn_rate_max: float = math.pi / 3  # rad/s
-    sensing_radius: float = 200.0  # R, m
-    safe_distance: float = 1.0  # delta_s, m
+    start_speed: Positive = 10.0  # m/s (choice)
+    speed_min: NonNegative = 9.0
+    speed_max: Positive = 11.0
+    accel_max: Positive = 1.0  # m/s^2
+    turn_rate_max: Positive = math.pi / 3  # rad/s
+    sensing_radius: Positive = 200.0  # R, m
+    safe_distance: NonNegative = 1.0  # delta_s, m
     # --- radar (eq. 15) ---
-    radar_rays: int = 16  # choice
-    radar_range: float = 100.0  # lambda_max, m
+    radar_rays: Count = 16  # choice
+    radar_range: Positive = 100.0  # lambda_max, m
     radar_sees_boundary: bool = True  # choice
-    warning_distance: float = 25.0  # delta_w, m
+    warning_distance: NonNegative = 25.0  # delta_w, m
     # --- evader (§5.2, Table 1) ---
     evader: Literal["random", "evasive"] = "evasive"
-    evader_speed: float = 12.0  # m/s
-    evader_turn_max: float = math.pi / 3  # rad/s (choice)
-    evader_random_turn: float = math.pi / 6  # rad per step, bound of the random turn (choice)
-    evader_avoid_distance: float = 25.0  # m (§5.2)
-    evader_spawn_margin: float = 25.0  # m from obstacles and boundary (choice)
+    evader_speed: Positive = 12.0  # m/s
+    evader_turn_max: NonNegative = math.pi / 3  # rad/s (choice)
+    evader_random_turn: NonNegative = math.pi / 6  # rad per step, bound of the random turn (choice)
+    evader_avoid_distance: NonNegative = 25.0  # m (§5.2)
+    evader_spawn_margin: NonNegative = 25.0  # m from obstacles and boundary (choice)
     # --- task ---
     task: Literal["pursuit", "static_targets"] = "pursuit"  # S5 is static_targets
-    n_targets: int = 1
-    monitor_steps: int = 10  # T_s / dt, T_s = 10 s
-    focus_timeout: float = 30.0  # s (choice)
+    n_targets: Count = 1
+    monitor_steps: Count = 10  # T_s / dt, T_s = 10 s
+    focus_timeout: Positive = 30.0  # s (choice)
     # --- obstacles ---
     obstacles: tuple[Rect, ...] = ()
     random_obstacles: RandomObstacles | None = None
     # --- coverage grid (choice) ---
-    cell_size: float = 10.0  # m
-    visit_count_bits: int = 4  # a visit = a cell entering the field of view; saturates at 2**bits - 1
+    cell_size: Positive = 10.0  # m
+    visit_count_bits: Annotated[int, Range(ge=1, le=16)] = 4  # a visit = a cell entering the field of view; saturates at 2**bits - 1
     area_unit: Literal["cell", "m2"] = "cell"
     # --- rewards ---
     # which reading pays the team: "aligned" (the default: terminal outcomes plus potential-based
@@ -75,12 +77,12 @@ class EnvParams:
     # c1-c5, r_success, r_fall, tracking_sign, approach_reward, area_unit); c6's warning is in both
     reward: Literal["paper", "aligned"] = "aligned"
     # --- the paper's reading (Table 2) ---
-    c1: float = 1e4
-    c2: float = 1.5e5
+    c1: Positive = 1e4
+    c2: Positive = 1.5e5
     c3: float = 100.0
     c4: float = 0.25
     c5: float = 1.2
-    c6: float = 0.02
+    c6: NonNegative = 0.02
     r_success: float = 10.0
     r_fall: float = -10.0
     tracking_sign: Literal["per_agent", "team"] = "per_agent"  # choice for eq. 19 and 22
@@ -94,11 +96,11 @@ class EnvParams:
     timeout_reward: float = 0.0  # on truncation at max_steps
     # g of the potential difference: 1 (plain differences) trains far better than the learners' 0.95, whose
     # -(1 - g) Phi every step pushes them to end episodes (README, "Training"); 0.95 is Ng et al.'s exact form
-    shaping_gamma: float = 1.0
-    shaping_explore: float = 100.0  # Phi += w * explored free area / free area (the paper's S_n / C1 in m^2)
-    shaping_approach: float = 10.0  # Phi += w * sum_i (1 - min(d_i, size / 2) / (size / 2)), d_i to the estimate
-    shaping_detect: float = 10.0  # Phi += w * detect_steps / monitor_steps
-    shaping_cover: float = 0.0  # Phi += w * covered share of the suspected disc while focused
+    shaping_gamma: Annotated[float, Range(gt=0, le=1)] = 1.0
+    shaping_explore: NonNegative = 100.0  # Phi += w * explored free area / free area (the paper's S_n / C1 in m^2)
+    shaping_approach: NonNegative = 10.0  # Phi += w * sum_i (1 - min(d_i, size / 2) / (size / 2)), d_i to the estimate
+    shaping_detect: NonNegative = 10.0  # Phi += w * detect_steps / monitor_steps
+    shaping_cover: NonNegative = 0.0  # Phi += w * covered share of the suspected disc while focused
     # Phi(s') = 0 at a timeout too, so the potential is not kept by running out the clock (False: only on termination)
     shaping_zero_at_timeout: bool = False
     # --- action parameterisation (applied wherever unit actions become physical, training and evaluation) ---
@@ -106,8 +108,8 @@ class EnvParams:
     # clip(1 + 2u, -1, 1) (zero action = full thrust, u = -1 full brake)
     accel_action: Literal["symmetric", "thrust"] = "thrust"
     # --- observation and critic ---
-    observed_teammates: int | None = None  # None = N - 1
-    obstacle_neighbours: int = 3  # K nearest obstacles per searcher for MHGAT-O
+    observed_teammates: NonNegativeCount | None = None  # None = N - 1
+    obstacle_neighbours: NonNegativeCount = 3  # K nearest obstacles per searcher for MHGAT-O
     privileged_critic: bool = False
     # observation extras beyond §4.2.3 (each appends named features to the observation and the global
     # state); the first three are on by default (README, "Training"), all False is the paper's observation
@@ -162,6 +164,26 @@ GENERATION_1 = {"reward": "paper", "obs_time": False, "obs_detection": False, "o
 POLICY_INTERFACE = ("obs_time", "obs_detection", "obs_since_loss", "obs_evader_heading", "accel_action")
 
 
+# fields that only one value of a setting reads: (setting, value) -> fields (an override of one of them
+# under another value changes nothing, see `unread`)
+READ_ONLY_UNDER = {
+    ("reward", "paper"): ("c1", "c2", "c3", "c4", "c5", "r_success", "r_fall", "tracking_sign", "approach_reward",
+                          "area_unit"),
+    ("reward", "aligned"): ("success_reward", "crash_reward", "timeout_reward", "shaping_gamma", "shaping_explore",
+                            "shaping_approach", "shaping_detect", "shaping_cover", "shaping_zero_at_timeout"),
+}  # fmt: skip
+
+
+def unread(p: EnvParams, names) -> list[str]:
+    """'KEY only matters under SETTING=VALUE (here SETTING=OTHER)' for each of `names` that `p` does not read."""
+    out = []
+    for (setting, value), fields in READ_ONLY_UNDER.items():
+        here = getattr(p, setting)
+        out += [f"{k} only matters under {setting}={value} (here {setting}={here}): it changes nothing"
+                for k in names if k in fields and here != value]  # fmt: skip
+    return out
+
+
 def policy_interface(p: EnvParams) -> dict:
     """The fields of `POLICY_INTERFACE` of a parameter set."""
     return {name: getattr(p, name) for name in POLICY_INTERFACE}
@@ -186,41 +208,29 @@ def _point_in_rect(p: tuple[float, float], r: Rect, margin: float = 0.0) -> bool
 
 
 def validate(p: EnvParams) -> EnvParams:
-    """Check a parameter set; raise ValueError naming the key and value when it is invalid."""
-    positive = ["size", "dt", "sensing_radius", "radar_range", "evader_speed", "cell_size"]
-    for name in positive:
-        if not getattr(p, name) > 0:
-            raise ValueError(f"{name}={getattr(p, name)!r} must be > 0")
-    if p.max_steps <= 0:
-        raise ValueError(f"max_steps={p.max_steps!r} must be > 0")
+    """Check a parameter set; raise ValueError naming the key and value when it is invalid.
+
+    Each field's own range is its declaration (`fieldcheck`); what spans fields is checked here.
+    """
+    errors = field_errors(p)
+    if errors:
+        raise ValueError("; ".join(errors))
+    if not p.speed_min < p.speed_max:
+        raise ValueError(f"speed_min={p.speed_min!r} must be < speed_max={p.speed_max!r}")
     if not p.speed_min <= p.start_speed <= p.speed_max:
-        raise ValueError(f"start_speed={p.start_speed!r} must lie in [speed_min, speed_max]")
+        raise ValueError(f"start_speed={p.start_speed!r} must lie in [speed_min, speed_max] = [{p.speed_min}, {p.speed_max}]")
     if p.n_agents < 1:
         raise ValueError(f"starts={p.starts!r} must name at least one searcher")
-    if p.evader not in ("random", "evasive"):
-        raise ValueError(f"evader={p.evader!r} must be 'random' or 'evasive'")
-    if p.task not in ("pursuit", "static_targets"):
-        raise ValueError(f"task={p.task!r} must be 'pursuit' or 'static_targets'")
     if p.task == "pursuit" and p.n_targets != 1:
         raise ValueError(f"n_targets={p.n_targets!r} must be 1 for task 'pursuit'")
-    for name, allowed in (("reward", ("paper", "aligned")), ("accel_action", ("symmetric", "thrust"))):
-        if getattr(p, name) not in allowed:
-            raise ValueError(f"{name}={getattr(p, name)!r} must be one of {', '.join(map(repr, allowed))}")
-    if not 0.0 < p.shaping_gamma <= 1.0:
-        raise ValueError(f"shaping_gamma={p.shaping_gamma!r} must lie in (0, 1]")
-    for name in ("shaping_explore", "shaping_approach", "shaping_detect", "shaping_cover"):
-        if not getattr(p, name) >= 0:
-            raise ValueError(f"{name}={getattr(p, name)!r} must be >= 0")
-    if p.approach_reward not in ("paper", "difference", "linear"):
-        raise ValueError(f"approach_reward={p.approach_reward!r} must be 'paper', 'difference' or 'linear'")
-    if p.area_unit not in ("cell", "m2"):
-        raise ValueError(f"area_unit={p.area_unit!r} must be 'cell' or 'm2'")
+    ro = p.random_obstacles
+    if ro is not None and ro.side_min > ro.side_max:
+        raise ValueError(f"random_obstacles.side_min={ro.side_min!r} must not exceed random_obstacles.side_max={ro.side_max!r}")
     if abs(p.grid_cells * p.cell_size - p.size) > 1e-6:
         raise ValueError(f"cell_size={p.cell_size!r} must divide size={p.size!r}")
-    if not 1 <= p.visit_count_bits <= 16:
-        raise ValueError(f"visit_count_bits={p.visit_count_bits!r} must be in 1..16")
     if not 0 <= p.n_teammates <= p.n_agents - 1:
-        raise ValueError(f"observed_teammates={p.observed_teammates!r} must be in 0..N-1")
+        raise ValueError(f"observed_teammates={p.observed_teammates!r} must be in 0..{p.n_agents - 1} "
+                         f"(0..N-1 with N = {p.n_agents} searchers)")
     for i, s in enumerate(p.starts):
         if not (0 <= s[0] <= p.size and 0 <= s[1] <= p.size):
             raise ValueError(f"starts[{i}]={s!r} lies outside the area [0, {p.size}]^2")

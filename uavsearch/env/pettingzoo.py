@@ -1,9 +1,13 @@
 """PettingZoo ParallelEnv adapter over the JAX core (numpy in, numpy out).
 
 Actions are **normalised to [-1, 1]^2** per searcher and scaled to Table 1's physical bounds
-(a_v in [-1, 1] m/s^2, a_theta in [-pi/3, pi/3] rad/s) inside the adapter. Observations are the
-core's local observations (float32, inside `observation_space`, a box of +-OBS_BOUND);
-`state()` is the critic's global state. Usage::
+(a_v in [-1, 1] m/s^2, a_theta in [-pi/3, pi/3] rad/s) inside the adapter. `parallel_env` maps them
+linearly by default (`accel_action="symmetric"`: a_v = u_v, so 0 is no acceleration and each half of
+the box is its half of the range), which is what a library that knows nothing of ours (TorchRL,
+BenchMARL) assumes. `accel_action="thrust"` is the mapping our learners train with (a_v =
+clip(1 + 2 u_v, -1, 1): u_v = 0 is full thrust and the upper half of the box all of it), for acting
+with our policies or comparing with them. Observations are the core's local observations (float32,
+inside `observation_space`, a box of +-OBS_BOUND); `state()` is the critic's global state. Usage::
 
     from uavsearch.env.pettingzoo import parallel_env
     env = parallel_env(scenario="S0", evader="evasive", render_mode="rgb_array")
@@ -47,7 +51,7 @@ class UAVSearchParallelEnv(ParallelEnv):
     metadata = {"render_modes": ["rgb_array"], "name": "uavsearch_v0", "is_parallelizable": True}
 
     def __init__(self, params, render_mode: str | None = None):
-        """Wrap validated EnvParams; render_mode is None or "rgb_array"."""
+        """Wrap validated EnvParams (their accel_action maps the actions); render_mode is None or "rgb_array"."""
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} must be None or 'rgb_array'")
         self.params = params
@@ -125,6 +129,11 @@ class UAVSearchParallelEnv(ParallelEnv):
         """Nothing to release."""
 
 
-def parallel_env(scenario: str = "S0", evader: str | None = None, render_mode: str | None = None, **overrides):
-    """Build the adapter for a named scenario (or map file) and evader strategy."""
-    return UAVSearchParallelEnv(make(scenario, evader, **overrides), render_mode=render_mode)
+def parallel_env(scenario: str = "S0", evader: str | None = None, render_mode: str | None = None,
+                 accel_action: str = "symmetric", **overrides):  # fmt: skip
+    """Build the adapter for a named scenario (or map file) and evader strategy.
+
+    accel_action: "symmetric" (the default: the action box maps linearly onto Table 1's bounds) or
+      "thrust" (our learners' mapping, see the module docstring); overrides: EnvParams fields to change.
+    """
+    return UAVSearchParallelEnv(make(scenario, evader, accel_action=accel_action, **overrides), render_mode=render_mode)

@@ -8,6 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
 from uavsearch.env import grid  # noqa: E402
@@ -45,11 +46,12 @@ def draw_state(ax, state, params, history=None, show_grid: bool = True) -> None:
 
 
 def draw_paths(ax, positions: np.ndarray, phases: np.ndarray) -> None:
-    """Searcher paths [t, N, 2] with each segment coloured by the phase [t] at its end."""
-    for k in range(1, len(positions)):
-        colour = PHASE_COLOURS[int(phases[k])]
-        for i in range(positions.shape[1]):
-            ax.plot(positions[k - 1 : k + 1, i, 0], positions[k - 1 : k + 1, i, 1], color=colour, lw=1.5)
+    """Searcher paths [t, N, 2] with each segment coloured by the phase [t] at its end (one artist for all)."""
+    if len(positions) < 2:
+        return
+    segments = np.stack([positions[:-1], positions[1:]], axis=2)  # [t-1, N, 2 ends, 2]
+    colours = np.repeat(np.asarray(PHASE_COLOURS, dtype=object)[phases[1:].astype(int)], positions.shape[1])
+    ax.add_collection(LineCollection(segments.reshape(-1, 2, 2), colors=list(colours), linewidths=1.5))
 
 
 def figure_to_rgb(fig) -> np.ndarray:
@@ -58,11 +60,34 @@ def figure_to_rgb(fig) -> np.ndarray:
     return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
 
 
+class FrameDrawer:
+    """RGB frames of states on one figure whose layout is computed once: each frame clears the axis and draws
+    the state anew, where a figure per frame would lay out (tight_layout) and allocate every time."""
+
+    def __init__(self, params, dpi: int = 80):
+        """A 5 x 5 inch figure at `dpi`, laid out for the parameters' area."""
+        self.params = params
+        self.fig, self.ax = plt.subplots(figsize=(5, 5), dpi=dpi)
+        self._layout = False
+
+    def __call__(self, state, history=None) -> np.ndarray:
+        """The frame (uint8 [H, W, 3]) of one (unbatched) state; history = (positions [t, N, 2], phases [t])."""
+        self.ax.clear()
+        draw_state(self.ax, state, self.params, history)
+        if not self._layout:  # every frame has the same axis, ticks and title size: lay out once
+            self.fig.tight_layout()
+            self._layout = True
+        return figure_to_rgb(self.fig)
+
+    def close(self) -> None:
+        """Release the figure."""
+        plt.close(self.fig)
+
+
 def render_frame(state, params, history=None, dpi: int = 80) -> np.ndarray:
     """An RGB frame (uint8 [H, W, 3]) of one state."""
-    fig, ax = plt.subplots(figsize=(5, 5), dpi=dpi)
-    draw_state(ax, state, params, history)
-    fig.tight_layout()
-    frame = figure_to_rgb(fig)
-    plt.close(fig)
-    return frame
+    drawer = FrameDrawer(params, dpi)
+    try:
+        return drawer(state, history)
+    finally:
+        drawer.close()

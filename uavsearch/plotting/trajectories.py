@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.lines import Line2D
 
-from uavsearch.env.render import PHASE_COLOURS, draw_paths, draw_state, render_frame
+from uavsearch.env.render import PHASE_COLOURS, FrameDrawer, draw_paths, draw_state
 from uavsearch.env.state import PHASE_NAMES
 
 
@@ -26,14 +26,18 @@ def _history(states) -> tuple[np.ndarray, np.ndarray]:
 
 
 def draw_trajectory(ax, states, params, title: str = "") -> None:
-    """Draw a whole episode's paths by phase, with the evader's path, on a matplotlib axis."""
+    """Draw a whole episode's paths by phase from their starts, with the evader's path to its last position."""
     draw_state(ax, states[-1], params, show_grid=False)
-    draw_paths(ax, *_history(states))
+    positions, phases = _history(states)
+    draw_paths(ax, positions, phases)
+    ax.plot(positions[0, :, 0], positions[0, :, 1], ls="none", marker="o", ms=6, mfc="white", mec="black", zorder=3)
     evader = np.stack([np.asarray(s.target_pos) for s in states])  # [t, T, 2]
     for j in range(evader.shape[1]):
         ax.plot(evader[:, j, 0], evader[:, j, 1], color="red", lw=1.0, ls=":")
     handles = [Line2D([0], [0], color=c, lw=2, label=n) for c, n in zip(PHASE_COLOURS, PHASE_NAMES)]
-    handles.append(Line2D([0], [0], color="red", ls=":", label="evader"))
+    handles += [Line2D([0], [0], ls="none", marker="o", ms=6, mfc="white", mec="black", label="searcher start"),
+                Line2D([0], [0], color="red", ls=":", label="evader"),
+                Line2D([0], [0], ls="none", marker="*", ms=10, mfc="red", mec="red", label="evader, last position (white: unfound)")]  # fmt: skip
     ax.legend(handles=handles, loc="upper left", fontsize=8)
     if title:
         ax.set_title(title, fontsize=9)
@@ -48,11 +52,20 @@ def trajectory_figure(states, params, path: str | pathlib.Path, title: str = "")
     plt.close(fig)
 
 
-def episode_gif(states, params, path: str | pathlib.Path, fps: int = 10, every: int = 1) -> None:
-    """Save an animated GIF of an episode, one frame per `every` steps (and the last)."""
+def gif_frames(states, params, every: int = 1) -> list[np.ndarray]:
+    """RGB frames of an episode, one per `every` steps (and the last), each with the paths so far."""
     idx = list(range(0, len(states), every))
     if idx[-1] != len(states) - 1:
         idx.append(len(states) - 1)
     positions, phases = _history(states)
-    frames = [render_frame(states[k], params, (positions[: k + 1], phases[: k + 1])) for k in idx]
-    imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
+    drawer = FrameDrawer(params)
+    try:
+        return [drawer(states[k], (positions[: k + 1], phases[: k + 1])) for k in idx]
+    finally:
+        drawer.close()
+
+
+def episode_gif(states, params, path: str | pathlib.Path, fps: int = 10, every: int = 1) -> None:
+    """Save an animated GIF of an episode, one frame per `every` steps (and the last), `fps` frames a second."""
+    # imageio's pillow writer reads `duration` in milliseconds per frame (1 / fps would be a 0 ms delay)
+    imageio.mimsave(path, gif_frames(states, params, every), duration=1000.0 / fps, loop=0)

@@ -62,22 +62,27 @@ class RunConfig:
     scenario: str = "S0"
     """scenario name S0-S5 or a .yaml/.json map file"""
     evader: str | None = None
-    """evader strategy: random or evasive (default: the scenario's own; evasive for S0-S5)"""
+    """evader strategy: random or evasive; None keeps the scenario's own (evasive for S0-S5)"""
     env_set: tuple[str, ...] = ()
     """KEY=VALUE changes to the scenario's EnvParams, e.g. approach_reward=linear"""
     steps: int = 500_000
     """environment steps"""
     gamma: float = 0.95
+    """discount factor of the returns (Table 2)"""
     hidden: int = 64
+    """units in each hidden layer of the actors and critics (Table 2)"""
     normalize_obs: bool = True
     """running input normalisation (the paper's BN)"""
     lr_decay: bool = True
     """linear learning-rate decay to lr_final_fraction of each rate at the last update (schedule is a choice)"""
     lr_final_fraction: float = 0.1
+    """with lr_decay, the fraction of each learning rate left at the last update"""
     share_actor: bool = False
     """one actor for all searchers instead of one per searcher (Algorithm 1)"""
     eval_every: int = 10_000
+    """environment steps between evaluations (each one can become best or a top checkpoint)"""
     eval_episodes: int = 50
+    """episodes of each evaluation during training"""
     imitation: Literal["none", "dagger"] = "none"
     """none | dagger: initialise the actors by imitating the heuristic planner before training (beyond the paper)"""
     imitation_rounds: int = 8
@@ -117,8 +122,8 @@ class RunConfig:
         out += _rule_errors(self, self.POSITIVE, lambda v: v > 0, "be > 0")
         out += _rule_errors(self, self.NONNEGATIVE, lambda v: v >= 0, "be >= 0")
         out += _rule_errors(self, self.UNIT, lambda v: 0.0 <= v <= 1.0, "lie in [0, 1]")
-        try:
-            self.env_overrides()
+        try:  # the scenario with the env_set changes, each value in its field's range
+            self.make_env_params()
         except ValueError as e:
             out.append(str(e))
         return out
@@ -139,10 +144,15 @@ class OffPolicyConfig(RunConfig):
     UNIT: ClassVar[tuple[str, ...]] = (*RunConfig.UNIT, "tau")
 
     buffer_size: int = 500_000
+    """replay capacity in transitions (Table 2)"""
     batch_size: int = 256
+    """transitions per gradient update (Table 2)"""
     tau: float = 0.01
+    """Polyak rate of the target networks (Table 2)"""
     lr_actor: float = 1e-4
+    """actor learning rate"""
     lr_critic: float = 1e-3
+    """critic learning rate"""
 
     def errors(self) -> list[str]:
         """RunConfig's checks, and a batch that fits the buffer."""

@@ -30,8 +30,10 @@ STREAM = 0x1A17  # the key fold of imitation, apart from the trainer's own draws
 def with_imitation(trainer: Trainer, set_weights) -> Trainer:
     """The trainer itself, or (config.imitation == "dagger") one whose `init` imitates the heuristic.
 
-    set_weights(state, ActorWeights) -> state puts the imitated actors and statistics in a state.
+    set_weights(state, ActorWeights) -> state puts the imitated actors and statistics in a state; the
+    trainer keeps it as `Trainer.set_weights` either way.
     """
+    trainer = trainer._replace(set_weights=set_weights)
     if trainer.config.imitation == "none":
         return trainer
     pretrain = make_pretrain(trainer)

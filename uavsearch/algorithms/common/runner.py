@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import pathlib
 import platform
 import time
@@ -67,9 +68,10 @@ def config_defaults(trainer) -> dict:
 
 
 def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = None) -> str:
-    """'new', 'resume' or raise RunDirError, without writing anything.
+    """'new', 'resume', 'extend' (a finished run's config with more steps) or raise RunDirError, writing nothing.
 
     A key missing from the saved config (a field added since) matches when `config` holds its default.
+    The same config's finished run raises FinishedRunError; fewer steps than the saved run is an error.
     """
     cfg_path = run_dir / "config.json"
     if not cfg_path.exists():
@@ -77,15 +79,36 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
             raise RunDirError(f"run_dir={str(run_dir)!r} is not empty and holds no config.json; choose another")
         return "new"
     saved = {**(defaults or {}), **read_saved(json.loads(cfg_path.read_text()))}
-    diff = {k: (saved.get(k), v) for k, v in config.items() if saved.get(k) != v}
+    diff = {k: (saved.get(k), v) for k, v in config.items() if saved.get(k) != v and k != "steps"}
     diff.update({k: (v, None) for k, v in saved.items() if k not in config})
     if diff:
         shown = ", ".join(f"{k}: {a!r} there, {b!r} here" for k, (a, b) in sorted(diff.items()))
         raise RunDirError(f"run_dir={str(run_dir)!r} holds another config ({shown}); choose another run dir")
-    meta_path = run_dir / "checkpoints" / "last" / "meta.json"
-    if meta_path.exists() and json.loads(meta_path.read_text()).get("finished"):
-        raise FinishedRunError(f"run_dir={str(run_dir)!r} holds a finished run; it is left as it is")
-    return "resume" if meta_path.exists() else "new"
+    if config["steps"] < saved["steps"]:
+        raise RunDirError(f"run_dir={str(run_dir)!r} holds a run of steps={saved['steps']}; --steps {config['steps']} "
+                          f"would shorten it (a run is extended, never shortened): choose another run dir")  # fmt: skip
+    meta = read_last_meta(run_dir)
+    if meta is None:
+        return "new"
+    if config["steps"] > saved["steps"]:
+        return "extend"
+    if meta.get("finished"):
+        raise FinishedRunError(f"run_dir={str(run_dir)!r} holds this config's finished run ({meta['step']} steps); "
+                               f"nothing to do (a larger --steps extends it)")  # fmt: skip
+    return "resume"
+
+
+def read_last_meta(run_dir: pathlib.Path) -> dict | None:
+    """checkpoints/last's meta, or None before the first save (a RunDirError when it cannot be read)."""
+    last = run_dir / "checkpoints" / "last"
+    checkpoint.recover(last)
+    if not (last / "meta.json").exists():
+        return None
+    try:
+        return json.loads((last / "meta.json").read_text())
+    except ValueError as e:
+        raise RunDirError(f"checkpoint file {str(last / 'meta.json')!r} is damaged ({e}); nothing was changed; "
+                          f"{checkpoint.intact_note(run_dir, 'train')}") from None  # fmt: skip
 
 
 def _summary(m: dict) -> dict:
@@ -109,22 +132,53 @@ def _summary(m: dict) -> dict:
     return out
 
 
-def _save_last(run_dir, state, step, wall, best, commits, finished=False):
+def _save_last(run_dir, state, step, wall, best, commits, finished=False, history=()):
     """checkpoints/last: the full state with the replay compacted."""
     meta = {"step": step, "wall_clock_s": wall, "best_success": best, "finished": finished, "commits": commits,
             "machine": f"{platform.machine()}, {platform.system()}, {jax.device_count()} {jax.default_backend()} device(s)"}  # fmt: skip
+    if history:
+        meta["history"] = list(history)
     extra = replay.compact(state.replay) if hasattr(state, "replay") else None
     checkpoint.save(run_dir / "checkpoints" / "last", without_replay(state), extra, meta)
 
 
 def load_state(run_dir: pathlib.Path, trainer, seed: int):
     """(state, meta) of checkpoints/last, restored onto the shapes of a fresh state (nothing of `init`
-    runs, so an imitating run does not imitate again)."""
+    runs, so an imitating run does not imitate again). A damaged last is a RunDirError naming the file
+    and the run's intact checkpoints."""
     template = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
-    tree, extra, meta = checkpoint.load(run_dir / "checkpoints" / "last", without_replay(template))
+    try:
+        tree, extra, meta = checkpoint.load(run_dir / "checkpoints" / "last", without_replay(template))
+    except checkpoint.DamagedCheckpoint as e:
+        raise RunDirError(f"{e}; {checkpoint.intact_note(run_dir, 'train')}") from None
     if hasattr(template, "replay"):
         tree = tree._replace(replay=replay.expand(extra, template.replay))
     return tree, meta
+
+
+def restart_state(run_dir: pathlib.Path, trainer, seed: int, name: str):
+    """(state, meta) going on from acting checkpoint `name` (best, start, step_N) of a run whose last is damaged
+    or gone: a fresh state of the seed with those actors, at that checkpoint's step; the damaged last is kept
+    aside as checkpoints/last.damaged."""
+    found = checkpoint.intact(run_dir)
+    if "last" in found:
+        raise RunDirError(f"--from {name}: checkpoints/last of {str(run_dir)!r} is intact (step {found['last']}); "
+                          f"resume without --from")  # fmt: skip
+    if name not in found:
+        raise RunDirError(f"--from {name}: no intact checkpoint of that name in {str(run_dir)!r}; "
+                          f"{checkpoint.intact_note(run_dir, 'train')}")  # fmt: skip
+    ckpts = run_dir / "checkpoints"
+    template = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
+    weights, _, got = checkpoint.load(ckpts / ("top/" + name if name.startswith("step_") else name), trainer.weights(template))
+    state = trainer.set_weights(trainer.init(jax.random.PRNGKey(seed)), weights)
+    step = int(got["step"])
+    if hasattr(state, "step"):
+        state = state._replace(step=jnp.asarray(step, state.step.dtype))
+    if (ckpts / "last").exists():
+        os.replace(ckpts / "last", ckpts / "last.damaged")
+    best = json.loads((ckpts / "best" / "meta.json").read_text())["success_rate"] if "best" in found else -1.0
+    event = {"step": step, "event": f"restarted from {name}: last was damaged; critics, optimisers and replay anew"}
+    return state, {"step": step, "wall_clock_s": 0.0, "best_success": best, "history": [event]}
 
 
 def train_unless_finished(trainer, run_dir: str | pathlib.Path, seed: int = 0, **kwargs) -> dict | None:
@@ -140,22 +194,40 @@ def train_unless_finished(trainer, run_dir: str | pathlib.Path, seed: int = 0, *
 
 
 def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: bool = True,
-              tensorboard: bool = True, stop_after: int | None = None) -> dict:  # fmt: skip
-    """Train (or resume) a run to config.steps; returns the final meta. `stop_after` ends early (tests)."""
+              tensorboard: bool = True, stop_after: int | None = None, start_from: str | None = None) -> dict:  # fmt: skip
+    """Train (or resume) a run to config.steps; returns the final meta. `stop_after` ends early (tests).
+
+    A finished run of the same config with fewer steps is extended from its last checkpoint; `start_from`
+    (a checkpoint name) goes on from an acting checkpoint when last is damaged (`restart_state`).
+    """
     run_dir = pathlib.Path(run_dir)
     cfg, config = trainer.config, run_config(trainer, seed)
     mode = check_run_dir(run_dir, config, config_defaults(trainer))
+    if start_from is not None and mode == "new":
+        raise RunDirError(f"--from {start_from}: run_dir={str(run_dir)!r} holds no run to go on from")
+    if start_from is not None:
+        state, meta = restart_state(run_dir, trainer, seed, start_from)
+    elif mode != "new":
+        state, meta = load_state(run_dir, trainer, seed)
     run_dir.mkdir(parents=True, exist_ok=True)
-    if mode == "new":
+    history = list(meta.get("history", [])) if mode != "new" else []
+    if mode == "extend":
+        history.append({"step": meta["step"], "event": f"extended to {cfg.steps} steps"})
+        if cfg.lr_decay:
+            from uavsearch.notices import warn
+
+            warn(f"lr_decay: from step {meta['step']} the learning rates follow the schedule of a {cfg.steps}-step "
+                 f"run (a step up from where the shorter run ended), so this run differs from one trained straight "
+                 f"to {cfg.steps}; --no-lr-decay runs match")  # fmt: skip
+    if mode != "resume":
         (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+    if mode == "new":
         t0 = time.perf_counter()
         state = jax.block_until_ready(trainer.init(jax.random.PRNGKey(seed)))  # with imitation, part of training's time
         meta = {"step": 0, "wall_clock_s": time.perf_counter() - t0, "best_success": -1.0}
-    else:
-        state, meta = load_state(run_dir, trainer, seed)
     state = jax.tree.map(jnp.copy, state)  # one buffer per leaf: the loop donates the state
     logger = MetricsLogger(run_dir, tensorboard)
-    logger.truncate_after(meta["step"] if mode == "resume" else -1)  # a new start keeps no earlier record
+    logger.truncate_after(-1 if mode == "new" else meta["step"])  # a new start keeps no earlier record
     run = jit_run(trainer, donate=True)
     key_eval = jax.random.fold_in(jax.random.PRNGKey(seed), 0x5EED)
     step, wall, best = meta["step"], meta["wall_clock_s"], meta["best_success"]
@@ -197,7 +269,7 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
         wall += dt
         record["train/steps_per_s"] = n / dt
         logger.log(step, record)
-        _save_last(run_dir, state, step, round(wall, 1), best, commits, finished=step == cfg.steps)
+        _save_last(run_dir, state, step, round(wall, 1), best, commits, finished=step == cfg.steps, history=history)
         bar(step, record)
     logger.close()
     bar(None, None)

@@ -18,6 +18,7 @@ class Trainer(NamedTuple):
     update(state, key) -> (state, losses): one gradient step alone (for benchmarks).
     Metrics hold "updated" (bool per loss entry) so that the logs average real updates only.
     compiler_options: XLA options for jitting run and update ({}: XLA's defaults).
+    set_weights(state, weights) -> state puts acting weights (what `weights` gives) into a state.
     """
 
     init: Any
@@ -28,6 +29,7 @@ class Trainer(NamedTuple):
     config: Any
     env_params: Any
     compiler_options: dict | None = None
+    set_weights: Any = None
 
 
 def memoized(make_trainer):

@@ -24,7 +24,9 @@ class MAPPOConfig(RunConfig):
     rollout_steps: int = 100
     """steps per environment per iteration: an iteration is num_envs * rollout_steps env steps (choice)"""
     epochs: int = 10
+    """passes over each rollout"""
     minibatches: int = 4
+    """minibatches per epoch"""
     clip: float = 0.2
     """surrogate clip epsilon"""
     value_clip: float = 0.2
@@ -32,10 +34,15 @@ class MAPPOConfig(RunConfig):
     value_norm: bool = True
     """the value learns standardised returns (running mean and std of the returns, as current MAPPO practice)"""
     entropy_coef: float = 0.01
+    """weight of the policy's entropy bonus"""
     gae_lambda: float = 0.95
+    """lambda of generalised advantage estimation"""
     lr_actor: float = 3e-4
+    """actor learning rate"""
     lr_critic: float = 3e-4
+    """critic learning rate"""
     max_grad_norm: float = 0.5
+    """clip of each gradient's global norm"""
 
     @property
     def batch_steps(self) -> int:

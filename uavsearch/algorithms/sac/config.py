@@ -28,6 +28,7 @@ class SACConfig(OffPolicyConfig):
     algo: Algo = "ngasac"
     """ngasac | ablation1 (no flows) | ablation2 (no MHGAT) | masac (neither)"""
     lr_alpha: float = 1e-3
+    """learning rate of the entropy temperature alpha (Table 2)"""
     flows: int = 4
     """planar flow layers F when the variant has flows"""
     heads: int = 2
@@ -35,6 +36,7 @@ class SACConfig(OffPolicyConfig):
     gat_features: int = 8
     """output features per head (choice: 8 trains faster than 16 on XLA:CPU; the README gives the measurement)"""
     dropout: float = 0.01
+    """dropout rate in the critics (Table 2)"""
     init_alpha: float = 1.0
     """initial temperature (choice)"""
 

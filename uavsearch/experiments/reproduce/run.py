@@ -38,6 +38,7 @@ class Args:
     """Reproduce the paper's tables: train the missing cells, evaluate them, write the tables."""
 
     which: tyro.conf.Positional[Literal["table3", "table4", "table5", "figures", "all"]] = "all"
+    """what to regenerate: one table, the figures, or all of it"""
     out: str = "results/paper"
     """where raw/, the tables (markdown and CSV), figures/, plan.json and the report README.md go"""
     runs: str = "runs/paper"
