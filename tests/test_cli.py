@@ -186,5 +186,6 @@ def test_a_finished_run_is_a_no_op_and_a_damaged_checkpoint_is_named(tmp_path, c
     assert meta_after["finished"] and meta_after["step"] == 216
     assert meta_after["history"][0]["event"].startswith("restarted from step_108")
     assert (run / "checkpoints" / "last.damaged" / "state.npz").read_bytes() == before[state]  # kept, not lost
-    with pytest.raises(SystemExit, match="is intact"):
-        main([*argv, "--from", "best"])
+    capsys.readouterr()
+    main([*argv, "--from", "best"])  # finished now: nothing to go on from, nothing done
+    assert "finished run (216 steps); nothing to do" in capsys.readouterr().out

@@ -95,16 +95,27 @@ def test_a_bad_map_exits_1_with_one_line(tmp_path):
     assert done.stderr == f"error: map file={str(path)!r}: radar_rays=0 must be >= 1\n"
 
 
-def test_every_numeric_field_declares_its_range_once():
-    """Every int and float field of EnvParams (and of its random-obstacle block) refuses NaN and infinity, and a
-    count refuses 0, by the field's own declaration: no field is left unchecked."""
+def test_every_numeric_field_is_checked_by_its_declaration():
+    """Every float field of EnvParams (and of its random-obstacle block) refuses NaN and infinity, every int field a
+    fraction, and each one its declared bounds (a value just past each bound), so no field is left unchecked."""
+    from uavsearch.env.fieldcheck import _split
+
     for cls, base in ((EnvParams, make("S0")), (RandomObstacles, RandomObstacles())):
-        hints = typing.get_type_hints(cls)
+        hints, declared = typing.get_type_hints(cls), typing.get_type_hints(cls, include_extras=True)
         for f in dataclasses.fields(cls):
-            if hints[f.name] in (float, int) or hints[f.name] == int | None:
-                bad = dataclasses.replace(base, **{f.name: math.nan if hints[f.name] is float else 1.5})
-                assert any(e.startswith(f"{f.name}=") for e in field_errors(bad)), f.name
-    assert field_errors(make("S0")) == [] and field_errors(make("S3")) == []
+            kind, _, bound = _split(declared[f.name])
+            if kind not in (int, float):
+                continue
+            bad = [math.nan, math.inf] if kind is float else [1.5]
+            if bound is not None:
+                step = 1 if kind is int else 1e-3  # just past each bound: an exclusive one itself
+                bad += [b for b in (bound.gt, bound.lt) if b is not None]
+                bad += [bound.ge - step] if bound.ge is not None else []
+                bad += [bound.le + step] if bound.le is not None else []
+            for value in bad:
+                errors = field_errors(dataclasses.replace(base, **{f.name: value}))
+                assert any(e.startswith(f"{f.name}={value!r} must") for e in errors), (f.name, value, hints[f.name])
+    assert field_errors(make("S0")) == [] and field_errors(make("S3")) == [] and field_errors(make("S5")) == []
 
 
 def test_an_override_of_another_reading_warns_that_it_changes_nothing(tmp_path):
@@ -152,3 +163,21 @@ def test_every_train_option_has_one_line_of_help(capsys):
     out = " ".join(capsys.readouterr().out.split())
     assert "(default: the scenario" not in out  # --evader shows its default once, as tyro writes it
     assert "--from" in out
+
+
+@pytest.mark.parametrize("args,expected", [
+    (["--lr-actor", "inf"], "lr_actor=inf must be a finite number"), (["--gamma", "nan"], "gamma=nan must be a finite number"),
+    (["--scenario", "nowhere.yaml"], "map file='nowhere.yaml' does not exist"),
+])  # fmt: skip
+def test_a_bad_train_option_names_itself_and_writes_nothing(tmp_path, args, expected):
+    run = tmp_path / "run"
+    message = _fails(["train", *args, "--run-dir", str(run), "--no-progress"], tmp_path)
+    assert expected in message and not run.exists()
+
+
+def test_a_number_yaml_reads_as_text_is_still_a_number(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text("reward: paper\nc2: 1e30\n")  # YAML 1.1 reads 1e30 (no dot) as a string
+    assert make(str(path)).c2 == 1e30
+    path.write_text("sensing_radius: far\n")
+    assert "sensing_radius='far' must be a number" in _fails(["evaluate", "--scenario", str(path)], tmp_path)

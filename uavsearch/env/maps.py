@@ -30,7 +30,13 @@ _RANDOM_FIELDS = {f.name: f for f in dataclasses.fields(RandomObstacles)}
 
 
 def _number(key: str, value) -> float:
-    """A real number (int or float, not bool)."""
+    """A real number (int or float, not bool; a string YAML left unread, such as 1e30, which YAML 1.1 reads
+    as text without a dot, counts when it is one)."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            raise ValueError(f"{key}={value!r} must be a number") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{key}={value!r} must be a number")
     return float(value)

@@ -7,6 +7,7 @@ docstrings) into `uavsearch train` options.
 from __future__ import annotations
 
 import dataclasses
+import math
 import typing
 from typing import ClassVar, Literal
 
@@ -119,6 +120,8 @@ class RunConfig:
             choices = typing.get_args(hint) if typing.get_origin(hint) is Literal else None
             if choices and getattr(self, name) not in choices:
                 out.append(f"{name}={getattr(self, name)!r} is unknown; valid: {', '.join(choices)}")
+        numbers = [n for n, h in typing.get_type_hints(type(self)).items() if h in (int, float, int | None, float | None)]
+        out += _rule_errors(self, numbers, lambda v: v is None or math.isfinite(v), "be a finite number")
         out += _rule_errors(self, self.POSITIVE, lambda v: v > 0, "be > 0")
         out += _rule_errors(self, self.NONNEGATIVE, lambda v: v >= 0, "be >= 0")
         out += _rule_errors(self, self.UNIT, lambda v: 0.0 <= v <= 1.0, "lie in [0, 1]")

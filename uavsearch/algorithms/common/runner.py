@@ -11,6 +11,7 @@ directory made by another config is never touched.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import os
 import pathlib
@@ -56,6 +57,10 @@ class FinishedRunError(RunDirError):
     """The run directory holds this config's run, already finished."""
 
 
+class LastUnusableError(RunDirError):
+    """The run's checkpoints/last is damaged or gone while other checkpoints of it are there (see `--from`)."""
+
+
 def run_config(trainer, seed: int) -> dict:
     """The JSON identity of a run: the trainer config and the seed (as JSON would read it back)."""
     return json.loads(json.dumps({**dataclasses.asdict(trainer.config), "seed": seed}))
@@ -89,6 +94,9 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
                           f"would shorten it (a run is extended, never shortened): choose another run dir")  # fmt: skip
     meta = read_last_meta(run_dir)
     if meta is None:
+        if checkpoint.intact(run_dir):  # a run that saved checkpoints, but whose last is gone: never start it over
+            raise LastUnusableError(f"run_dir={str(run_dir)!r} has no checkpoints/last but other checkpoints; nothing "
+                                    f"was changed; {checkpoint.intact_note(run_dir, 'train')}")  # fmt: skip
         return "new"
     if config["steps"] > saved["steps"]:
         return "extend"
@@ -107,7 +115,7 @@ def read_last_meta(run_dir: pathlib.Path) -> dict | None:
     try:
         return json.loads((last / "meta.json").read_text())
     except ValueError as e:
-        raise RunDirError(f"checkpoint file {str(last / 'meta.json')!r} is damaged ({e}); nothing was changed; "
+        raise LastUnusableError(f"checkpoint file {str(last / 'meta.json')!r} is damaged ({e}); nothing was changed; "
                           f"{checkpoint.intact_note(run_dir, 'train')}") from None  # fmt: skip
 
 
@@ -150,7 +158,7 @@ def load_state(run_dir: pathlib.Path, trainer, seed: int):
     try:
         tree, extra, meta = checkpoint.load(run_dir / "checkpoints" / "last", without_replay(template))
     except checkpoint.DamagedCheckpoint as e:
-        raise RunDirError(f"{e}; {checkpoint.intact_note(run_dir, 'train')}") from None
+        raise LastUnusableError(f"{e}; {checkpoint.intact_note(run_dir, 'train')}") from None
     if hasattr(template, "replay"):
         tree = tree._replace(replay=replay.expand(extra, template.replay))
     return tree, meta
@@ -174,8 +182,10 @@ def restart_state(run_dir: pathlib.Path, trainer, seed: int, name: str):
     step = int(got["step"])
     if hasattr(state, "step"):
         state = state._replace(step=jnp.asarray(step, state.step.dtype))
-    if (ckpts / "last").exists():
-        os.replace(ckpts / "last", ckpts / "last.damaged")
+    if (ckpts / "last").exists():  # kept, never overwritten: last.damaged, last.damaged-2, ...
+        aside = next(ckpts / f"last.damaged{'' if i == 1 else f'-{i}'}" for i in itertools.count(1)
+                     if not (ckpts / f"last.damaged{'' if i == 1 else f'-{i}'}").exists())  # fmt: skip
+        os.replace(ckpts / "last", aside)
     best = json.loads((ckpts / "best" / "meta.json").read_text())["success_rate"] if "best" in found else -1.0
     event = {"step": step, "event": f"restarted from {name}: last was damaged; critics, optimisers and replay anew"}
     return state, {"step": step, "wall_clock_s": 0.0, "best_success": best, "history": [event]}
@@ -202,13 +212,20 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     """
     run_dir = pathlib.Path(run_dir)
     cfg, config = trainer.config, run_config(trainer, seed)
-    mode = check_run_dir(run_dir, config, config_defaults(trainer))
-    if start_from is not None and mode == "new":
-        raise RunDirError(f"--from {start_from}: run_dir={str(run_dir)!r} holds no run to go on from")
-    if start_from is not None:
+    try:
+        mode = check_run_dir(run_dir, config, config_defaults(trainer))
+        if mode != "new":
+            state, meta = load_state(run_dir, trainer, seed)
+    except LastUnusableError:
+        if start_from is None:
+            raise
+        saved = json.loads((run_dir / "config.json").read_text())["steps"]
+        mode = "extend" if cfg.steps > saved else "resume"
         state, meta = restart_state(run_dir, trainer, seed, start_from)
-    elif mode != "new":
-        state, meta = load_state(run_dir, trainer, seed)
+    else:
+        if start_from is not None:
+            why = "holds no run to go on from" if mode == "new" else "has an intact checkpoints/last: resume without --from"
+            raise RunDirError(f"--from {start_from}: run_dir={str(run_dir)!r} {why}")
     run_dir.mkdir(parents=True, exist_ok=True)
     history = list(meta.get("history", [])) if mode != "new" else []
     if mode == "extend":
