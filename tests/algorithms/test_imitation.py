@@ -24,7 +24,10 @@ from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.algorithms.registry import TRAINERS, load_run, make_config
 from uavsearch.env.dynamics import unscale_actions
 
-SMALL = {"imitation": "dagger", "imitation_rounds": 2, "imitation_steps": 320, "imitation_updates": 800}
+# enough labels and updates that the imitated actors land far inside the 0.4 bound on any CPU: at 320 steps and
+# 800 updates a round, NGASAC's ratio was 0.54 on one machine (XLA's rounding differs between CPUs and compounds
+# over the updates) where the bound was met on another; at these sizes every algorithm's is 0.04-0.10 there
+SMALL = {"imitation": "dagger", "imitation_rounds": 2, "imitation_steps": 960, "imitation_updates": 2400}
 
 
 def _trainer(algo: str, **fields):

@@ -4,8 +4,10 @@ A run directory holds config.json, metrics.jsonl, tb/, and checkpoints/{last,bes
 whole training state (replay included) so a resumed run continues exactly; `best` holds the acting
 weights of the highest evaluation success so far, and `top/step_N` those of the TOP_K highest
 (the candidates that `episodes.select_checkpoint` re-evaluates on fresh episodes); a run that
-starts from imitated actors also keeps them as `start`. A finished run is never overwritten, and a
-directory made by another config is never touched.
+starts from imitated actors also keeps them as `start`. A finished run is never overwritten (its
+command again does nothing; a larger `steps` extends it), a directory made by another config is never
+touched, and a damaged `last` is never replaced silently (`start_from` goes on from another
+checkpoint of the run when asked).
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ class FinishedRunError(RunDirError):
 
 
 class LastUnusableError(RunDirError):
-    """The run's checkpoints/last is damaged or gone while other checkpoints of it are there (see `--from`)."""
+    """The run's checkpoints/last cannot be read back (see `start_from`, the CLI's `--from`)."""
 
 
 def run_config(trainer, seed: int) -> dict:
@@ -93,10 +95,7 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
         raise RunDirError(f"run_dir={str(run_dir)!r} holds a run of steps={saved['steps']}; --steps {config['steps']} "
                           f"would shorten it (a run is extended, never shortened): choose another run dir")  # fmt: skip
     meta = read_last_meta(run_dir)
-    if meta is None:
-        if checkpoint.intact(run_dir):  # a run that saved checkpoints, but whose last is gone: never start it over
-            raise LastUnusableError(f"run_dir={str(run_dir)!r} has no checkpoints/last but other checkpoints; nothing "
-                                    f"was changed; {checkpoint.intact_note(run_dir, 'train')}")  # fmt: skip
+    if meta is None:  # last is written whole or not at all: none yet means the first chunk never ended
         return "new"
     if config["steps"] > saved["steps"]:
         return "extend"
@@ -107,7 +106,7 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
 
 
 def read_last_meta(run_dir: pathlib.Path) -> dict | None:
-    """checkpoints/last's meta, or None before the first save (a RunDirError when it cannot be read)."""
+    """checkpoints/last's meta, or None before the first save (a LastUnusableError when it cannot be read)."""
     last = run_dir / "checkpoints" / "last"
     checkpoint.recover(last)
     if not (last / "meta.json").exists():
@@ -116,7 +115,7 @@ def read_last_meta(run_dir: pathlib.Path) -> dict | None:
         return json.loads((last / "meta.json").read_text())
     except ValueError as e:
         raise LastUnusableError(f"checkpoint file {str(last / 'meta.json')!r} is damaged ({e}); nothing was changed; "
-                          f"{checkpoint.intact_note(run_dir, 'train')}") from None  # fmt: skip
+                                f"{checkpoint.intact_note(run_dir, 'train')}") from None  # fmt: skip
 
 
 def _summary(m: dict) -> dict:
@@ -152,8 +151,8 @@ def _save_last(run_dir, state, step, wall, best, commits, finished=False, histor
 
 def load_state(run_dir: pathlib.Path, trainer, seed: int):
     """(state, meta) of checkpoints/last, restored onto the shapes of a fresh state (nothing of `init`
-    runs, so an imitating run does not imitate again). A damaged last is a RunDirError naming the file
-    and the run's intact checkpoints."""
+    runs, so an imitating run does not imitate again). A damaged last is a LastUnusableError naming the
+    file and the run's intact checkpoints."""
     template = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
     try:
         tree, extra, meta = checkpoint.load(run_dir / "checkpoints" / "last", without_replay(template))
@@ -165,9 +164,9 @@ def load_state(run_dir: pathlib.Path, trainer, seed: int):
 
 
 def restart_state(run_dir: pathlib.Path, trainer, seed: int, name: str):
-    """(state, meta) going on from acting checkpoint `name` (best, start, step_N) of a run whose last is damaged
-    or gone: a fresh state of the seed with those actors, at that checkpoint's step; the damaged last is kept
-    aside as checkpoints/last.damaged."""
+    """(state, meta) going on from acting checkpoint `name` (best, start, step_N) of a run whose last is damaged:
+    a fresh state of the seed with those actors, at that checkpoint's step (its critics, optimisers,
+    replay and key those of the seed's start); a damaged last is kept aside as checkpoints/last.damaged."""
     found = checkpoint.intact(run_dir)
     if "last" in found:
         raise RunDirError(f"--from {name}: checkpoints/last of {str(run_dir)!r} is intact (step {found['last']}); "
