@@ -12,7 +12,7 @@ from uavsearch.algorithms.common import checkpoint
 
 
 def _tree(x: float) -> dict:
-    return {"a": np.full(3, x, np.float32), "b": np.arange(4) + int(x)}
+    return {"a": np.full(3, x, np.float32), "b": np.arange(4, dtype=np.int32) + int(x)}
 
 
 def test_a_saved_set_reads_back_and_a_new_one_replaces_it_whole(tmp_path):
