@@ -75,3 +75,12 @@ def test_the_action_box_maps_as_documented(mapping, u_v, expected_dv):
     before = np.asarray(env._state.speed).copy()
     env.step({a: np.array([u_v, 0.0], np.float32) for a in env.agents})
     np.testing.assert_allclose(np.asarray(env._state.speed) - before, expected_dv, atol=1e-5)
+
+
+def test_a_map_that_names_its_action_mapping_keeps_it(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text("accel_action: thrust\n")
+    assert parallel_env(str(path)).params.accel_action == "thrust"
+    assert parallel_env(str(path), accel_action="symmetric").params.accel_action == "symmetric"
+    (tmp_path / "plain.yaml").write_text("max_steps: 50\n")
+    assert parallel_env(str(tmp_path / "plain.yaml")).params.accel_action == "symmetric"

@@ -29,6 +29,7 @@ from uavsearch.env.core import step_env
 from uavsearch.env.dynamics import scale_actions
 from uavsearch.env.observation import global_state, global_state_size, obs_size
 from uavsearch.env.make import make
+from uavsearch.env.maps import map_keys
 
 OBS_BOUND = 1.5  # |obs| <= 1.45 always: distances / L reach sqrt(2), positions overshoot by a step
 
@@ -130,10 +131,15 @@ class UAVSearchParallelEnv(ParallelEnv):
 
 
 def parallel_env(scenario: str = "S0", evader: str | None = None, render_mode: str | None = None,
-                 accel_action: str = "symmetric", **overrides):  # fmt: skip
+                 accel_action: str | None = None, **overrides):  # fmt: skip
     """Build the adapter for a named scenario (or map file) and evader strategy.
 
-    accel_action: "symmetric" (the default: the action box maps linearly onto Table 1's bounds) or
-      "thrust" (our learners' mapping, see the module docstring); overrides: EnvParams fields to change.
+    accel_action: "symmetric" (the action box maps linearly onto Table 1's bounds) or "thrust" (our
+      learners' mapping, see the module docstring); None is "symmetric" unless a map file names its own.
+    overrides: EnvParams fields to change.
     """
-    return UAVSearchParallelEnv(make(scenario, evader, accel_action=accel_action, **overrides), render_mode=render_mode)
+    if accel_action is None and not (scenario.endswith((".yaml", ".yml", ".json")) and "accel_action" in map_keys(scenario)):
+        accel_action = "symmetric"
+    if accel_action is not None:
+        overrides["accel_action"] = accel_action
+    return UAVSearchParallelEnv(make(scenario, evader, **overrides), render_mode=render_mode)
