@@ -181,3 +181,27 @@ def test_a_number_yaml_reads_as_text_is_still_a_number(tmp_path):
     assert make(str(path)).c2 == 1e30
     path.write_text("sensing_radius: far\n")
     assert "sensing_radius='far' must be a number" in _fails(["evaluate", "--scenario", str(path)], tmp_path)
+
+
+def test_a_map_file_and_env_set_read_values_by_the_same_declarations(tmp_path):
+    """One reader (`fieldcheck.coerce`) for both: the same changes as a map and as --env-set items give equal
+    parameters, nested blocks and points included, and the same refusals."""
+    from uavsearch.env.params import parse_overrides
+
+    changes = {"starts": "[[100, 100], [500, 100]]", "random_obstacles": "{count: 3, side_max: 90}", "max_steps": "100",
+               "evader": "random", "radar_sees_boundary": "false", "observed_teammates": "null", "c2": "1e30"}  # fmt: skip
+    path = tmp_path / "m.yaml"
+    path.write_text("".join(f"{k}: {v}\n" for k, v in changes.items()))
+    from_map = make(str(path))
+    from_cli = make("S0", **parse_overrides([f"{k}={v}" for k, v in changes.items()]))
+    assert from_map == from_cli
+    assert from_map.random_obstacles == RandomObstacles(count=3, side_max=90.0) and from_map.starts == ((100.0, 100.0), (500.0, 100.0))
+    assert isinstance(from_map.max_steps, int) and from_map.c2 == 1e30
+    for key, value, message in (("random_obstacles", "{colour: red}", "random_obstacles.colour='red' is an unknown key"),
+                                ("starts", "[[1, 2, 3]]", "starts[0]=[1, 2, 3] must be a list of 2 numbers"),
+                                ("max_steps", "abc", "max_steps='abc' must be an integer")):  # fmt: skip
+        path.write_text(f"{key}: {value}\n")
+        with pytest.raises(ValueError, match=message.replace("[", r"\[")):
+            make(str(path))
+        with pytest.raises(ValueError, match="env_set " + message.replace("[", r"\[")):
+            parse_overrides([f"{key}={value}"])

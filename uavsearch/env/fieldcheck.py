@@ -1,9 +1,12 @@
-"""Each dataclass field declares the values it accepts once, in its type; one function checks them all.
+"""Each dataclass field declares the values it accepts once, in its type; one function reads values into
+those types, one checks them.
 
 A numeric field's type may carry a `Range` (`Annotated[float, Range(gt=0)]`, or an alias below):
 every float must be finite, every int a real integer, and both inside their range. Literal fields
-take one of their choices, bool fields true or false. `field_errors` reads these declarations from the
-type hints, so a new field is checked as soon as it is declared.
+take one of their choices, bool fields true or false. `coerce` turns a decoded value (a map file's,
+or a command line's through `from_text`) into the declared type, nested tuples and dataclasses
+included; `field_errors` checks a whole dataclass against the declarations. Both read the type
+hints, so a new field is read and checked as soon as it is declared.
 """
 
 from __future__ import annotations
@@ -77,6 +80,91 @@ def value_error(name: str, value, hint) -> str | None:
         if bound is not None and not bound.holds(value):
             return f"{name}={value!r} must be {bound.describe()}"
     return None
+
+
+def _describe(hint) -> str:
+    """How an error names what a value of `hint` looks like: 'number', '4-number list', 'text', ..."""
+    hint = _split(hint)[0]
+    args = typing.get_args(hint)
+    if hint in (int, float):
+        return "number"
+    if typing.get_origin(hint) is tuple and args and args[-1] is not Ellipsis:
+        return f"{len(args)}-number list" if all(_split(a)[0] in (int, float) for a in args) else f"{len(args)}-item list"
+    return "text" if hint is str else "value"
+
+
+def coerce(name: str, value, hint):
+    """`value` (as YAML or JSON decoded it) as the declared type `hint` of field `name`, or a ValueError
+    'name=value must ...'. Ranges are `field_errors`'s; a number YAML 1.1 left as text (1e30) counts."""
+    hint, optional, _ = _split(hint)
+    if value is None and optional:
+        return None
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is Literal:
+        if value not in args:
+            raise ValueError(f"{name}={value!r} must be one of {', '.join(map(repr, args))}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{name}={value!r} must be text")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{name}={value!r} must be true or false")
+        return value
+    if hint in (int, float):
+        kind, given = ("an integer" if hint is int else "a number"), value
+        if isinstance(value, str):
+            try:
+                value = float(value)
+            except ValueError:
+                raise ValueError(f"{name}={value!r} must be {kind}") from None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{name}={value!r} must be {kind}")
+        if hint is int:
+            if not float(value).is_integer():
+                raise ValueError(f"{name}={given!r} must be an integer")
+            return int(value)
+        return float(value)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            what = f"{_describe(args[0])}s" if args[-1] is Ellipsis else f"{len(args)} {_describe(args[0])}s"
+            raise ValueError(f"{name}={value!r} must be a list of {what}")
+        if args[-1] is Ellipsis:
+            return tuple(coerce(f"{name}[{i}]", v, args[0]) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ValueError(f"{name}={value!r} must be a list of {len(args)} {_describe(args[0])}s")
+        return tuple(coerce(f"{name}[{i}]", v, a) for i, (v, a) in enumerate(zip(value, args)))
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, dict):
+            raise ValueError(f"{name}={value!r} must be a mapping of {hint.__name__} fields")
+        hints = typing.get_type_hints(hint, include_extras=True)
+        fields = [f.name for f in dataclasses.fields(hint)]
+        for k, v in value.items():
+            if k not in fields:
+                raise ValueError(f"{name}.{k}={v!r} is an unknown key; valid: {', '.join(fields)}")
+        return hint(**{k: coerce(f"{name}.{k}", v, hints[k]) for k, v in value.items()})
+    return value
+
+
+_TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
+
+
+def from_text(name: str, text: str, hint):
+    """A command line's `text` as the declared type `hint` of field `name`: choices and text as typed, true/false
+    words, numbers; none/null where None is allowed; anything else (points, rectangles, a nested block) as YAML."""
+    bare, optional, _ = _split(hint)
+    if optional and text.lower() in ("none", "null"):
+        return None
+    if bare is bool:
+        if text.lower() not in _TRUE + _FALSE:
+            raise ValueError(f"{name}={text!r} must be true or false")
+        return text.lower() in _TRUE
+    if typing.get_origin(bare) is Literal or bare in (str, int, float):
+        return coerce(name, text, hint)
+    import yaml
+
+    return coerce(name, yaml.safe_load(text), hint)
 
 
 def field_errors(obj, prefix: str = "") -> list[str]:

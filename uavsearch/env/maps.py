@@ -17,100 +17,32 @@ from __future__ import annotations
 import dataclasses
 import json
 import pathlib
-import types
 import typing
 
 import yaml
 
-from uavsearch.env.params import EnvParams, RandomObstacles, validate
+from uavsearch.env.fieldcheck import coerce
+from uavsearch.env.params import EnvParams, validate
 from uavsearch.env.scenarios import SCENARIOS
 
 _FIELDS = {f.name: f for f in dataclasses.fields(EnvParams)}
-_RANDOM_FIELDS = {f.name: f for f in dataclasses.fields(RandomObstacles)}
-
-
-def _number(key: str, value) -> float:
-    """A real number (int or float, not bool; a string YAML left unread, such as 1e30, which YAML 1.1 reads
-    as text without a dot, counts when it is one)."""
-    if isinstance(value, str):
-        try:
-            return float(value)
-        except ValueError:
-            raise ValueError(f"{key}={value!r} must be a number") from None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{key}={value!r} must be a number")
-    return float(value)
-
-
-def _points(key: str, value, width: int) -> tuple:
-    """A list of `width`-number lists, as a tuple of tuples."""
-    if not isinstance(value, (list, tuple)):
-        raise ValueError(f"{key}={value!r} must be a list of {width}-number lists")
-    out = []
-    for i, item in enumerate(value):
-        if not isinstance(item, (list, tuple)) or len(item) != width:
-            raise ValueError(f"{key}[{i}]={item!r} must be a list of {width} numbers")
-        out.append(tuple(_number(f"{key}[{i}]", v) for v in item))
-    return tuple(out)
-
-
-def _scalar(key: str, value, annotation):
-    """Convert one scalar field by its dataclass annotation, or raise naming key and value."""
-    kind = typing.get_origin(annotation)
-    if kind is typing.Literal:
-        if value not in typing.get_args(annotation):
-            raise ValueError(f"{key}={value!r} must be one of {typing.get_args(annotation)}")
-        return value
-    if annotation in (bool, "bool"):
-        if not isinstance(value, bool):
-            raise ValueError(f"{key}={value!r} must be true or false")
-        return value
-    if annotation in (int, "int"):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"{key}={value!r} must be an integer")
-        return value
-    return _number(key, value)
-
-
-def _random_obstacles(value) -> RandomObstacles:
-    """The random-obstacle block of a map."""
-    if not isinstance(value, dict):
-        raise ValueError(f"random_obstacles={value!r} must be a mapping")
-    hints = typing.get_type_hints(RandomObstacles)
-    kwargs = {}
-    for k, v in value.items():
-        if k not in _RANDOM_FIELDS:
-            raise ValueError(f"random_obstacles.{k}={v!r} is an unknown key; valid: {list(hints)}")
-        kwargs[k] = _scalar(f"random_obstacles.{k}", v, hints[k])
-    return RandomObstacles(**kwargs)
 
 
 def parse_map(data) -> EnvParams:
-    """Turn a decoded map mapping into validated EnvParams."""
+    """Turn a decoded map mapping into validated EnvParams: each key read as its field's declared type
+    (`fieldcheck.coerce`), then the whole checked (`params.validate`)."""
     if not isinstance(data, dict):
         raise ValueError(f"the map must be a mapping of keys, got {data!r}")
     data = dict(data)
     base = data.pop("base", "S0")
     if base not in SCENARIOS:
         raise ValueError(f"base={base!r} is unknown; valid: {', '.join(SCENARIOS)}")
-    hints = typing.get_type_hints(EnvParams)
+    hints = typing.get_type_hints(EnvParams, include_extras=True)
     changes = {}
     for key, value in data.items():
         if key not in _FIELDS:
             raise ValueError(f"{key}={value!r} is an unknown key; valid: base, {', '.join(_FIELDS)}")
-        if key == "starts":
-            changes[key] = _points(key, value, 2)
-        elif key == "obstacles":
-            changes[key] = _points(key, value, 4)
-        elif key == "random_obstacles":
-            changes[key] = None if value is None else _random_obstacles(value)
-        elif key == "observed_teammates" and value is None:
-            changes[key] = None
-        else:
-            annotation = hints[key]
-            if typing.get_origin(annotation) in (typing.Union, types.UnionType):  # `int | None` fields
-                annotation = typing.get_args(annotation)[0]
-            changes[key] = _scalar(key, value, annotation)
+        changes[key] = coerce(key, value, hints[key])
     params = dataclasses.replace(SCENARIOS[base]("evasive"), **changes)
     if "obstacles" in changes and "random_obstacles" not in changes:
         params = dataclasses.replace(params, random_obstacles=None)

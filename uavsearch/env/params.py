@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import types
 import typing
 from typing import Annotated, Literal
 
-from uavsearch.env.fieldcheck import Count, NonNegative, NonNegativeCount, Positive, Range, field_errors
+from uavsearch.env.fieldcheck import Count, NonNegative, NonNegativeCount, Positive, Range, field_errors, from_text
 
 Rect = tuple[float, float, float, float]
 
@@ -248,41 +247,6 @@ def validate(p: EnvParams) -> EnvParams:
     return p
 
 
-_TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
-
-
-def _typed(key: str, text: str, hint, what: str = "env_set"):
-    """`text` read as the declared type `hint` of field `key` (ValueError naming `what`, both and the value)."""
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if origin is Literal:
-        if text not in args:
-            raise ValueError(f"{what} {key}={text!r} must be one of {', '.join(map(repr, args))}")
-        return text
-    if origin in (typing.Union, types.UnionType) and type(None) in args:
-        if text.lower() in ("none", "null"):
-            return None
-        (rest,) = [a for a in args if a is not type(None)]
-        return _typed(key, text, rest, what)
-    if hint is bool:
-        if text.lower() not in _TRUE + _FALSE:
-            raise ValueError(f"{what} {key}={text!r} must be true or false")
-        return text.lower() in _TRUE
-    if hint in (int, float):
-        try:
-            number = float(text)
-        except ValueError:
-            raise ValueError(f"{what} {key}={text!r} must be a number ({hint.__name__})") from None
-        if hint is int:
-            if not number.is_integer():
-                raise ValueError(f"{what} {key}={text!r} must be an integer")
-            return int(number)
-        return number
-    import yaml  # tuples (starts, obstacles) and nested dataclasses: read as YAML, checked by `validate`
-
-    value = yaml.safe_load(text)
-    return tuple(tuple(v) if isinstance(v, list) else v for v in value) if isinstance(value, list) else value
-
-
 def parse_overrides(items, cls=None, what: str = "env_set") -> dict:
     """['key=value', ...] -> keyword arguments of dataclass `cls` (EnvParams unless given), each value
     read as its field's declared type.
@@ -291,7 +255,8 @@ def parse_overrides(items, cls=None, what: str = "env_set") -> dict:
     a value that its type does not accept (`c2=1e30` is a float, `reward=papr` is refused with the choices).
     """
     cls = cls or EnvParams
-    hints = {k: v for k, v in typing.get_type_hints(cls).items() if typing.get_origin(v) is not typing.ClassVar}
+    hints = {k: v for k, v in typing.get_type_hints(cls, include_extras=True).items()
+             if typing.get_origin(v) is not typing.ClassVar}  # fmt: skip
     out = {}
     for item in items:
         key, sep, text = item.partition("=")
@@ -299,5 +264,8 @@ def parse_overrides(items, cls=None, what: str = "env_set") -> dict:
             raise ValueError(f"{what} item {item!r} must look like KEY=VALUE")
         if key not in hints:
             raise ValueError(f"{what} item {item!r}: {key!r} is not an {cls.__name__} field; valid: {', '.join(hints)}")
-        out[key] = _typed(key, text, hints[key], what)
+        try:
+            out[key] = from_text(key, text, hints[key])
+        except ValueError as e:
+            raise ValueError(f"{what} {e}") from None
     return out
