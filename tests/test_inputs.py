@@ -98,12 +98,12 @@ def test_a_bad_map_exits_1_with_one_line(tmp_path):
 def test_every_numeric_field_is_checked_by_its_declaration():
     """Every float field of EnvParams (and of its random-obstacle block) refuses NaN and infinity, every int field a
     fraction, and each one its declared bounds (a value just past each bound), so no field is left unchecked."""
-    from uavsearch.env.fieldcheck import _split
+    from uavsearch.env.fieldcheck import split_hint
 
     for cls, base in ((EnvParams, make("S0")), (RandomObstacles, RandomObstacles())):
         hints, declared = typing.get_type_hints(cls), typing.get_type_hints(cls, include_extras=True)
         for f in dataclasses.fields(cls):
-            kind, _, bound = _split(declared[f.name])
+            kind, _, bound = split_hint(declared[f.name])
             if kind not in (int, float):
                 continue
             bad = [math.nan, math.inf] if kind is float else [1.5]

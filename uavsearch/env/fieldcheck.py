@@ -43,10 +43,9 @@ Positive = Annotated[float, Range(gt=0)]
 NonNegative = Annotated[float, Range(ge=0)]
 Count = Annotated[int, Range(ge=1)]  # a count of things or steps: at least one
 NonNegativeCount = Annotated[int, Range(ge=0)]
-Unit = Annotated[float, Range(ge=0, le=1)]
 
 
-def _split(hint):
+def split_hint(hint):
     """(the hint without None, whether None is allowed, its Range or None)."""
     optional = False
     if typing.get_origin(hint) in (typing.Union, types.UnionType) and type(None) in typing.get_args(hint):
@@ -62,7 +61,7 @@ def _split(hint):
 
 def value_error(name: str, value, hint) -> str | None:
     """Why `value` is not a value of the declared type `hint` of field `name` ('name=value must ...'), or None."""
-    hint, optional, bound = _split(hint)
+    hint, optional, bound = split_hint(hint)
     if value is None:
         return None if optional else f"{name}=None must be set"
     if typing.get_origin(hint) is Literal:
@@ -84,19 +83,19 @@ def value_error(name: str, value, hint) -> str | None:
 
 def _describe(hint) -> str:
     """How an error names what a value of `hint` looks like: 'number', '4-number list', 'text', ..."""
-    hint = _split(hint)[0]
+    hint = split_hint(hint)[0]
     args = typing.get_args(hint)
     if hint in (int, float):
         return "number"
     if typing.get_origin(hint) is tuple and args and args[-1] is not Ellipsis:
-        return f"{len(args)}-number list" if all(_split(a)[0] in (int, float) for a in args) else f"{len(args)}-item list"
+        return f"{len(args)}-number list" if all(split_hint(a)[0] in (int, float) for a in args) else f"{len(args)}-item list"
     return "text" if hint is str else "value"
 
 
 def coerce(name: str, value, hint):
     """`value` (as YAML or JSON decoded it) as the declared type `hint` of field `name`, or a ValueError
     'name=value must ...'. Ranges are `field_errors`'s; a number YAML 1.1 left as text (1e30) counts."""
-    hint, optional, _ = _split(hint)
+    hint, optional, _ = split_hint(hint)
     if value is None and optional:
         return None
     origin, args = typing.get_origin(hint), typing.get_args(hint)
@@ -153,7 +152,7 @@ _TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
 def from_text(name: str, text: str, hint):
     """A command line's `text` as the declared type `hint` of field `name`: choices and text as typed, true/false
     words, numbers; none/null where None is allowed; anything else (points, rectangles, a nested block) as YAML."""
-    bare, optional, _ = _split(hint)
+    bare, optional, _ = split_hint(hint)
     if optional and text.lower() in ("none", "null"):
         return None
     if bare is bool:
