@@ -1,7 +1,7 @@
 """Static environment parameters (hashable, passed to jit as a static argument).
 
 Every number here is either the paper's (Table 1, Table 2, §5.1) or a documented choice; the
-README's table "where the paper is silent, what we chose" lists each choice by its field name.
+choices table (docs/choices.md) lists each choice by its field name.
 Obstacles are axis-aligned rectangles `(xmin, ymin, xmax, ymax)` in metres.
 """
 
@@ -87,14 +87,14 @@ class EnvParams:
     tracking_sign: Literal["per_agent", "team"] = "per_agent"  # choice for eq. 19 and 22
     # eq. 19/22 as written ("paper": +-C3/d at the new distance), or as a potential difference
     # ("difference": C3/d_new - C3/d_prev; "linear": C3/R (d_prev - d_new)/(v_max dt)); neither can be
-    # farmed by a loop through beta (see the README)
+    # farmed by a loop through beta (see docs/training.md)
     approach_reward: Literal["paper", "difference", "linear"] = "paper"
     # --- the aligned reading (choice; env/reward.py): r = outcome + warning + g Phi(s') - Phi(s), Phi = 0 once terminated ---
     success_reward: float = 100.0  # on success
     crash_reward: float = -100.0  # on a collision or departure
     timeout_reward: float = 0.0  # on truncation at max_steps
     # g of the potential difference: 1 (plain differences) trains far better than the learners' 0.95, whose
-    # -(1 - g) Phi every step pushes them to end episodes (README, "Training"); 0.95 is Ng et al.'s exact form
+    # -(1 - g) Phi every step pushes them to end episodes (docs/training.md); 0.95 is Ng et al.'s exact form
     shaping_gamma: Annotated[float, Range(gt=0, le=1)] = 1.0
     shaping_explore: NonNegative = 100.0  # Phi += w * explored free area / free area (the paper's S_n / C1 in m^2)
     shaping_approach: NonNegative = 10.0  # Phi += w * sum_i (1 - min(d_i, size / 2) / (size / 2)), d_i to the estimate
@@ -111,7 +111,7 @@ class EnvParams:
     obstacle_neighbours: NonNegativeCount = 3  # K nearest obstacles per searcher for MHGAT-O
     privileged_critic: bool = False
     # observation extras beyond §4.2.3 (each appends named features to the observation and the global
-    # state); the first three are on by default (README, "Training"), all False is the paper's observation
+    # state); the first three are on by default (docs/training.md), all False is the paper's observation
     obs_time: bool = True  # t / max_steps
     obs_detection: bool = True  # detect_steps / monitor_steps, the progress towards success
     obs_since_loss: bool = True  # steps since the evader was last seen / max_steps (0 before the first detection)

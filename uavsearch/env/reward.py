@@ -3,7 +3,7 @@
 `params.reward` picks the reading. "paper" pays one term per phase plus the warning penalty,
 then r_success / r_fall (`core._paper_terminal`); its areas are in `params.area_unit`. Its level terms
 (S_c / C2 in search, the C5 coverage ratio, the C4 cosine) pay every step that the task is not
-finished, so at gamma = 0.95 a policy earns more by not finishing (README, "Training").
+finished, so at gamma = 0.95 a policy earns more by not finishing (docs/training.md).
 "aligned" pays the outcome (success_reward, crash_reward, timeout_reward) plus the warning
 penalty plus potential-based shaping gamma Phi(s') - Phi(s) (Ng, Harada & Russell 1999), with
 Phi(s') = 0 once the episode terminated. Shaping of that form sums to Phi's end values along any

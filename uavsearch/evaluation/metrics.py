@@ -1,6 +1,6 @@
 """Aggregate metrics of §5.3 from episode records: means, standard deviations, rate intervals.
 
-Conventions (documented in the README): task time is the success time, T_max for every
+Conventions (documented in docs/choices.md): task time is the success time, T_max for every
 failure; search time is the first detection, T_max if never; disappearance time (SPEC.md §3) is
 the time lost before a re-detection, added over an episode's resolved losses and averaged over
 the episodes that had one; a loss still open at the episode's end is not in it but in the

@@ -1,4 +1,4 @@
-"""MADDPG's configuration. The paper gives no baseline hyperparameters; each choice is listed in the README."""
+"""MADDPG's configuration. The paper gives no baseline hyperparameters; each choice is listed in docs/choices.md."""
 
 from __future__ import annotations
 

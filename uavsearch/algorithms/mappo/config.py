@@ -1,4 +1,4 @@
-"""MAPPO's configuration. The paper gives no baseline hyperparameters; each choice is listed in the README."""
+"""MAPPO's configuration. The paper gives no baseline hyperparameters; each choice is listed in docs/choices.md."""
 
 from __future__ import annotations
 

@@ -34,7 +34,7 @@ class SACConfig(OffPolicyConfig):
     heads: int = 2
     """attention heads of MHGAT-O and of MHGAT-T"""
     gat_features: int = 8
-    """output features per head (choice: 8 trains faster than 16 on XLA:CPU; the README gives the measurement)"""
+    """output features per head (choice: 8 trains faster than 16 on XLA:CPU; docs/choices.md gives the measurement)"""
     dropout: float = 0.01
     """dropout rate in the critics (Table 2)"""
     init_alpha: float = 1.0
