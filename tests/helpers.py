@@ -99,3 +99,8 @@ def tiny_trainer(algo: str):
     from uavsearch.algorithms.registry import TRAINERS
 
     return TRAINERS[algo][1](tiny_config(algo))
+
+
+def file_bytes(root) -> dict:
+    """path -> bytes of every file under root: what a check that nothing was written compares."""
+    return {p: p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}

@@ -6,6 +6,7 @@ import json
 import imageio.v2 as imageio
 import pytest
 
+from tests.helpers import file_bytes
 from uavsearch.bench.env_throughput import run as bench_run
 from uavsearch.cli import main
 
@@ -162,23 +163,22 @@ def test_a_finished_run_is_a_no_op_and_a_damaged_checkpoint_is_named(tmp_path, c
     argv = ["train", "--algo", "masac", *TRAIN_TINY, "--run-dir", str(run)]
     main(argv)
     capsys.readouterr()
-    files = lambda: {p: p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}  # noqa: E731
-    before = files()
+    before = file_bytes(run)
     main(argv)
     assert "holds this config's finished run (216 steps); nothing to do" in capsys.readouterr().out
-    assert files() == before
+    assert file_bytes(run) == before
     meta = run / "checkpoints" / "last" / "meta.json"
     meta.write_text(meta.read_text().replace('"finished": true', '"finished": false'))  # stopped before its end
     state = run / "checkpoints" / "last" / "state.npz"
     state.write_bytes(state.read_bytes()[: state.stat().st_size // 2])  # a copy cut short
-    before = files()
+    before = file_bytes(run)
     for command in (argv, ["evaluate", "--policy", f"{run}:last", "--episodes", "2"]):
         with pytest.raises(SystemExit) as e:
             main(command)
         message = str(e.value.code)
         assert f"checkpoint file {str(state)!r} is damaged (BadZipFile" in message and "nothing was changed" in message
         assert "best (step 108)" in message and "step_216 (step 216)" in message and "\n" not in message
-        assert files() == before
+        assert file_bytes(run) == before
     with pytest.raises(SystemExit, match="rerun with --from best or --from step_216"):
         main(argv)
     main([*argv, "--from", "step_108"])

@@ -15,6 +15,7 @@ import typing
 
 import pytest
 
+from tests.helpers import file_bytes
 from uavsearch.cli import main
 from uavsearch.env.fieldcheck import field_errors
 from uavsearch.env.make import make, unread_changes
@@ -23,20 +24,15 @@ from uavsearch.env.params import EnvParams, RandomObstacles
 S0_STARTS = "starts: [[80, 80], [80, 100], [100, 80]]\n"
 
 
-def _files(root) -> dict:
-    """path -> bytes of every file under root (what 'nothing written' compares)."""
-    return {p: p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
-
-
 def _fails(argv, tmp_path) -> str:
     """The message of a command that must fail having written nothing under tmp_path."""
-    before = _files(tmp_path)
+    before = file_bytes(tmp_path)
     with pytest.raises(SystemExit) as e:
         main(argv)
     message = str(e.value.code)
     assert isinstance(e.value.code, str) and message.startswith("error: ") and "\n" not in message, message
     assert "Traceback" not in message
-    assert _files(tmp_path) == before
+    assert file_bytes(tmp_path) == before
     return message
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from uavsearch.env.maps import load_map, map_keys
+from uavsearch.env.maps import is_map_file, load_map, map_keys
 from uavsearch.env.params import EnvParams, unread
 from uavsearch.env.scenarios import EVADERS, SCENARIOS
 
@@ -32,7 +32,7 @@ def make(scenario: str = "S0", evader: str | None = None, **overrides) -> EnvPar
             raise ValueError(f"{key}={value!r}: {key!r} is not an EnvParams field")
     if scenario in SCENARIOS:
         params = SCENARIOS[scenario]() if evader is None else SCENARIOS[scenario](evader)
-    elif scenario.endswith((".yaml", ".yml", ".json")):
+    elif is_map_file(scenario):
         params = load_map(scenario)
         params = params if evader is None else params.replace(evader=evader)
     else:
@@ -44,7 +44,4 @@ def make(scenario: str = "S0", evader: str | None = None, **overrides) -> EnvPar
 
 def unread_changes(scenario: str = "S0", evader: str | None = None, **overrides) -> list[str]:
     """Why each change a user made (a map file's key, an override) changes nothing in these parameters, if any does."""
-    named = list(overrides)
-    if scenario not in SCENARIOS and scenario.endswith((".yaml", ".yml", ".json")):
-        named = map_keys(scenario) + named
-    return unread(make(scenario, evader, **overrides), named)
+    return unread(make(scenario, evader, **overrides), map_keys(scenario) + list(overrides))

@@ -99,9 +99,19 @@ def _read(path: pathlib.Path):
         raise ValueError(f"map file={str(path)!r}: {e}") from None
 
 
-def map_keys(path: str | pathlib.Path) -> list[str]:
-    """The keys a map file sets (it is read as `load_map` reads it)."""
-    data = _read(pathlib.Path(path))
+MAP_SUFFIXES = (".yaml", ".yml", ".json")
+
+
+def is_map_file(scenario: str | pathlib.Path) -> bool:
+    """Whether a scenario argument names a map file (by its suffix) rather than a preset."""
+    return str(scenario).endswith(MAP_SUFFIXES)
+
+
+def map_keys(scenario: str | pathlib.Path) -> list[str]:
+    """The keys a map file sets, read as `load_map` reads it ([] for a preset's name)."""
+    if not is_map_file(scenario):
+        return []
+    data = _read(pathlib.Path(scenario))
     return [k for k in data if k != "base"] if isinstance(data, dict) else []
 
 

@@ -138,7 +138,7 @@ def parallel_env(scenario: str = "S0", evader: str | None = None, render_mode: s
       learners' mapping, see the module docstring); None is "symmetric" unless a map file names its own.
     overrides: EnvParams fields to change.
     """
-    if accel_action is None and not (scenario.endswith((".yaml", ".yml", ".json")) and "accel_action" in map_keys(scenario)):
+    if accel_action is None and "accel_action" not in map_keys(scenario):
         accel_action = "symmetric"
     if accel_action is not None:
         overrides["accel_action"] = accel_action

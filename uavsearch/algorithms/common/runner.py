@@ -167,10 +167,7 @@ def restart_state(run_dir: pathlib.Path, trainer, seed: int, name: str):
     """(state, meta) going on from acting checkpoint `name` (best, start, step_N) of a run whose last is damaged:
     a fresh state of the seed with those actors, at that checkpoint's step (its critics, optimisers,
     replay and key those of the seed's start); a damaged last is kept aside as checkpoints/last.damaged."""
-    found = checkpoint.intact(run_dir)
-    if "last" in found:
-        raise RunDirError(f"--from {name}: checkpoints/last of {str(run_dir)!r} is intact (step {found['last']}); "
-                          f"resume without --from")  # fmt: skip
+    found = checkpoint.intact(run_dir)  # last is not among them: train_run comes here only when it cannot be read
     if name not in found:
         raise RunDirError(f"--from {name}: no intact checkpoint of that name in {str(run_dir)!r}; "
                           f"{checkpoint.intact_note(run_dir, 'train')}")  # fmt: skip
@@ -182,9 +179,8 @@ def restart_state(run_dir: pathlib.Path, trainer, seed: int, name: str):
     if hasattr(state, "step"):
         state = state._replace(step=jnp.asarray(step, state.step.dtype))
     if (ckpts / "last").exists():  # kept, never overwritten: last.damaged, last.damaged-2, ...
-        aside = next(ckpts / f"last.damaged{'' if i == 1 else f'-{i}'}" for i in itertools.count(1)
-                     if not (ckpts / f"last.damaged{'' if i == 1 else f'-{i}'}").exists())  # fmt: skip
-        os.replace(ckpts / "last", aside)
+        names = ("last.damaged" if i == 1 else f"last.damaged-{i}" for i in itertools.count(1))
+        os.replace(ckpts / "last", next(ckpts / n for n in names if not (ckpts / n).exists()))
     best = json.loads((ckpts / "best" / "meta.json").read_text())["success_rate"] if "best" in found else -1.0
     event = {"step": step, "event": f"restarted from {name}: last was damaged; critics, optimisers and replay anew"}
     return state, {"step": step, "wall_clock_s": 0.0, "best_success": best, "history": [event]}
