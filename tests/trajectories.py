@@ -1,0 +1,70 @@
+"""Recorded episodes of the heuristic and of a shipped policy on S0-S5, to hold the environment's refactors
+to the same episodes.
+
+`python -m tests.trajectories --record` writes tests/data/trajectories.npz (and its .json: the commit,
+the machine and the cases) from the code as it is; `tests/env/test_trajectories.py` replays every case
+and compares positions, phases and outcomes. Each case is EPISODES episodes from one seed, recorded
+step by step (a finished episode's steps repeat its last state).
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import sys
+
+import jax
+import numpy as np
+
+PATH = pathlib.Path(__file__).parent / "data" / "trajectories.npz"
+SCENARIOS = ("S0", "S1", "S2", "S3", "S4", "S5")
+# (policy, evader): the heuristic against both evaders, a shipped learner against the one it was trained on
+POLICIES = (("heuristic", "evasive"), ("heuristic", "random"), ("pretrained:ngasac-evasive", "evasive"))
+EPISODES, SEED = 8, 5
+OUTCOMES = ("success", "collision", "departure", "length", "first_seen", "losses")
+
+
+def cases():
+    """Every (policy, scenario, evader) recorded."""
+    return [(p, s, e) for p, e in POLICIES for s in SCENARIOS]
+
+
+def case_key(policy: str, scenario: str, evader: str) -> str:
+    """The npz key prefix of a case."""
+    return f"{policy}/{scenario}/{evader}"
+
+
+def episodes(policy: str, scenario: str, evader: str) -> dict:
+    """{pos [E, T, N, 2], target_pos [E, T, K, 2], phase [E, T], done [E, T], and OUTCOMES [E]} of a case."""
+    from uavsearch.episodes import setup
+    from uavsearch.evaluation.rollout import _episode
+
+    params, pol = setup(policy, scenario, evader)
+    run = jax.jit(jax.vmap(lambda k: _episode(k, pol, params, True)))
+    rec, (_, traj) = run(jax.random.split(jax.random.PRNGKey(SEED), EPISODES))
+    out = {"pos": traj.state.pos, "target_pos": traj.state.target_pos, "phase": traj.state.phase, "done": traj.done}
+    out.update({k: getattr(rec, k) for k in OUTCOMES})
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def load() -> dict:
+    """The recorded arrays, keyed 'CASE/FIELD'."""
+    with np.load(PATH) as data:
+        return dict(data)
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] != ["--record"]:
+        raise SystemExit("usage: python -m tests.trajectories --record")
+    from tests.bitwise import host_key
+    from uavsearch.provenance import git_commit
+
+    arrays = {}
+    for policy, scenario, evader in cases():
+        for field, value in episodes(policy, scenario, evader).items():
+            arrays[f"{case_key(policy, scenario, evader)}/{field}"] = value
+        print(case_key(policy, scenario, evader), flush=True)
+    np.savez_compressed(PATH, **arrays)
+    meta = {"commit": git_commit(), "host": host_key(), "episodes": EPISODES, "seed": SEED, "cases": cases()}
+    PATH.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
+    print(f"wrote {PATH}")
