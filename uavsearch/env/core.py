@@ -2,7 +2,7 @@
 
 `reset(key, params) -> (obs, state)` and
 `step(key, state, actions, params) -> (obs, state, reward, terminated, truncated, info)`.
-`params` (EnvParams) is static; agents are the leading axis of obs [N, O] and actions [N, 2]
+`params` is an Env (a static spec and a traced world, env/world.py) or EnvParams (bound in their own spec); agents are the leading axis of obs [N, O] and actions [N, 2]
 (physical units of Table 1: a_v in m/s^2, a_theta in rad/s; clipped to the bounds).
 `step` auto-resets a finished episode and keeps its true last observation in
 `info["final_obs"]` (with `final_global_state`, `final_graph`); `step_env` does not reset.
@@ -21,10 +21,11 @@ from uavsearch.env.dynamics import move_searchers
 from uavsearch.env.evader import spawn
 from uavsearch.env.geometry import inside_area, inside_rects, length, radar
 from uavsearch.env.observation import global_state, graph_inputs, observations
-from uavsearch.env.obstacles import layout
+from uavsearch.env.obstacles import sample_rects
 from uavsearch.env.phases import task_of
 from uavsearch.env.reward import aligned_reward, team_reward
 from uavsearch.env.state import SEARCH, EnvState
+from uavsearch.env.world import READINGS, Env, as_env
 
 
 def _coverage(pos: jax.Array, free: jax.Array, params) -> jax.Array:
@@ -48,22 +49,36 @@ def _start_pose(params):
     )
 
 
-def _layout_and_start(key: jax.Array, params):
-    """(obstacles, free cells, radar, initial coverage) at the start of an episode."""
-    obstacles = layout(key, params)
+def _layout_and_start(obstacles: jax.Array, params):
+    """(free cells, radar, initial coverage) of a layout at the start of an episode."""
     free = grid.free_bits(obstacles, params.grid_cells, params.cell_size)
     pos, heading, _ = _start_pose(params)
-    return obstacles, free, radar(pos, heading, obstacles, params), _coverage(pos, free, params)
+    return free, radar(pos, heading, obstacles, params), _coverage(pos, free, params)
 
 
-def _initial_state(key: jax.Array, params) -> EnvState:
+def fixed_layout_start(env: Env):
+    """(free cells, radar, initial coverage) of a world's own obstacles (`world.bind` stores them)."""
+    return _layout_and_start(env.obstacles, env)
+
+
+def _episode_layout(key: jax.Array, params: Env):
+    """(obstacles, free cells, radar, initial coverage) of an episode: the world's, or drawn now (S3)."""
+    w = params.world
+    stored = (w.obstacles, w.free, w.start_radar, w.start_covered)
+    if not params.spec.random_layout:  # static: no world of this spec draws its obstacles
+        return stored
+
+    def drawn():
+        obstacles = sample_rects(key, params)
+        return (obstacles, *_layout_and_start(obstacles, params))
+
+    return jax.lax.cond(w.draws_layout, drawn, lambda: stored)
+
+
+def _initial_state(key: jax.Array, params: Env) -> EnvState:
     """The state at t = 0: searchers at their starts, fresh targets (and obstacles for S3), nothing seen."""
     k_obstacles, k_targets = rng.split(key)
-    if params.random_obstacles is None:  # fixed layout: evaluate once, while tracing
-        with jax.ensure_compile_time_eval():
-            obstacles, free, radar0, covered = _layout_and_start(k_obstacles, params)
-    else:
-        obstacles, free, radar0, covered = _layout_and_start(k_obstacles, params)
+    obstacles, free, radar0, covered = _episode_layout(k_obstacles, params)
     targets, target_heading = spawn(k_targets, obstacles, params)
     zeros = jnp.zeros_like(free)
     pos, heading, speed = _start_pose(params)
@@ -80,7 +95,8 @@ def _initial_state(key: jax.Array, params) -> EnvState:
 
 
 def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
-    """Start an episode: fixed searcher starts, a fresh evader (and obstacles for S3)."""
+    """Start an episode: fixed searcher starts, a fresh evader (and obstacles for S3). params: Env or EnvParams."""
+    params = as_env(params)
     state = _initial_state(key, params)
     return observations(state, params), state
 
@@ -146,8 +162,9 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
     """Advance one step without resetting. Returns (obs, state, reward, terminated, truncated, info).
 
     A pipeline: move (searchers, then the task's targets) -> sense -> phase (the task stage,
-    env/phases.py) -> outcome -> reward (env/reward.py, in the reading `params.reward` names).
+    env/phases.py) -> outcome -> reward (env/reward.py, in the reading the world names).
     """
+    params = as_env(params)
     task = task_of(params)
     pos, heading, speed = move_searchers(state.pos, state.heading, state.speed, actions, params)
     target_pos, target_heading = task.move(key, state, params)
@@ -165,12 +182,12 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
         lost_total=state.lost_total + (ph.ever & ~ph.seen).astype(jnp.int32),
         losses=state.losses + (state.seen & ~ph.seen).astype(jnp.int32),
     )  # fmt: skip
-    if params.reward == "paper":
-        reward = team_reward(state, pos, heading, target_pos, sensed.new_area, sensed.union_area, ph, sensed.radar, params)
-        reward = _paper_terminal(reward, success, fell, truncated, params)
-    else:
-        reward = aligned_reward(state, new_state, task.progress(state, params), task.progress(new_state, params),
-                                sensed.radar, (success, fell, truncated), params)  # fmt: skip
+    paper = _paper_terminal(
+        team_reward(state, pos, heading, target_pos, sensed.new_area, sensed.union_area, ph, sensed.radar, params),
+        success, fell, truncated, params)  # fmt: skip
+    aligned = aligned_reward(state, new_state, task.progress(state, params), task.progress(new_state, params),
+                             sensed.radar, (success, fell, truncated), params)  # fmt: skip
+    reward = jnp.where(params.reward_index == READINGS.index("paper"), paper, aligned)  # both are cheap beside the grid
     new_state = new_state._replace(ret=state.ret + reward)
     info = {"success": success, "collision": sensed.collided, "departure": sensed.departed,
             "global_state": global_state(new_state, params), "graph": graph_inputs(new_state, params)}  # fmt: skip
@@ -179,6 +196,7 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
 
 def step(key: jax.Array, state: EnvState, actions: jax.Array, params):
     """Advance one step and auto-reset a finished episode, keeping its true last observation in info."""
+    params = as_env(params)
     k_step, k_reset = rng.split(key)
     obs, new_state, reward, terminated, truncated, info = step_env(k_step, state, actions, params)
     done = terminated | truncated
@@ -193,4 +211,5 @@ def step(key: jax.Array, state: EnvState, actions: jax.Array, params):
 
 def critic_inputs(state: EnvState, params):
     """(global_state [S], graph GraphObs) of a state, e.g. right after `reset`."""
+    params = as_env(params)
     return global_state(state, params), graph_inputs(state, params)

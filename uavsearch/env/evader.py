@@ -12,6 +12,7 @@ import jax
 import jax.numpy as jnp
 
 from uavsearch import rng
+from uavsearch.env.world import as_env
 from uavsearch.env.geometry import inside_area, inside_rects, length2, rect_offsets, rotated, wrap_angle
 
 N_CANDIDATES = 16  # fallback headings, pi/8 apart, tried nearest to the desired one first
@@ -78,13 +79,12 @@ def _repulsion(p: jax.Array, obstacles: jax.Array, params) -> jax.Array:
 
 def desired_heading(key, p, heading, searchers, seen, obstacles, params) -> jax.Array:
     """The heading the evader wants before the turn limit: wander, flee, then avoid."""
+    params = as_env(params)
     wander = heading + rng.uniform(key, (), -params.evader_random_turn, params.evader_random_turn)
-    want = wander
-    if params.evader == "evasive":
-        gaps = p - searchers  # [N, 2]
-        nearest = jnp.argmin(length2(gaps))
-        flee = jnp.arctan2(gaps[nearest, 1], gaps[nearest, 0])
-        want = jnp.where(seen, flee, wander)
+    gaps = p - searchers  # [N, 2]
+    nearest = jnp.argmin(length2(gaps))
+    flee = jnp.arctan2(gaps[nearest, 1], gaps[nearest, 0])
+    want = jnp.where(params.evasive & seen, flee, wander)  # the random evader only wanders
     rep = _repulsion(p, obstacles, params)
     vec = jnp.stack([jnp.cos(want), jnp.sin(want)]) + AVOID_GAIN * rep
     return jnp.where(jnp.any(rep != 0.0), jnp.arctan2(vec[1], vec[0]), want)

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 
 from uavsearch.env.geometry import length, rect_distance, relative_sin_cos
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
+from uavsearch.env.world import as_env
 
 
 class Layout(NamedTuple):
@@ -266,6 +267,7 @@ def global_state(state: EnvState, params) -> jax.Array:
 
 def graph_inputs(state: EnvState, params) -> GraphObs:
     """Node features for MHGAT-O (searchers + K nearest obstacles) and MHGAT-T (+ target)."""
+    params = as_env(params)
     n, k, m = params.n_agents, params.obstacle_neighbours, state.obstacles.shape[0]
     own = self_layout(params.radar_rays)
     feats = _self_block(state, params)
@@ -274,9 +276,10 @@ def graph_inputs(state: EnvState, params) -> GraphObs:
         kk = min(k, m)
         _, idx = jax.lax.top_k(-dist, kk)
         centres = 0.5 * (state.obstacles[:, :2] + state.obstacles[:, 2:])
-        near = 2.0 * centres[idx] / params.size - 1.0  # [N, kk, 2]
+        valid = params.obstacle_valid[idx]  # [N, kk], False for a padded slot (parked far away, so nearest last)
+        near = jnp.where(valid[..., None], 2.0 * centres[idx] / params.size - 1.0, 0.0)  # [N, kk, 2]
         near = jnp.concatenate([near, jnp.zeros((n, k - kk, 2))], axis=1)
-        mask = jnp.arange(k) < kk
+        mask = jnp.concatenate([valid, jnp.zeros((n, k - kk), bool)], axis=1)
     else:
         near, mask = jnp.zeros((n, k, 2)), jnp.zeros((k,), bool)
     pos, known = known_target(state, params)

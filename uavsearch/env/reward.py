@@ -22,6 +22,7 @@ import jax.numpy as jnp
 from uavsearch.env import grid
 from uavsearch.env.geometry import length, relative_sin_cos
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
+from uavsearch.env.world import APPROACHES, as_env
 
 
 def search_reward(new_area, union_area, prev_union_area, params) -> jax.Array:
@@ -37,17 +38,15 @@ def _approach(dist, prev_dist, params) -> jax.Array:
     With approach_reward="linear": sum_i C3 / R * (d_i(prev) - d_i) / (v_max dt), also a potential
     difference (of -d), worth C3 / R per searcher closing at full speed -- the paper's term at d = R.
     """
+    params = as_env(params)
     d = jnp.maximum(dist, 1.0)
-    if params.approach_reward == "difference":
-        return jnp.sum(params.c3 / d - params.c3 / jnp.maximum(prev_dist, 1.0))
-    if params.approach_reward == "linear":
-        scale = params.c3 / (params.sensing_radius * params.speed_max * params.dt)
-        return scale * jnp.sum(prev_dist - dist)
-    if params.tracking_sign == "team":
-        sign = jnp.where(jnp.sum(dist) < jnp.sum(prev_dist), 1.0, -1.0)
-    else:
-        sign = jnp.where(dist < prev_dist, 1.0, -1.0)
-    return jnp.sum(sign * params.c3 / d)
+    difference = jnp.sum(params.c3 / d - params.c3 / jnp.maximum(prev_dist, 1.0))
+    linear = params.c3 / (params.sensing_radius * params.speed_max * params.dt) * jnp.sum(prev_dist - dist)
+    sign = jnp.where(params.tracking_team, jnp.where(jnp.sum(dist) < jnp.sum(prev_dist), 1.0, -1.0),
+                     jnp.where(dist < prev_dist, 1.0, -1.0))  # fmt: skip
+    as_written = jnp.sum(sign * params.c3 / d)
+    return jnp.select([params.approach_index == APPROACHES.index("difference"),
+                       params.approach_index == APPROACHES.index("linear")], [difference, linear], as_written)  # fmt: skip
 
 
 def track_reward(pos, prev_pos, heading, target, prev_target, params) -> jax.Array:
@@ -126,12 +125,10 @@ def potential(state: EnvState, progress: jax.Array, params) -> jax.Array:
     explored = grid.count(state.explored) / jnp.maximum(grid.count(state.free), 1)
     close = jnp.sum(1.0 - estimate_distance(state, params) / (0.5 * params.size))
     phi = params.shaping_explore * explored + params.shaping_approach * close + params.shaping_detect * progress
-    if params.shaping_cover > 0:  # static branch: the default leaves the disc's share out of the program
-        radius = params.evader_speed * jnp.maximum(state.lost_steps, 1) * params.dt
-        covered_m2 = state.suspected_area / params.area_per_cell * params.cell_size**2
-        share = jnp.where(state.phase == FOCUSED, jnp.minimum(covered_m2 / (jnp.pi * radius**2), 1.0), 0.0)
-        phi = phi + params.shaping_cover * share
-    return phi
+    radius = params.evader_speed * jnp.maximum(state.lost_steps, 1) * params.dt
+    covered_m2 = state.suspected_area / params.area_per_cell * params.cell_size**2
+    share = jnp.where(state.phase == FOCUSED, jnp.minimum(covered_m2 / (jnp.pi * radius**2), 1.0), 0.0)
+    return phi + params.shaping_cover * share  # + 0 exactly at the default weight
 
 
 def aligned_reward(state, new_state, progress, new_progress, radar, outcome, params) -> jax.Array:
