@@ -48,9 +48,11 @@ class EvaluateArgs(EpisodeArgs):
     """Evaluate a policy over many episodes and print (and save) the metrics table."""
 
     episodes: int = 1000
-    """number of episodes (one vmapped rollout)"""
+    """number of episodes (one vmapped rollout; per world with --scenarios)"""
     out: str | None = None
     """write the metrics as JSON to this path"""
+    scenarios: tuple[str, ...] = ()
+    """evaluate in each of these worlds instead of --scenario (names or map files): one table, one program per spec"""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,10 +145,39 @@ def cmd_train(argv: list[str]) -> dict | None:
     return meta
 
 
+# the paper's six metrics (Table 3), as a table across worlds shows them: (heading, key, scale)
+SIX_METRICS = (("success %", "success_rate", 100), ("reward", "reward_mean", 1), ("task time s", "task_time_mean", 1),
+               ("coll./dep. %", "collision_departure_rate", 100), ("search time s", "search_time_mean", 1),
+               ("disapp. time s", "disappearance_time_mean", 1))  # fmt: skip
+
+
+def _worlds_table(results: dict, title: str) -> None:
+    """Print the six metrics of each world as one rich table."""
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=title)
+    for heading in ("world", "evader", *(h for h, _, _ in SIX_METRICS)):
+        table.add_column(heading, justify="left" if heading in ("world", "evader") else "right")
+    for name, m in results.items():
+        table.add_row(name, m["evader"], *(f"{m[k] * s:.4g}" for _, k, s in SIX_METRICS))
+    Console().print(table)
+
+
 def cmd_evaluate(a: EvaluateArgs) -> dict:
     """Evaluate and report."""
-    from uavsearch.episodes import evaluate_policy
+    from uavsearch.episodes import evaluate_policy, evaluate_worlds
 
+    if a.scenarios:
+        try:
+            for name in a.scenarios:
+                _warn_unread(name, a.evader)
+            results, meta = evaluate_worlds(a.policy, a.scenarios, a.evader, a.episodes, a.seed, a.out)
+        except ValueError as e:
+            raise SystemExit(f"error: {e}") from None
+        _worlds_table(results, f"{a.policy}, {a.episodes} episodes per world, seed {a.seed} ({meta['programs']} "
+                               f"compiled rollout{'s' * (meta['programs'] != 1)})")  # fmt: skip
+        return results
     try:
         _warn_unread(a.scenario, a.evader)
         metrics, meta = evaluate_policy(a.policy, a.scenario, a.evader, a.episodes, a.seed, a.out)

@@ -30,30 +30,76 @@ def evaluate_policy(policy: str, scenario: str = "S0", evader: str | None = None
 
     `overrides` change the scenario's EnvParams, e.g. reward="paper" to count the same episodes' returns in the paper's reading.
     """
-    from uavsearch.algorithms.registry import POLICIES, resolve_weights
+    from uavsearch.algorithms.registry import resolve_builder
     from uavsearch.env.make import make
     from uavsearch.evaluation.metrics import aggregate
-    from uavsearch.evaluation.rollout import evaluate, evaluate_weights
+    from uavsearch.evaluation.rollout import evaluate_in
 
-    if episodes <= 0:
-        raise ValueError(f"episodes={episodes} must be > 0")
-    key = jax.random.PRNGKey(seed)
-    if policy in POLICIES:
-        params, pol = setup(policy, scenario, evader, **overrides)
-        t0 = time.perf_counter()
-        records = evaluate(key, pol, params, episodes)
-    else:  # the weights as an argument: one compiled program for every checkpoint of a config
-        params, make_policy, weights = resolve_weights(policy, make(scenario, evader, **overrides))
-        t0 = time.perf_counter()
-        records = evaluate_weights(key, make_policy, weights, params, episodes)
-    metrics = aggregate(records, params)
+    _check_episodes(episodes)
+    params, build, weights = resolve_builder(policy, make(scenario, evader, **overrides))
+    t0 = time.perf_counter()
+    metrics = aggregate(evaluate_in(jax.random.PRNGKey(seed), build, weights, params, episodes), params)
     meta = {"policy": policy, "scenario": scenario, "evader": params.evader, "seed": seed,
             "wall_clock_s": round(time.perf_counter() - t0, 3)}  # fmt: skip
+    _write(out, {**metrics, "meta": meta})
+    return metrics, meta
+
+
+def _check_episodes(episodes: int) -> None:
+    """A ValueError unless `episodes` is positive."""
+    if episodes <= 0:
+        raise ValueError(f"episodes={episodes} must be > 0")
+
+
+def _write(out, data: dict) -> None:
+    """Write `data` as JSON to `out` (its folder made), if `out` is given."""
     if out:
         path = pathlib.Path(out)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({**metrics, "meta": meta}, indent=2) + "\n")
-    return metrics, meta
+        path.write_text(json.dumps(data, indent=2) + "\n")
+
+
+def worlds_of(policy: str, scenarios, evader: str | None):
+    """[(scenario, env params, build, weights)] of a policy in each scenario, as `resolve_builder` gives them."""
+    from uavsearch.algorithms.registry import resolve_builder
+    from uavsearch.env.make import make
+
+    if not scenarios:
+        raise ValueError("scenarios=() must name at least one scenario")
+    return [(name, *resolve_builder(policy, make(name, evader))) for name in scenarios]
+
+
+def evaluate_worlds(policy: str, scenarios, evader: str | None = None, episodes: int = 1000, seed: int = 0,
+                    out: str | pathlib.Path | None = None) -> tuple[dict, dict]:  # fmt: skip
+    """({scenario: metrics}, meta) of one policy in several worlds, `episodes` episodes each from `seed`.
+
+    Worlds that differ only in values (obstacles, starts, evader, bounds, reward reading) share a spec
+    (`world.spec_for`: the most obstacle slots among them), so the rollout compiles once per spec, not
+    once per world. A world evaluated beside others has more obstacle slots than alone; the slots it does
+    not use change nothing but the order of some floating-point sums, so its metrics match its own
+    `evaluate_policy` within that rounding (tested), not bit for bit.
+    """
+    from uavsearch.env.world import bind, spec_for, spec_key
+    from uavsearch.evaluation.metrics import aggregate
+    from uavsearch.evaluation.rollout import evaluate_in
+
+    _check_episodes(episodes)
+    worlds = worlds_of(policy, scenarios, evader)
+    groups: dict = {}
+    for w in worlds:
+        groups.setdefault(spec_key(w[1]), []).append(w)
+    t0 = time.perf_counter()
+    results = {}
+    for group in groups.values():
+        spec = spec_for([w[1] for w in group])
+        for name, params, build, weights in group:
+            rec = evaluate_in(jax.random.PRNGKey(seed), build, weights, bind(params, spec), episodes)
+            results[name] = {**aggregate(rec, params), "evader": params.evader}
+    results = {name: results[name] for name in scenarios}
+    meta = {"policy": policy, "scenarios": list(scenarios), "seed": seed, "episodes": episodes, "programs": len(groups),
+            "wall_clock_s": round(time.perf_counter() - t0, 3)}  # fmt: skip
+    _write(out, {"worlds": results, "meta": meta})
+    return results, meta
 
 
 def evaluate_both_readings(policy: str, scenario: str, evader: str | None, episodes: int, seed: int) -> tuple[dict, dict]:

@@ -182,6 +182,11 @@ def spec_for(many) -> Spec:
                                random_layout=any(s.random_layout for s in specs))  # fmt: skip
 
 
+def spec_key(params: EnvParams) -> Spec:
+    """What two parameter sets must share to run in one spec (all but the obstacle slots and whether layouts are drawn)."""
+    return dataclasses.replace(spec_of(params), n_obstacles=0, random_layout=False)
+
+
 def _fits(params: EnvParams, spec: Spec) -> None:
     """A ValueError where `spec` cannot hold `params`."""
     own = spec_of(params)

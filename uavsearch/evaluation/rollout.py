@@ -5,8 +5,9 @@ Shape legend: E episodes, T = max_steps, N searchers.
 
 from __future__ import annotations
 
+import dataclasses
 from functools import partial
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -14,6 +15,7 @@ import jax.numpy as jnp
 from uavsearch.policy import Policy
 from uavsearch.env.core import reset, step_env
 from uavsearch.env.state import FOCUSED, EnvState
+from uavsearch.env.world import as_env
 
 
 class EpisodeRecord(NamedTuple):
@@ -67,30 +69,87 @@ def _episode(key: jax.Array, policy: Policy, params, record: bool):
     return rec, (state, traj)
 
 
-@partial(jax.jit, static_argnums=(1, 2, 3))
+@partial(jax.jit, static_argnums=(1, 3))
 def _evaluate(key, policy, params, n_episodes):
-    """Jitted batch of episodes (policy and params are static)."""
+    """Jitted batch of episodes (the policy static, the world traced)."""
     recs, _ = jax.vmap(lambda k: _episode(k, policy, params, False))(jax.random.split(key, n_episodes))
     return recs
 
 
 def evaluate(key: jax.Array, policy: Policy, params, n_episodes: int) -> EpisodeRecord:
-    """Records of `n_episodes` independent episodes ([E] fields), one vmapped rollout."""
-    return _evaluate(key, policy, params, n_episodes)
+    """Records of `n_episodes` independent episodes ([E] fields), one vmapped rollout.
+
+    params: EnvParams or an Env; the world is an argument of the program, so a policy that does not
+    hold its world evaluates every world of one spec with one compiled program."""
+    return _evaluate(key, policy, as_env(params), n_episodes)
 
 
-@partial(jax.jit, static_argnums=(1, 3, 4))
+@partial(jax.jit, static_argnums=(1, 4))
+def _evaluate_in(key, build, weights, params, n_episodes):
+    """Jitted batch of episodes of the policy build(weights, params)."""
+    return _evaluate.__wrapped__(key, build(weights, params), params, n_episodes)
+
+
+def evaluate_in(key: jax.Array, build, weights, params, n_episodes: int) -> EpisodeRecord:
+    """Like `evaluate` for the policy build(weights, env), built inside the program.
+
+    `build` is static (hashable) and both weights and the world traced: one compiled program per
+    spec evaluates every world and every checkpoint of a config (`policy_in_world` makes a builder)."""
+    return _evaluate_in(key, build, weights, as_env(params), n_episodes)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Weights:
+    """A builder from a weights -> Policy builder that holds its own world."""
+
+    make_policy: Any
+
+    def __call__(self, weights, params) -> Policy:
+        """The policy of these weights (the world is the builder's own)."""
+        del params
+        return self.make_policy(weights)
+
+
 def evaluate_weights(key: jax.Array, make_policy, weights, params, n_episodes: int) -> EpisodeRecord:
     """Like `evaluate` for a policy built as make_policy(weights) inside the jit.
 
     `make_policy` is static (hashable) and `weights` traced, so evaluating new weights during
     training does not recompile.
     """
-    return _evaluate.__wrapped__(key, make_policy(weights), params, n_episodes)
+    return evaluate_in(key, _Weights(make_policy), weights, params, n_episodes)
 
 
-@partial(jax.jit, static_argnums=(1, 2))
-def record_episode(key: jax.Array, policy: Policy, params):
-    """(record, initial state, trajectory) of one episode, for rendering."""
+@dataclasses.dataclass(frozen=True)
+class Scripted:
+    """A builder for a policy made from its world alone, make(env) (the heuristic, random): it has no weights."""
+
+    make: Any
+
+    def __call__(self, weights, params) -> Policy:
+        """The policy of this world."""
+        del weights
+        return self.make(params)
+
+
+@partial(jax.jit, static_argnums=(1, 4))
+def _record_in(key, build, weights, params, n_episodes):
+    """Jitted `record_in`."""
+    policy = build(weights, params)
+    return jax.vmap(lambda k: _episode(k, policy, params, True))(jax.random.split(key, n_episodes))
+
+
+def record_in(key: jax.Array, build, weights, params, n_episodes: int):
+    """(records, (initial states, trajectories)) of `n_episodes` episodes like `evaluate_in`'s, every step kept."""
+    return _record_in(key, build, weights, as_env(params), n_episodes)
+
+
+@partial(jax.jit, static_argnums=1)
+def _record_episode(key: jax.Array, policy: Policy, params):
+    """Jitted `record_episode`."""
     rec, (s0, traj) = _episode(key, policy, params, True)
     return rec, s0, traj
+
+
+def record_episode(key: jax.Array, policy: Policy, params):
+    """(record, initial state, trajectory) of one episode, for rendering."""
+    return _record_episode(key, policy, as_env(params))

@@ -73,6 +73,14 @@ class TeamPolicy:
         """The same builder acting in other (compatible) env parameters."""
         return dataclasses.replace(self, env_params=env_params)
 
+    def in_world(self, weights: ActorWeights, env) -> Policy:
+        """The team policy of these weights acting in `env` (an Env whose world may be traced)."""
+        return self.for_params(env)(weights)
+
+    def world_builder(self):
+        """A hashable builder (weights, env) -> Policy that holds no world: one compiled rollout per spec."""
+        return dataclasses.replace(self, env_params=None).in_world
+
 
 def for_scenario(env_params, trained_agents: int):
     """Env parameters adjusted so a policy trained with `trained_agents` searchers can observe them."""

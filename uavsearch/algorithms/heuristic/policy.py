@@ -38,11 +38,11 @@ class HeuristicConfig:
     teammate_radius: float = 40.0  # teammates closer than this repel
 
 
-def _fan(params, cfg: HeuristicConfig):
-    """(origin [2], ray angles [N], ring directions [N]) fixed by the scenario's starts."""
-    starts = np.asarray(params.starts, dtype=np.float64)
+def _fan(starts: np.ndarray, size: float, cfg: HeuristicConfig):
+    """(origin [2], rays [N, 2], ray exits [N], ring directions [N], fan offsets [N]) of the starts [N, 2], in float64."""
+    starts = np.asarray(starts, dtype=np.float64)
     c0 = starts.mean(axis=0)
-    centre = np.full(2, params.size / 2)
+    centre = np.full(2, size / 2)
     toward = math.atan2(*(centre - c0)[::-1]) if np.linalg.norm(centre - c0) > 1 else math.pi / 4
     n = len(starts)
     spread = math.radians(cfg.fan_degrees)
@@ -52,7 +52,25 @@ def _fan(params, cfg: HeuristicConfig):
     rank = np.argsort(np.argsort(left + 1e-9 * np.arange(n)))
     angles = toward + offsets[rank]
     ring_dir = np.where(offsets[rank] >= 0, 1.0, -1.0)  # left half counter-clockwise
-    return c0, angles, ring_dir, offsets[rank]
+    rays = np.stack([np.cos(angles), np.sin(angles)], -1)
+    far = size - cfg.ring_inset  # leave the ray where it crosses the far sides of the ring
+    with np.errstate(divide="ignore"):
+        exits = np.min(np.where(rays > 1e-9, (far - c0) / rays, np.inf), axis=-1)
+    return c0, rays, exits, ring_dir, offsets[rank]
+
+
+def _fan_of(params, cfg: HeuristicConfig):
+    """`_fan` of a world's starts as float32 arrays: constants where the starts are known while tracing,
+    else computed on the host from the traced starts (a callback, once per rollout: the plan is float64 numpy)."""
+    n = params.n_agents
+
+    def host(starts):
+        return tuple(np.asarray(x, np.float32) for x in _fan(starts, params.size, cfg))
+
+    if not isinstance(params.starts, jax.core.Tracer):
+        return tuple(jnp.asarray(x) for x in host(np.asarray(params.starts)))
+    shapes = tuple(jax.ShapeDtypeStruct(s, jnp.float32) for s in ((2,), (n, 2), (n,), (n,), (n,)))
+    return jax.pure_callback(host, shapes, params.starts, vmap_method="sequential")
 
 
 def _ring_target(pos: jax.Array, direction: jax.Array, size: float, cfg: HeuristicConfig):
@@ -105,16 +123,12 @@ def _avoid(want: jax.Array, heading: jax.Array, radar: jax.Array, cfg: Heuristic
 
 
 def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:
-    """Build the heuristic team policy for a scenario. The carry is each searcher's search mode."""
+    """Build the heuristic team policy for a scenario (EnvParams, or an Env whose world may be traced).
+    The carry is each searcher's search mode."""
     n, size = params.n_agents, params.size
     layout = ObsLayout.of(params)
-    c0, angles, ring_dir, offsets = _fan(params, cfg)
-    rays = np.stack([np.cos(angles), np.sin(angles)], -1)
-    far = size - cfg.ring_inset  # leave the ray where it crosses the far sides of the ring
-    with np.errstate(divide="ignore"):
-        exits = np.min(np.where(rays > 1e-9, (far - c0) / rays, np.inf), axis=-1)
-    c0, rays, exits = jnp.asarray(c0), jnp.asarray(rays), jnp.asarray(exits)
-    ring_dir, cone = jnp.asarray(ring_dir), jnp.asarray(offsets) * cfg.focus_cone_degrees / max(cfg.fan_degrees, 1e-9)
+    c0, rays, exits, ring_dir, offsets = _fan_of(params, cfg)
+    cone = offsets * cfg.focus_cone_degrees / max(cfg.fan_degrees, 1e-9)
     focus_max = params.evader_speed * params.focus_timeout
     half = cfg.teammate_radius
 
