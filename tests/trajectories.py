@@ -2,7 +2,9 @@
 to the same episodes.
 
 `python -m tests.trajectories --record` writes tests/data/trajectories.npz (and its .json: the commit,
-the machine and the cases) from the code as it is; `tests/env/test_trajectories.py` replays every case
+the machine and the cases) from the code as it is (the committed data: commit b57a243, before worlds
+became data, each case then one program with its parameters static and a learned policy's weights an
+argument); `tests/env/test_trajectories.py` replays every case
 and compares positions, phases and outcomes. Each case is EPISODES episodes from one seed, recorded
 step by step (a finished episode's steps repeat its last state).
 """
@@ -34,14 +36,16 @@ def case_key(policy: str, scenario: str, evader: str) -> str:
     return f"{policy}/{scenario}/{evader}"
 
 
-def episodes(policy: str, scenario: str, evader: str) -> dict:
-    """{pos [E, T, N, 2], target_pos [E, T, K, 2], phase [E, T], done [E, T], and OUTCOMES [E]} of a case."""
-    from uavsearch.episodes import setup
-    from uavsearch.evaluation.rollout import _episode
+def episodes(policy: str, scenario: str, evader: str, spec=None) -> dict:
+    """{pos [E, T, N, 2], target_pos [E, T, K, 2], phase [E, T], done [E, T], and OUTCOMES [E]} of a case, as
+    `evaluate` runs it (the policy built inside the program, the world traced), in `spec` (the world's own if None)."""
+    from uavsearch.algorithms.registry import resolve_builder
+    from uavsearch.env.make import make
+    from uavsearch.env.world import bind
+    from uavsearch.evaluation.rollout import record_in
 
-    params, pol = setup(policy, scenario, evader)
-    run = jax.jit(jax.vmap(lambda k: _episode(k, pol, params, True)))
-    rec, (_, traj) = run(jax.random.split(jax.random.PRNGKey(SEED), EPISODES))
+    params, build, weights = resolve_builder(policy, make(scenario, evader))
+    rec, (_, traj) = record_in(jax.random.PRNGKey(SEED), build, weights, bind(params, spec), EPISODES)
     out = {"pos": traj.state.pos, "target_pos": traj.state.target_pos, "phase": traj.state.phase, "done": traj.done}
     out.update({k: getattr(rec, k) for k in OUTCOMES})
     return {k: np.asarray(v) for k, v in out.items()}
