@@ -102,17 +102,18 @@ def reset(key: jax.Array, params) -> tuple[jax.Array, EnvState]:
 
 
 def _failures(pos: jax.Array, obstacles: jax.Array, params):
-    """(collision, departure) flags after the searchers moved."""
+    """(collision, departure) flags of the active searchers after they moved."""
+    active = params.active
     collided = jnp.array(False)
     if obstacles.shape[0] > 0:
-        collided = jnp.any(inside_rects(pos, obstacles))
+        collided = jnp.any(inside_rects(pos, obstacles) & active[:, None])
     n = params.n_agents
     # keep this a reduction (norm), not geometry.length: XLA then materialises the new positions
     # once instead of fusing their computation into every cell of the coverage-grid kernels
     # (the elementwise form makes steps much slower; benchmarks/env_throughput.py shows it)
     dist = jnp.linalg.norm(pos[:, None] - pos[None], axis=-1) + jnp.eye(n) * 1e9
-    collided = collided | jnp.any(dist < params.safe_distance)
-    departed = ~jnp.all(inside_area(pos, params.size))
+    collided = collided | jnp.any((dist < params.safe_distance) & active[:, None] & active[None])
+    departed = ~jnp.all(inside_area(pos, params.size) | ~active)
     return collided, departed
 
 
@@ -167,6 +168,9 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
     params = as_env(params)
     task = task_of(params)
     pos, heading, speed = move_searchers(state.pos, state.heading, state.speed, actions, params)
+    moves = params.active  # an inactive searcher stays where it is parked
+    pos = jnp.where(moves[:, None], pos, state.pos)
+    heading, speed = jnp.where(moves, heading, state.heading), jnp.where(moves, speed, state.speed)
     target_pos, target_heading = task.move(key, state, params)
     sensed = _sense(state, pos, heading, target_pos, params)
     ph = task.update(state, target_pos, sensed.seen_each, sensed.covered, params)

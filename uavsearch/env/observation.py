@@ -163,8 +163,8 @@ def _self_features(state: EnvState, params) -> dict:
 
 
 def _self_block(state: EnvState, params) -> jax.Array:
-    """[N, F] the self blocks packed."""
-    return self_layout(params.radar_rays).pack(_self_features(state, params))
+    """[N, F] the self blocks packed (zeros for an inactive searcher)."""
+    return jnp.where(params.active[:, None], self_layout(params.radar_rays).pack(_self_features(state, params)), 0.0)
 
 
 def known_target(state: EnvState, params):
@@ -183,20 +183,21 @@ def suspected_radius(state: EnvState, params) -> jax.Array:
 
 
 def _teammates(state: EnvState, params) -> jax.Array:
-    """[N, J, 7] the blocks of each searcher's J nearest teammates, nearest first."""
+    """[N, J, 7] the blocks of each searcher's J nearest active teammates, nearest first (zeros where fewer)."""
     n, j = params.n_agents, params.n_teammates
     if j == 0:
         return jnp.zeros((n, 0, TEAMMATE.size))
     gap = state.pos[None, :, :] - state.pos[:, None, :]  # [N, N, 2] from i to k
     dist = length(gap)
-    _, order = jax.lax.top_k(-jnp.where(jnp.eye(n, dtype=bool), jnp.inf, dist), j)  # [N, J] nearest
+    absent = jnp.eye(n, dtype=bool) | ~params.active[None, :]
+    _, order = jax.lax.top_k(-jnp.where(absent, jnp.inf, dist), j)  # [N, J] nearest
     g = jnp.take_along_axis(gap, order[..., None], axis=1)  # [N, J, 2]
     d = jnp.take_along_axis(dist, order, axis=1)
     c, s = jnp.cos(state.heading), jnp.sin(state.heading)
     sin_head = s[order] * c[:, None] - c[order] * s[:, None]  # sin(theta_k - theta_i)
     cos_head = c[order] * c[:, None] + s[order] * s[:, None]
     sin_bear, cos_bear = relative_sin_cos(g, state.heading[:, None])
-    return TEAMMATE.pack({
+    blocks = TEAMMATE.pack({
         "offset": g / params.size,
         "distance": (d / params.size)[..., None],
         "heading_sin": sin_head[..., None],
@@ -204,6 +205,7 @@ def _teammates(state: EnvState, params) -> jax.Array:
         "bearing_sin": sin_bear[..., None],
         "bearing_cos": cos_bear[..., None],
     })  # fmt: skip
+    return jnp.where(params.active[order][..., None], blocks, 0.0)
 
 
 def _target_block(state: EnvState, params) -> jax.Array:
@@ -241,16 +243,18 @@ def _extras(state: EnvState, params) -> dict:
 
 def observations(state: EnvState, params) -> jax.Array:
     """[N, O] local observation of every searcher: self block, teammate blocks, target block, extras (`ObsLayout`)."""
+    params = as_env(params)
     mates = _teammates(state, params)
     parts = [_self_block(state, params), mates.reshape(mates.shape[0], -1), _target_block(state, params)]
     extras = extras_layout(params)
     if extras.names:  # static: without extras the program is the one the recorded results were made with
         parts.append(jnp.broadcast_to(extras.pack(_extras(state, params)), (params.n_agents, extras.size)))
-    return jnp.concatenate(parts, axis=-1)
+    return jnp.where(params.active[:, None], jnp.concatenate(parts, axis=-1), 0.0)  # an inactive searcher sees nothing
 
 
 def global_state(state: EnvState, params) -> jax.Array:
     """[S] centralised critic input: every searcher's state plus the shared target information."""
+    params = as_env(params)
     pos, known = known_target(state, params)
     radius = suspected_radius(state, params) / (params.evader_speed * params.focus_timeout)
     parts = {

@@ -31,7 +31,12 @@ def search_reward(new_area, union_area, prev_union_area, params) -> jax.Array:
     return new_area / params.c1 + sign * union_area / params.c2
 
 
-def _approach(dist, prev_dist, params) -> jax.Array:
+def _total(x: jax.Array, on: jax.Array | None) -> jax.Array:
+    """Sum of per-searcher terms [N] over the searchers `on` ([N] bool; None: all)."""
+    return jnp.sum(x if on is None else jnp.where(on, x, 0.0))
+
+
+def _approach(dist, prev_dist, params, on=None) -> jax.Array:
     """eq. 19/22: sum_i +-C3 / d_i, + where the distance decreased (per agent or as a team).
 
     With approach_reward="difference": sum_i C3 / d_i - C3 / d_i(prev), zero around any closed loop.
@@ -40,30 +45,30 @@ def _approach(dist, prev_dist, params) -> jax.Array:
     """
     params = as_env(params)
     d = jnp.maximum(dist, 1.0)
-    difference = jnp.sum(params.c3 / d - params.c3 / jnp.maximum(prev_dist, 1.0))
-    linear = params.c3 / (params.sensing_radius * params.speed_max * params.dt) * jnp.sum(prev_dist - dist)
-    sign = jnp.where(params.tracking_team, jnp.where(jnp.sum(dist) < jnp.sum(prev_dist), 1.0, -1.0),
-                     jnp.where(dist < prev_dist, 1.0, -1.0))  # fmt: skip
-    as_written = jnp.sum(sign * params.c3 / d)
+    difference = _total(params.c3 / d - params.c3 / jnp.maximum(prev_dist, 1.0), on)
+    linear = params.c3 / (params.sensing_radius * params.speed_max * params.dt) * _total(prev_dist - dist, on)
+    team_closer = _total(dist, on) < _total(prev_dist, on)
+    sign = jnp.where(params.tracking_team, jnp.where(team_closer, 1.0, -1.0), jnp.where(dist < prev_dist, 1.0, -1.0))
+    as_written = _total(sign * params.c3 / d, on)
     return jnp.select([params.approach_index == APPROACHES.index("difference"),
                        params.approach_index == APPROACHES.index("linear")], [difference, linear], as_written)  # fmt: skip
 
 
-def track_reward(pos, prev_pos, heading, target, prev_target, params) -> jax.Array:
+def track_reward(pos, prev_pos, heading, target, prev_target, params, on=None) -> jax.Array:
     """eq. 19-21: approach term plus sum_i C4 cos(theta_i - rho_ie).
 
     Args:
       pos, prev_pos: [N, 2] searchers now and one step before; heading: [N];
-      target, prev_target: [2] the evader now and one step before.
+      target, prev_target: [2] the evader now and one step before; on: [N] bool the searchers counted (None: all).
     """
     gap = target - pos
     dist = length(gap)
     prev_dist = length(prev_target - prev_pos)
     _, cos_off = relative_sin_cos(gap, heading)  # cos(theta_i - rho_ie), without atan2
-    return _approach(dist, prev_dist, params) + jnp.sum(params.c4 * cos_off)
+    return _approach(dist, prev_dist, params, on) + _total(params.c4 * cos_off, on)
 
 
-def focused_reward(pos, prev_pos, beta, lost_time, covered_m2, covered, prev_covered, params):
+def focused_reward(pos, prev_pos, beta, lost_time, covered_m2, covered, prev_covered, params, on=None):
     """eq. 22-24: approach to beta plus s * C5 * S_s / (pi (t_lost v_e)^2).
 
     Args:
@@ -75,13 +80,14 @@ def focused_reward(pos, prev_pos, beta, lost_time, covered_m2, covered, prev_cov
     radius = jnp.maximum(lost_time, params.dt) * params.evader_speed
     sign = jnp.where(covered >= prev_covered, 1.0, -1.0)
     ratio = covered_m2 / (jnp.pi * radius**2)
-    return _approach(dist, prev_dist, params) + sign * params.c5 * ratio
+    return _approach(dist, prev_dist, params, on) + sign * params.c5 * ratio
 
 
-def warning_penalty(radar: jax.Array, params) -> jax.Array:
-    """eq. 25: sum_i min(C6 (lambda_i - delta_w), 0), lambda_i the shortest return ([N, R])."""
+def warning_penalty(radar: jax.Array, params, on=None) -> jax.Array:
+    """eq. 25: sum_i min(C6 (lambda_i - delta_w), 0), lambda_i the shortest return ([N, R]), over the searchers `on`."""
     shortest = jnp.min(radar, axis=-1)
-    return jnp.sum(jnp.minimum(params.c6 * (shortest - params.warning_distance), 0.0))
+    penalty = jnp.minimum(params.c6 * (shortest - params.warning_distance), 0.0)
+    return _total(penalty, on)
 
 
 def phase_reward(phase, search_r, track_r, focused_r) -> jax.Array:
@@ -97,11 +103,13 @@ def team_reward(state, pos, heading, target_pos, new_area, union_area, phases, r
       target_pos: [T, 2] the targets after moving; new_area, union_area: S_n and S_c of this step;
       phases: the task stage's PhaseUpdate (phase, beta, loss time, S_s); radar: [N, R] returns now.
     """
+    params = as_env(params)
+    on = params.active  # an inactive searcher earns nothing
     search_r = search_reward(new_area, union_area, state.union_area, params)
-    track_r = track_reward(pos, state.pos, heading, target_pos[0], state.target_pos[0], params)
+    track_r = track_reward(pos, state.pos, heading, target_pos[0], state.target_pos[0], params, on)
     focused_r = focused_reward(pos, state.pos, phases.last_known, phases.lost_steps * params.dt, phases.suspected_m2,
-                               phases.suspected_area, state.suspected_area, params)  # fmt: skip
-    return phase_reward(phases.phase, search_r, track_r, focused_r) + warning_penalty(radar, params)
+                               phases.suspected_area, state.suspected_area, params, on)  # fmt: skip
+    return phase_reward(phases.phase, search_r, track_r, focused_r) + warning_penalty(radar, params, on)
 
 
 def estimate_distance(state: EnvState, params) -> jax.Array:
@@ -123,7 +131,7 @@ def potential(state: EnvState, progress: jax.Array, params) -> jax.Array:
     in search and jumps by no more than the estimate moves when the phase changes).
     """
     explored = grid.count(state.explored) / jnp.maximum(grid.count(state.free), 1)
-    close = jnp.sum(1.0 - estimate_distance(state, params) / (0.5 * params.size))
+    close = _total(1.0 - estimate_distance(state, params) / (0.5 * params.size), as_env(params).active)
     phi = params.shaping_explore * explored + params.shaping_approach * close + params.shaping_detect * progress
     radius = params.evader_speed * jnp.maximum(state.lost_steps, 1) * params.dt
     covered_m2 = state.suspected_area / params.area_per_cell * params.cell_size**2
@@ -145,4 +153,4 @@ def aligned_reward(state, new_state, progress, new_progress, radar, outcome, par
     shaping = params.shaping_gamma * phi_next - potential(state, progress, params)
     paid = (jnp.where(success, params.success_reward, 0.0) + jnp.where(fell, params.crash_reward, 0.0)
             + jnp.where(truncated, params.timeout_reward, 0.0))  # fmt: skip
-    return (paid + shaping + warning_penalty(radar, params)).astype(jnp.float32)
+    return (paid + shaping + warning_penalty(radar, params, as_env(params).active)).astype(jnp.float32)

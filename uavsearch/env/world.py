@@ -30,6 +30,10 @@ import numpy as np
 from uavsearch.env.obstacles import PARKED
 from uavsearch.env.params import EnvParams, RandomObstacles
 
+# where an inactive searcher waits: far outside any area and any parked obstacle, so that no disc, ray or
+# distance of the others reaches it (what could still count it -- moving, failures, observations, rewards -- masks it)
+PARKED_SEARCHER = (-2e4, -2e4)
+
 EVADER_KINDS = ("random", "evasive")
 READINGS = ("paper", "aligned")
 APPROACHES = ("paper", "difference", "linear")
@@ -42,7 +46,7 @@ class Spec:
     size: float = 1000.0
     dt: float = 1.0
     max_steps: int = 140
-    n_agents: int = 3  # searcher slots
+    n_agents: int = 3  # searcher slots (a world's inactive slots are parked far outside the area)
     n_obstacles: int = 10  # obstacle slots
     random_layout: bool = False  # whether some world of this spec draws its obstacles at reset
     task: str = "pursuit"
@@ -51,7 +55,7 @@ class Spec:
     radar_sees_boundary: bool = True
     cell_size: float = 10.0
     visit_count_bits: int = 4
-    observed_teammates: int | None = None
+    observed_teammates: int = 2  # J teammate blocks in each observation (a block without an active teammate is zeros)
     obstacle_neighbours: int = 3
     privileged_critic: bool = False
     obs_time: bool = True
@@ -63,7 +67,7 @@ class Spec:
     @property
     def n_teammates(self) -> int:
         """Teammates in each observation."""
-        return self.n_agents - 1 if self.observed_teammates is None else self.observed_teammates
+        return self.observed_teammates
 
     @property
     def grid_cells(self) -> int:
@@ -71,8 +75,10 @@ class Spec:
         return int(round(self.size / self.cell_size))
 
 
-# the Spec fields that come straight from EnvParams (the rest: n_agents, n_obstacles, random_layout)
-_COPIED = tuple(f.name for f in dataclasses.fields(Spec) if f.name not in ("n_agents", "n_obstacles", "random_layout"))
+# the Spec fields that come straight from EnvParams (the rest: the slots, whether layouts are drawn, J)
+_SLOTS = ("n_agents", "n_obstacles", "random_layout")
+_COPIED = tuple(f.name for f in dataclasses.fields(Spec) if f.name not in _SLOTS + ("observed_teammates",))
+_SHARED = _COPIED + ("observed_teammates",)  # what worlds of one spec have in common
 
 
 class World(NamedTuple):
@@ -86,7 +92,8 @@ class World(NamedTuple):
     layout_side_max: jax.Array
     layout_min_gap: jax.Array
     layout_start_clearance: jax.Array
-    starts: jax.Array  # [N, 2] m
+    starts: jax.Array  # [N, 2] m, parked where inactive
+    active: jax.Array  # [N] bool, the searchers this world flies (the first ones)
     start_heading: jax.Array
     start_speed: jax.Array
     speed_min: jax.Array
@@ -163,7 +170,7 @@ class Env:
 def spec_of(params: EnvParams) -> Spec:
     """The spec that holds exactly one parameter set."""
     return Spec(n_agents=params.n_agents, n_obstacles=params.n_obstacles,
-                random_layout=params.random_obstacles is not None,
+                random_layout=params.random_obstacles is not None, observed_teammates=params.n_teammates,
                 **{k: getattr(params, k) for k in _COPIED})  # fmt: skip
 
 
@@ -174,25 +181,29 @@ def spec_for(many) -> Spec:
         raise ValueError("spec_for needs at least one parameter set")
     first = specs[0]
     for s in specs[1:]:
-        for k in _COPIED + ("n_agents",):
+        for k in _SHARED:
             if getattr(s, k) != getattr(first, k):
                 raise ValueError(f"{k}={getattr(s, k)!r} differs from {k}={getattr(first, k)!r}: these worlds need "
                                  "separate programs")  # fmt: skip
-    return dataclasses.replace(first, n_obstacles=max(s.n_obstacles for s in specs),
+    return dataclasses.replace(first, n_agents=max(s.n_agents for s in specs),
+                               n_obstacles=max(s.n_obstacles for s in specs),
                                random_layout=any(s.random_layout for s in specs))  # fmt: skip
 
 
 def spec_key(params: EnvParams) -> Spec:
-    """What two parameter sets must share to run in one spec (all but the obstacle slots and whether layouts are drawn)."""
-    return dataclasses.replace(spec_of(params), n_obstacles=0, random_layout=False)
+    """What two parameter sets must share to run in one spec (all but the slots and whether layouts are drawn)."""
+    return dataclasses.replace(spec_of(params), n_agents=0, n_obstacles=0, random_layout=False)
 
 
 def _fits(params: EnvParams, spec: Spec) -> None:
     """A ValueError where `spec` cannot hold `params`."""
     own = spec_of(params)
-    for k in _COPIED + ("n_agents",):
+    for k in _SHARED:
         if getattr(own, k) != getattr(spec, k):
             raise ValueError(f"{k}={getattr(own, k)!r} does not fit a spec with {k}={getattr(spec, k)!r}")
+    if own.n_agents > spec.n_agents:
+        raise ValueError(f"starts={params.starts!r}: {own.n_agents} searchers do not fit a spec of {spec.n_agents} "
+                         "searcher slots")  # fmt: skip
     if own.n_obstacles > spec.n_obstacles:
         raise ValueError(f"{own.n_obstacles} obstacles do not fit a spec of {spec.n_obstacles} obstacle slots")
     if own.random_layout and not spec.random_layout:
@@ -228,6 +239,8 @@ def _bind(params: EnvParams, spec: Spec) -> Env:
     rects = np.full((spec.n_obstacles, 4), PARKED, np.float32)
     rects[: len(params.obstacles)] = np.asarray(params.obstacles, np.float32).reshape(-1, 4)
     valid = np.arange(spec.n_obstacles) < params.n_obstacles
+    starts = np.full((spec.n_agents, 2), PARKED_SEARCHER, np.float32)
+    starts[: params.n_agents] = np.asarray(params.starts, np.float32)
     p = params
     shaping = {k: _f32(getattr(p, k)) for k in ("success_reward", "crash_reward", "timeout_reward", "shaping_gamma",
                                                   "shaping_explore", "shaping_approach", "shaping_detect", "shaping_cover")}
@@ -244,7 +257,7 @@ def _bind(params: EnvParams, spec: Spec) -> Env:
         layout_count=_i32(ro_values.count), layout_side_min=_f32(ro_values.side_min),
         layout_side_max=_f32(ro_values.side_max), layout_min_gap=_f32(ro_values.min_gap),
         layout_start_clearance=_f32(ro_values.start_clearance),
-        starts=jnp.asarray(p.starts, jnp.float32), evasive=jnp.asarray(p.evader == "evasive"),
+        starts=jnp.asarray(starts), active=jnp.asarray(np.arange(spec.n_agents) < params.n_agents), evasive=jnp.asarray(p.evader == "evasive"),
         monitor_steps=_i32(p.monitor_steps), focus_steps=_i32(p.focus_steps),
         reward_index=_i32(READINGS.index(p.reward)), tracking_team=jnp.asarray(p.tracking_sign == "team"),
         approach_index=_i32(APPROACHES.index(p.approach_reward)),

@@ -60,17 +60,24 @@ def _fan(starts: np.ndarray, size: float, cfg: HeuristicConfig):
 
 
 def _fan_of(params, cfg: HeuristicConfig):
-    """`_fan` of a world's starts as float32 arrays: constants where the starts are known while tracing,
-    else computed on the host from the traced starts (a callback, once per rollout: the plan is float64 numpy)."""
+    """`_fan` of a world's active searchers as float32 arrays over every slot (zeros for an inactive one):
+    constants where the starts are known while tracing, else computed on the host from the traced starts
+    (a callback, once per rollout: the plan is float64 numpy)."""
     n = params.n_agents
 
-    def host(starts):
-        return tuple(np.asarray(x, np.float32) for x in _fan(starts, params.size, cfg))
+    def host(starts, active):
+        active = np.asarray(active, bool)
+        c0, *per_searcher = _fan(np.asarray(starts)[active], params.size, cfg)
+        slots = [np.zeros((n,) + x.shape[1:], np.float32) for x in per_searcher]
+        for slot, x in zip(slots, per_searcher):
+            slot[active] = x
+        return (np.asarray(c0, np.float32), *slots)
 
+    active = getattr(params, "active", np.ones(n, bool))  # EnvParams: every searcher flies
     if not isinstance(params.starts, jax.core.Tracer):
-        return tuple(jnp.asarray(x) for x in host(np.asarray(params.starts)))
+        return tuple(jnp.asarray(x) for x in host(np.asarray(params.starts), np.asarray(active)))
     shapes = tuple(jax.ShapeDtypeStruct(s, jnp.float32) for s in ((2,), (n, 2), (n,), (n,), (n,)))
-    return jax.pure_callback(host, shapes, params.starts, vmap_method="sequential")
+    return jax.pure_callback(host, shapes, params.starts, active, vmap_method="sequential")
 
 
 def _ring_target(pos: jax.Array, direction: jax.Array, size: float, cfg: HeuristicConfig):
