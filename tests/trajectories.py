@@ -38,7 +38,8 @@ def case_key(policy: str, scenario: str, evader: str) -> str:
 
 def episodes(policy: str, scenario: str, evader: str, spec=None) -> dict:
     """{pos [E, T, N, 2], target_pos [E, T, K, 2], phase [E, T], done [E, T], and OUTCOMES [E]} of a case, as
-    `evaluate` runs it (the policy built inside the program, the world traced), in `spec` (the world's own if None)."""
+    `evaluate` runs it (the policy built inside the program, the world traced), in `spec` (the world's own if None);
+    positions of the world's own searchers, not of a larger spec's parked slots."""
     from uavsearch.algorithms.registry import resolve_builder
     from uavsearch.env.make import make
     from uavsearch.env.world import bind
@@ -46,7 +47,7 @@ def episodes(policy: str, scenario: str, evader: str, spec=None) -> dict:
 
     params, build, weights = resolve_builder(policy, make(scenario, evader))
     rec, (_, traj) = record_in(jax.random.PRNGKey(SEED), build, weights, bind(params, spec), EPISODES)
-    out = {"pos": traj.state.pos, "target_pos": traj.state.target_pos, "phase": traj.state.phase, "done": traj.done}
+    out = {"pos": traj.state.pos[:, :, : params.n_agents], "target_pos": traj.state.target_pos, "phase": traj.state.phase, "done": traj.done}
     out.update({k: getattr(rec, k) for k in OUTCOMES})
     return {k: np.asarray(v) for k, v in out.items()}
 

@@ -73,26 +73,23 @@ def evaluate_worlds(policy: str, scenarios, evader: str | None = None, episodes:
                     out: str | pathlib.Path | None = None) -> tuple[dict, dict]:  # fmt: skip
     """({scenario: metrics}, meta) of one policy in several worlds, `episodes` episodes each from `seed`.
 
-    Worlds that differ only in values (obstacles, starts, evader, bounds, reward reading) share a spec
-    (`world.spec_for`: the most obstacle slots among them), so the rollout compiles once per spec, not
-    once per world. A world evaluated beside others has more obstacle slots than alone; the slots it does
-    not use change nothing but the order of some floating-point sums, so its metrics match its own
-    `evaluate_policy` within that rounding (tested), not bit for bit.
+    Worlds that differ only in values (obstacles, starts, team size, evader, bounds, reward reading) share
+    a spec (`world.group_by_spec`: the most searcher and obstacle slots among them), so the rollout
+    compiles once per spec, not once per world. A world evaluated beside others may have more slots than
+    alone; the slots it does not use change nothing but the order of some floating-point sums, so its
+    metrics match its own `evaluate_policy` up to that rounding (tested), not always bit for bit.
     """
-    from uavsearch.env.world import bind, spec_for, spec_key
+    from uavsearch.env.world import bind, group_by_spec
     from uavsearch.evaluation.metrics import aggregate
     from uavsearch.evaluation.rollout import evaluate_in
 
     _check_episodes(episodes)
     worlds = worlds_of(policy, scenarios, evader)
-    groups: dict = {}
-    for w in worlds:
-        groups.setdefault(spec_key(w[1]), []).append(w)
+    groups = group_by_spec([w[1] for w in worlds])
     t0 = time.perf_counter()
     results = {}
-    for group in groups.values():
-        spec = spec_for([w[1] for w in group])
-        for name, params, build, weights in group:
+    for spec, members in groups:
+        for name, params, build, weights in (worlds[i] for i in members):
             rec = evaluate_in(jax.random.PRNGKey(seed), build, weights, bind(params, spec), episodes)
             results[name] = {**aggregate(rec, params), "evader": params.evader}
     results = {name: results[name] for name in scenarios}

@@ -1,5 +1,6 @@
 """The environment after the spec/world split flies the recorded episodes (tests/trajectories.py, recorded
-before it), in the worlds grouped as `evaluate --scenarios` groups them (S0-S3 in one spec).
+before it), in the worlds grouped as `evaluate --scenarios` groups them (for the heuristic S0-S3 in one spec, S4 and S5
+apart; for a learned policy, which observes two teammates whatever the team, S0-S4 in one of four slots).
 
 What changed in the arithmetic: the world's values are inputs of the program rather than constants, so
 XLA no longer folds what depended on them alone (the first observation, for one), and a world beside
@@ -14,17 +15,18 @@ import numpy as np
 import pytest
 
 from tests import trajectories as T
+from uavsearch.algorithms.registry import resolve_builder
 from uavsearch.env.make import make
-from uavsearch.env.world import spec_for
+from uavsearch.env.world import group_by_spec
 
 RECORDED = T.load()
-SHARED = spec_for([make(s) for s in ("S0", "S1", "S2", "S3")])  # S4 (4 searchers) and S5 (its task) stand alone
 FIRST_STEPS = 5
 
 
-def _spec(scenario: str):
-    """The spec `evaluate --scenarios S0 ... S5` runs a scenario in."""
-    return SHARED if scenario in ("S0", "S1", "S2", "S3") else None
+def _spec(policy: str, scenario: str, evader: str):
+    """The spec `evaluate --scenarios S0 ... S5` runs a case in."""
+    worlds = [resolve_builder(policy, make(s, evader))[0] for s in T.SCENARIOS]
+    return next(spec for spec, members in group_by_spec(worlds) if T.SCENARIOS.index(scenario) in members)
 
 
 def _recorded(case) -> dict:
@@ -35,7 +37,7 @@ def _recorded(case) -> dict:
 
 @pytest.mark.parametrize("case", [c for c in T.cases() if c[0] == "heuristic"], ids=lambda c: T.case_key(*c))
 def test_the_heuristic_flies_the_recorded_episodes(case):
-    now, then = T.episodes(*case, spec=_spec(case[1])), _recorded(case)
+    now, then = T.episodes(*case, spec=_spec(*case)), _recorded(case)
     for field in (*T.OUTCOMES, "phase", "done"):
         np.testing.assert_array_equal(now[field], then[field], err_msg=field)
     np.testing.assert_allclose(now["pos"], then["pos"], rtol=0, atol=1e-3)
@@ -44,7 +46,7 @@ def test_the_heuristic_flies_the_recorded_episodes(case):
 
 @pytest.mark.parametrize("case", [c for c in T.cases() if c[0] != "heuristic"], ids=lambda c: T.case_key(*c))
 def test_a_learned_policy_flies_the_recorded_first_steps(case):
-    now, then = T.episodes(*case, spec=_spec(case[1])), _recorded(case)
+    now, then = T.episodes(*case, spec=_spec(*case)), _recorded(case)
     k = FIRST_STEPS
     np.testing.assert_allclose(now["pos"][:, :k], then["pos"][:, :k], rtol=0, atol=1e-3)
     np.testing.assert_array_equal(now["phase"][:, :k], then["phase"][:, :k])

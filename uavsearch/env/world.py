@@ -195,6 +195,15 @@ def spec_key(params: EnvParams) -> Spec:
     return dataclasses.replace(spec_of(params), n_agents=0, n_obstacles=0, random_layout=False)
 
 
+def group_by_spec(many) -> list[tuple[Spec, list[int]]]:
+    """[(spec, indices into `many`)]: the parameter sets that can share a program, each group in the spec
+    that holds all of them, in order of first appearance."""
+    groups: dict = {}
+    for i, p in enumerate(many):
+        groups.setdefault(spec_key(p), []).append(i)
+    return [(spec_for([many[i] for i in idx]), idx) for idx in groups.values()]
+
+
 def _fits(params: EnvParams, spec: Spec) -> None:
     """A ValueError where `spec` cannot hold `params`."""
     own = spec_of(params)
