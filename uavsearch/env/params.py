@@ -107,7 +107,8 @@ class EnvParams:
     # clip(1 + 2u, -1, 1) (zero action = full thrust, u = -1 full brake)
     accel_action: Literal["symmetric", "thrust"] = "thrust"
     # --- observation and critic ---
-    observed_teammates: NonNegativeCount | None = None  # None = N - 1
+    # None = N - 1; more than N - 1 leaves the blocks past the team's teammates zeros (env/observation.py)
+    observed_teammates: NonNegativeCount | None = None
     obstacle_neighbours: NonNegativeCount = 3  # K nearest obstacles per searcher for MHGAT-O
     privileged_critic: bool = False
     # observation extras beyond §4.2.3 (each appends named features to the observation and the global
@@ -227,9 +228,6 @@ def validate(p: EnvParams) -> EnvParams:
         raise ValueError(f"random_obstacles.side_min={ro.side_min!r} must not exceed random_obstacles.side_max={ro.side_max!r}")
     if abs(p.grid_cells * p.cell_size - p.size) > 1e-6:
         raise ValueError(f"cell_size={p.cell_size!r} must divide size={p.size!r}")
-    if not 0 <= p.n_teammates <= p.n_agents - 1:
-        raise ValueError(f"observed_teammates={p.observed_teammates!r} must be in 0..{p.n_agents - 1} "
-                         f"(0..N-1 with N = {p.n_agents} searchers)")
     for i, s in enumerate(p.starts):
         if not (0 <= s[0] <= p.size and 0 <= s[1] <= p.size):
             raise ValueError(f"starts[{i}]={s!r} lies outside the area [0, {p.size}]^2")
