@@ -146,9 +146,9 @@ def cmd_train(argv: list[str]) -> dict | None:
 
 
 # the paper's six metrics (Table 3), as a table across worlds shows them: (heading, key, scale)
-SIX_METRICS = (("success %", "success_rate", 100), ("reward", "reward_mean", 1), ("task time s", "task_time_mean", 1),
-               ("coll./dep. %", "collision_departure_rate", 100), ("search time s", "search_time_mean", 1),
-               ("disapp. time s", "disappearance_time_mean", 1))  # fmt: skip
+SIX_METRICS = (("success %", "success_rate", 100), ("reward", "reward_mean", 1), ("task s", "task_time_mean", 1),
+               ("crash %", "collision_departure_rate", 100), ("search s", "search_time_mean", 1),
+               ("lost s", "disappearance_time_mean", 1))  # fmt: skip
 
 
 def _worlds_table(results: dict, title: str) -> None:
@@ -157,8 +157,10 @@ def _worlds_table(results: dict, title: str) -> None:
     from rich.table import Table
 
     table = Table(title=title)
-    for heading in ("world", "evader", *(h for h, _, _ in SIX_METRICS)):
-        table.add_column(heading, justify="left" if heading in ("world", "evader") else "right")
+    table.add_column("world", no_wrap=True)
+    table.add_column("evader", no_wrap=True)
+    for heading, _, _ in SIX_METRICS:
+        table.add_column(heading, justify="right")
     for name, m in results.items():
         table.add_row(name, m["evader"], *(f"{m[k] * s:.4g}" for _, k, s in SIX_METRICS))
     Console().print(table)

@@ -36,6 +36,14 @@ def evaluate_policy(policy: str, scenario: str = "S0", evader: str | None = None
     from uavsearch.evaluation.rollout import evaluate_in
 
     _check_episodes(episodes)
+    from uavsearch.env.worlds import parse
+
+    if parse(scenario) is not None:  # a family's split: one world per episode
+        if overrides:
+            raise ValueError(f"scenario={scenario!r}: a family's worlds take no overrides (got {sorted(overrides)})")
+        results, meta = evaluate_worlds(policy, [scenario], evader, episodes, seed)
+        _write(out, {**results[scenario], "meta": meta})
+        return results[scenario], meta
     params, build, weights = resolve_builder(policy, make(scenario, evader, **overrides))
     t0 = time.perf_counter()
     metrics = aggregate(evaluate_in(jax.random.PRNGKey(seed), build, weights, params, episodes), params)
@@ -59,14 +67,37 @@ def _write(out, data: dict) -> None:
         path.write_text(json.dumps(data, indent=2) + "\n")
 
 
+WORLD_STREAM = 0x3F1D  # folded into the seed's key: a family's world draws apart from the episodes' own keys
+
+
 def worlds_of(policy: str, scenarios, evader: str | None):
-    """[(scenario, env params, build, weights)] of a policy in each scenario, as `resolve_builder` gives them."""
+    """[(scenario, env params, build, weights)] of a policy in each scenario, as `resolve_builder` gives them
+    (a family's: its base parameters, which every world of it shares)."""
     from uavsearch.algorithms.registry import resolve_builder
+    from uavsearch.env import worlds
     from uavsearch.env.make import make
 
     if not scenarios:
         raise ValueError("scenarios=() must name at least one scenario")
-    return [(name, *resolve_builder(policy, make(name, evader))) for name in scenarios]
+    out = []
+    for name in scenarios:
+        family = worlds.parse(name)
+        if family is not None and evader is not None:
+            raise ValueError(f"evader={evader!r}: a family draws the evader of each world; leave --evader out for {name!r}")
+        out.append((name, *resolve_builder(policy, family[0].base() if family else make(name, evader))))
+    return out
+
+
+def _family_records(name: str, params, build, weights, episodes: int, seed: int):
+    """The records of `episodes` episodes in a family's split, one world each (see env/worlds.py)."""
+    from uavsearch.env import worlds
+    from uavsearch.evaluation.rollout import evaluate_many
+
+    family, split = worlds.parse(name)
+    key = jax.random.PRNGKey(seed)
+    seeds = worlds.split_seeds(split, jax.random.fold_in(key, WORLD_STREAM), episodes)
+    envs = worlds.draw_many(seeds, family, family.env(params))
+    return evaluate_many(key, build, weights, envs, episodes)
 
 
 def evaluate_worlds(policy: str, scenarios, evader: str | None = None, episodes: int = 1000, seed: int = 0,
@@ -78,23 +109,30 @@ def evaluate_worlds(policy: str, scenarios, evader: str | None = None, episodes:
     compiles once per spec, not once per world. A world evaluated beside others may have more slots than
     alone; the slots it does not use change nothing but the order of some floating-point sums, so its
     metrics match its own `evaluate_policy` up to that rounding (tested), not always bit for bit.
+    A family's split (`family:test`) runs each episode in its own world, in one program of its own.
     """
+    from uavsearch.env import worlds as family_worlds
     from uavsearch.env.world import bind, group_by_spec
     from uavsearch.evaluation.metrics import aggregate
     from uavsearch.evaluation.rollout import evaluate_in
 
     _check_episodes(episodes)
-    worlds = worlds_of(policy, scenarios, evader)
-    groups = group_by_spec([w[1] for w in worlds])
+    every = worlds_of(policy, scenarios, evader)
+    single = [w for w in every if family_worlds.parse(w[0]) is None]
+    groups = group_by_spec([w[1] for w in single])
     t0 = time.perf_counter()
     results = {}
     for spec, members in groups:
-        for name, params, build, weights in (worlds[i] for i in members):
+        for name, params, build, weights in (single[i] for i in members):
             rec = evaluate_in(jax.random.PRNGKey(seed), build, weights, bind(params, spec), episodes)
             results[name] = {**aggregate(rec, params), "evader": params.evader}
+    families = [w for w in every if family_worlds.parse(w[0]) is not None]
+    for name, params, build, weights in families:
+        rec = _family_records(name, params, build, weights, episodes, seed)
+        results[name] = {**aggregate(rec, params), "evader": "either"}
     results = {name: results[name] for name in scenarios}
-    meta = {"policy": policy, "scenarios": list(scenarios), "seed": seed, "episodes": episodes, "programs": len(groups),
-            "wall_clock_s": round(time.perf_counter() - t0, 3)}  # fmt: skip
+    meta = {"policy": policy, "scenarios": list(scenarios), "seed": seed, "episodes": episodes,
+            "programs": len(groups) + len(families), "wall_clock_s": round(time.perf_counter() - t0, 3)}  # fmt: skip
     _write(out, {"worlds": results, "meta": meta})
     return results, meta
 

@@ -11,6 +11,7 @@ import dataclasses
 from uavsearch.env.maps import is_map_file, load_map, map_keys
 from uavsearch.env.params import EnvParams, unread
 from uavsearch.env.scenarios import EVADERS, SCENARIOS
+from uavsearch.env.worlds import parse as family_of
 
 
 def make(scenario: str = "S0", evader: str | None = None, **overrides) -> EnvParams:
@@ -32,16 +33,22 @@ def make(scenario: str = "S0", evader: str | None = None, **overrides) -> EnvPar
             raise ValueError(f"{key}={value!r}: {key!r} is not an EnvParams field")
     if scenario in SCENARIOS:
         params = SCENARIOS[scenario]() if evader is None else SCENARIOS[scenario](evader)
+    elif family_of(scenario) is not None:
+        raise ValueError(f"scenario={scenario!r} is a family of worlds, one drawn per episode: `uavsearch evaluate` "
+                         "takes it (--scenario, --scenarios); one parameter set cannot hold it")  # fmt: skip
     elif is_map_file(scenario):
         params = load_map(scenario)
         params = params if evader is None else params.replace(evader=evader)
     else:
         raise ValueError(
-            f"scenario={scenario!r} is unknown; valid: {', '.join(SCENARIOS)} or a .yaml/.json file"
+            f"scenario={scenario!r} is unknown; valid: {', '.join(SCENARIOS)}, family:train, family:test, "
+            "family-static:train, family-static:test or a .yaml/.json file"
         )
     return params.replace(**overrides) if overrides else params
 
 
 def unread_changes(scenario: str = "S0", evader: str | None = None, **overrides) -> list[str]:
     """Why each change a user made (a map file's key, an override) changes nothing in these parameters, if any does."""
+    if family_of(scenario) is not None and not overrides:
+        return []
     return unread(make(scenario, evader, **overrides), map_keys(scenario) + list(overrides))

@@ -98,6 +98,21 @@ def evaluate_in(key: jax.Array, build, weights, params, n_episodes: int) -> Epis
     return _evaluate_in(key, build, weights, as_env(params), n_episodes)
 
 
+@partial(jax.jit, static_argnums=(1, 4))
+def _evaluate_many(key, build, weights, envs, n_episodes):
+    """Jitted `evaluate_many`."""
+
+    def one(k, env):
+        return _episode(k, build(weights, env), env, False)[0]
+
+    return jax.vmap(one)(jax.random.split(key, n_episodes), envs)
+
+
+def evaluate_many(key: jax.Array, build, weights, envs, n_episodes: int) -> EpisodeRecord:
+    """Like `evaluate_in` with one world per episode: `envs` an Env whose world leaves have a leading [E] axis."""
+    return _evaluate_many(key, build, weights, envs, n_episodes)
+
+
 @dataclasses.dataclass(frozen=True)
 class _Weights:
     """A builder from a weights -> Policy builder that holds its own world."""

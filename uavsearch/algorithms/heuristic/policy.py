@@ -147,6 +147,7 @@ def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:
         phase = jnp.argmax(layout.read(obs, "phase")[0])
         gap = layout.read(obs, "target_offset") * size  # world-frame offset to the evader (track) or beta (focused)
         mates = layout.read_teammates(obs, "offset") * size  # [N, J, 2]
+        present = layout.read_teammates(obs, "distance")[..., 0] > 0  # [N, J]: a zero block is no teammate
 
         # search: ray until the ring's far side, then the ring
         proj = jnp.sum((pos - c0) * rays, -1)
@@ -157,7 +158,8 @@ def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:
         # track: the evader's nearest searcher pursues, the others lead along the escape line
         target = pos + gap
         team = jnp.concatenate([jnp.zeros((n, 1, 2)), mates], 1)  # [N, 1 + J, 2] me first, then teammates
-        nearest = jnp.argmin(jnp.linalg.norm(gap[:, None] - team, axis=-1), -1)  # the evader's nearest
+        in_team = jnp.concatenate([jnp.ones((n, 1), bool), present], 1)
+        nearest = jnp.argmin(jnp.where(in_team, jnp.linalg.norm(gap[:, None] - team, axis=-1), jnp.inf), -1)  # the evader's
         nearest_pos = pos + jnp.take_along_axis(team, nearest[:, None, None], 1)[:, 0]
         flee = _unit(target - nearest_pos)
         lead = cfg.lead * jnp.linalg.norm(gap, axis=-1, keepdims=True) * flee
@@ -165,7 +167,8 @@ def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:
 
         # focused: rim points of the suspected disc, in a cone around the escape line
         radius = layout.read(obs, "suspected_radius")[:, 0] * focus_max
-        q_focus = target + radius[:, None] * _rot(_unit(target - (pos + jnp.mean(team, 1))), cone)
+        centre = jnp.sum(team, 1) / jnp.sum(in_team, 1, keepdims=True)  # absent blocks are zeros
+        q_focus = target + radius[:, None] * _rot(_unit(target - (pos + centre)), cone)
 
         q = jnp.select([phase == TRACK, phase == FOCUSED], [q_track, q_focus], q_search)
         q = jnp.clip(q, 60.0, size - 60.0)
