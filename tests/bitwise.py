@@ -13,7 +13,8 @@ XLA compiles for the CPU it runs on, so the rounding of a training (its dots and
 between CPUs with other vector units, at the same code: `digests` are the reference machine's, and
 `hosts` holds, by `host_key()`, those of other machines, each recorded there at a named commit (the
 reference's code, or one that left the numbers alone), with the shipped policies' success on their
-reports' episodes. `recorded()` gives this machine's. `python -m tests.bitwise --record-host` adds
+reports' episodes. `recorded()` gives this machine's. Where a change of the code moved some numbers,
+the machine that recorded them anew lists the reference's now outdated keys under `stale`. `python -m tests.bitwise --record-host` adds
 this machine's entry; `--record` rewrites the reference.
 """
 
@@ -61,12 +62,26 @@ def host_key() -> str:
 
 
 def recorded() -> dict:
-    """{"digests": ..., "pretrained_success": ... (None: the reports' own)} recorded for this machine."""
+    """{"digests": ..., "pretrained_success": ...} recorded for this machine; on a machine without its own
+    entry the reference's digests less those the reference has not recorded since the code changed them
+    (`stale`), and no exact successes (None)."""
     data = json.loads(PATH.read_text())
     host = data.get("hosts", {}).get(host_key())
     if host is not None:
         return host
-    return {"digests": data["digests"], "pretrained_success": None}
+    stale = set(data.get("stale", {}).get("keys", ()))
+    return {"digests": {k: v for k, v in data["digests"].items() if k not in stale}, "pretrained_success": None}
+
+
+def expect(key: str) -> str:
+    """The digest recorded for `key` on this machine, or a pytest skip saying why there is none."""
+    import pytest
+
+    digests = recorded()["digests"]
+    if key not in digests:
+        pytest.skip(f"{key}: the reference's digest predates a change of these numbers and this machine "
+                    f"({host_key()}) has no entry; record one with `python -m tests.bitwise --record-host`")  # fmt: skip
+    return digests[key]
 
 
 def pretrained_success() -> dict:

@@ -8,14 +8,11 @@ import pytest
 
 from tests import bitwise
 
-RECORDED = bitwise.recorded()["digests"]  # this machine's (see tests/bitwise.py)
-
-
 @pytest.mark.parametrize("scenario,evader", bitwise.ENV_CASES)
 def test_env_rollout_is_bitwise_the_recorded_one(scenario, evader):
-    assert bitwise.digest(bitwise.env_rollout(scenario, evader)) == RECORDED[f"env/{scenario}/{evader}"]
+    assert bitwise.digest(bitwise.env_rollout(scenario, evader)) == bitwise.expect(f"env/{scenario}/{evader}")
 
 
 @pytest.mark.parametrize("scenario,evader", bitwise.HEURISTIC_CASES)
 def test_heuristic_episodes_are_bitwise_the_recorded_ones(scenario, evader):
-    assert bitwise.digest(bitwise.heuristic_episodes(scenario, evader)) == RECORDED[f"heuristic/{scenario}/{evader}"]
+    assert bitwise.digest(bitwise.heuristic_episodes(scenario, evader)) == bitwise.expect(f"heuristic/{scenario}/{evader}")

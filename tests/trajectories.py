@@ -47,7 +47,8 @@ def episodes(policy: str, scenario: str, evader: str, spec=None) -> dict:
 
     params, build, weights = resolve_builder(policy, make(scenario, evader))
     rec, (_, traj) = record_in(jax.random.PRNGKey(SEED), build, weights, bind(params, spec), EPISODES)
-    out = {"pos": traj.state.pos[:, :, : params.n_agents], "target_pos": traj.state.target_pos, "phase": traj.state.phase, "done": traj.done}
+    out = {"pos": traj.state.pos[:, :, : params.n_agents], "target_pos": traj.state.target_pos,
+           "phase": traj.state.phase, "done": traj.done}  # fmt: skip
     out.update({k: getattr(rec, k) for k in OUTCOMES})
     return {k: np.asarray(v) for k, v in out.items()}
 

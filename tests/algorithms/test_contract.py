@@ -91,9 +91,8 @@ def test_resume_continues_exactly(runs):
 
 def test_final_state_is_bitwise_the_recorded_one(runs):
     algo, trainer, root, _ = runs
-    recorded = bitwise.recorded()["digests"]
     now = bitwise.training_digests(trainer, root / "straight", read(root / "straight"))
-    assert now == {k: recorded[f"train/{algo}/{k}"] for k in now}
+    assert now == {k: bitwise.expect(f"train/{algo}/{k}") for k in now}
 
 
 @pytest.mark.slow

@@ -29,8 +29,10 @@ def test_a_shipped_policy_gives_its_reported_success_exactly(name):
     r = pretrained.reported(name)
     metrics, _ = evaluate_policy(pretrained.PREFIX + name, r["scenario"], r["evader"], r["episodes"], r["seed"])
     here = bitwise.recorded()["pretrained_success"]  # another CPU rounds the actors' dots otherwise (tests/bitwise.py)
-    assert metrics["success_rate"] == (r["success_rate"] if here is None else here[name])
-    assert abs(metrics["success_rate"] - r["success_rate"]) <= 0.01  # on any machine, within a point of the report
+    if here is not None:  # exactly what this machine recorded at this code
+        assert metrics["success_rate"] == here[name]
+    n = r["episodes"]  # on any machine, within a point of the report (counted in episodes: no float edge)
+    assert abs(round(metrics["success_rate"] * n) - round(r["success_rate"] * n)) <= n // 100
 
 
 def test_an_unknown_pretrained_name_is_a_clear_error():

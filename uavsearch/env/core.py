@@ -2,8 +2,9 @@
 
 `reset(key, params) -> (obs, state)` and
 `step(key, state, actions, params) -> (obs, state, reward, terminated, truncated, info)`.
-`params` is an Env (a static spec and a traced world, env/world.py) or EnvParams (bound in their own spec); agents are the leading axis of obs [N, O] and actions [N, 2]
-(physical units of Table 1: a_v in m/s^2, a_theta in rad/s; clipped to the bounds).
+`params` is an Env (a static spec and a traced world, env/world.py) or EnvParams (bound in their own
+spec); agents are the leading axis of obs [N, O] and actions [N, 2] (physical units of Table 1: a_v in
+m/s^2, a_theta in rad/s; clipped to the bounds).
 `step` auto-resets a finished episode and keeps its true last observation in
 `info["final_obs"]` (with `final_global_state`, `final_graph`); `step_env` does not reset.
 """
@@ -23,9 +24,9 @@ from uavsearch.env.geometry import inside_area, inside_rects, length, radar
 from uavsearch.env.observation import global_state, graph_inputs, observations
 from uavsearch.env.obstacles import sample_rects
 from uavsearch.env.phases import task_of
-from uavsearch.env.reward import aligned_reward, team_reward
+from uavsearch.env.reward import StepOutcome, reward_of
 from uavsearch.env.state import SEARCH, EnvState
-from uavsearch.env.world import READINGS, Env, as_env
+from uavsearch.env.world import Env, as_env
 
 
 def _coverage(pos: jax.Array, free: jax.Array, params) -> jax.Array:
@@ -126,12 +127,6 @@ def _outcome(success, collided, departed, t_now, params):
     return success, fell, terminated, truncated
 
 
-def _paper_terminal(reward, success, fell, truncated, params) -> jax.Array:
-    """The paper's reading: r_success on success, r_fall on a failure or a timeout."""
-    reward = reward + jnp.where(success, params.r_success, 0.0) + jnp.where(fell | truncated, params.r_fall, 0.0)
-    return reward.astype(jnp.float32)
-
-
 class Sensed(NamedTuple):
     """What the searchers sense after moving: failures, radar, coverage (eq. 16-17), detection (§3.1)."""
 
@@ -186,12 +181,9 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
         lost_total=state.lost_total + (ph.ever & ~ph.seen).astype(jnp.int32),
         losses=state.losses + (state.seen & ~ph.seen).astype(jnp.int32),
     )  # fmt: skip
-    paper = _paper_terminal(
-        team_reward(state, pos, heading, target_pos, sensed.new_area, sensed.union_area, ph, sensed.radar, params),
-        success, fell, truncated, params)  # fmt: skip
-    aligned = aligned_reward(state, new_state, task.progress(state, params), task.progress(new_state, params),
-                             sensed.radar, (success, fell, truncated), params)  # fmt: skip
-    reward = jnp.where(params.reward_index == READINGS.index("paper"), paper, aligned)  # both are cheap beside the grid
+    reward = reward_of(StepOutcome(state, new_state, sensed.new_area, sensed.union_area, sensed.radar, ph,
+                                   (success, fell, truncated), (task.progress(state, params),
+                                                                task.progress(new_state, params))), params)  # fmt: skip
     new_state = new_state._replace(ret=state.ret + reward)
     info = {"success": success, "collision": sensed.collided, "departure": sensed.departed,
             "global_state": global_state(new_state, params), "graph": graph_inputs(new_state, params)}  # fmt: skip

@@ -1,7 +1,7 @@
 """The team reward: the paper's reading (§4.2.4, eq. 16-25) and the task-aligned reading (the default).
 
-`params.reward` picks the reading. "paper" pays one term per phase plus the warning penalty,
-then r_success / r_fall (`core._paper_terminal`); its areas are in `params.area_unit`. Its level terms
+`REWARDS` holds every reading and `reward_of` pays the one the world names. "paper" pays one term per phase plus the warning penalty,
+then r_success / r_fall (`paper_reading`); its areas are in `params.area_unit`. Its level terms
 (S_c / C2 in search, the C5 coverage ratio, the C4 cosine) pay every step that the task is not
 finished, so at gamma = 0.95 a policy earns more by not finishing (docs/training.md).
 "aligned" pays the outcome (success_reward, crash_reward, timeout_reward) plus the warning
@@ -16,13 +16,15 @@ Shape legend: N searchers.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 
 from uavsearch.env import grid
 from uavsearch.env.geometry import length, relative_sin_cos
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
-from uavsearch.env.world import APPROACHES, as_env
+from uavsearch.env.world import APPROACHES, READINGS, as_env
 
 
 def search_reward(new_area, union_area, prev_union_area, params) -> jax.Array:
@@ -154,3 +156,42 @@ def aligned_reward(state, new_state, progress, new_progress, radar, outcome, par
     paid = (jnp.where(success, params.success_reward, 0.0) + jnp.where(fell, params.crash_reward, 0.0)
             + jnp.where(truncated, params.timeout_reward, 0.0))  # fmt: skip
     return (paid + shaping + warning_penalty(radar, params, as_env(params).active)).astype(jnp.float32)
+
+
+class StepOutcome(NamedTuple):
+    """What every reading is paid from: one step's states, what was sensed, the task stage and the outcome."""
+
+    state: EnvState  # at the step's start
+    new_state: EnvState  # at its end (before the auto-reset)
+    new_area: jax.Array  # [] S_n
+    union_area: jax.Array  # [] S_c
+    radar: jax.Array  # [N, R] returns now
+    phases: object  # the task stage's PhaseUpdate
+    outcome: tuple  # (success, fell, truncated), [] bool each
+    progress: tuple  # the task's progress at the start and the end, [] each
+
+
+def paper_reading(s: StepOutcome, params) -> jax.Array:
+    """The paper's reading: the phase's term and the warning (eq. 16-25), r_success on success, r_fall on a
+    failure or a timeout."""
+    new = s.new_state
+    reward = team_reward(s.state, new.pos, new.heading, new.target_pos, s.new_area, s.union_area, s.phases, s.radar,
+                         params)  # fmt: skip
+    success, fell, truncated = s.outcome
+    reward = reward + jnp.where(success, params.r_success, 0.0) + jnp.where(fell | truncated, params.r_fall, 0.0)
+    return reward.astype(jnp.float32)
+
+
+def aligned_reading(s: StepOutcome, params) -> jax.Array:
+    """The aligned reading (`aligned_reward`)."""
+    return aligned_reward(s.state, s.new_state, *s.progress, s.radar, s.outcome, params)
+
+
+REWARDS = {"paper": paper_reading, "aligned": aligned_reading}  # every reading (in READINGS' order), called alike
+
+
+def reward_of(s: StepOutcome, params) -> jax.Array:
+    """The step's reward in the reading the world names (`world.reward_index`): every reading is computed
+    and one selected, which costs little beside the grid and lets worlds of other readings share a program."""
+    paid = jnp.stack([REWARDS[name](s, params) for name in READINGS])
+    return paid[as_env(params).reward_index]

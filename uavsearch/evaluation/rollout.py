@@ -129,9 +129,12 @@ def evaluate_weights(key: jax.Array, make_policy, weights, params, n_episodes: i
     """Like `evaluate` for a policy built as make_policy(weights) inside the jit.
 
     `make_policy` is static (hashable) and `weights` traced, so evaluating new weights during
-    training does not recompile.
+    training does not recompile; a builder that can act in any world (`TeamPolicy.world_builder`) is
+    built in the traced one, so every world of a spec shares the program too (the same numbers).
     """
-    return evaluate_in(key, _Weights(make_policy), weights, params, n_episodes)
+    world_builder = getattr(make_policy, "world_builder", None)
+    build = world_builder() if world_builder is not None else _Weights(make_policy)
+    return evaluate_in(key, build, weights, params, n_episodes)
 
 
 @dataclasses.dataclass(frozen=True)
