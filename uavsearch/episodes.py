@@ -177,6 +177,29 @@ def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None
             "candidates": {s: {k: c[k] for k in ("training_eval", "selection")} for s, c in sorted(candidates.items())}}
 
 
+def _recorder(policy: str, scenario: str, evader: str | None):
+    """(env params, seed -> (record, initial state, trajectory) of one episode) of a policy in a scenario; in a
+    family's split, episode seed s flies the world that split gives its first episode under seed s."""
+    from uavsearch.env import worlds
+    from uavsearch.evaluation.rollout import record_episode, record_in
+
+    family = worlds.parse(scenario)
+    if family is None:
+        params, pol = setup(policy, scenario, evader)
+        return params, lambda s: record_episode(jax.random.PRNGKey(s), pol, params)
+    (_, params, build, weights), = worlds_of(policy, [scenario], evader)
+    fam, split = family
+    base = fam.env(params)
+
+    def one(s):
+        key = jax.random.PRNGKey(s)
+        env = worlds.draw_many(worlds.split_seeds(split, jax.random.fold_in(key, WORLD_STREAM), 1), fam, base)
+        rec, (s0, traj) = record_in(key, build, weights, env, 1, batched=True)
+        return jax.tree.map(lambda x: x[0], (rec, s0, traj))
+
+    return params, one
+
+
 def record_policy(policy: str, scenario: str = "S0", evader: str | None = None, seed: int = 0,
                   min_success_s: float | None = None, tries: int = 20) -> dict:  # fmt: skip
     """One episode of a policy: its states (the initial one and one per step), env params, outcome, its
@@ -186,15 +209,14 @@ def record_policy(policy: str, scenario: str = "S0", evader: str | None = None, 
     succeeds after at least that many seconds, or seed's own if none does: a figure then shows a typical
     success rather than whatever the first seed gives (one compiled program runs every try).
     """
-    from uavsearch.evaluation.rollout import record_episode
     from uavsearch.plotting.trajectories import episode_states
 
     if tries <= 0:
         raise ValueError(f"tries={tries} must be > 0")
-    params, pol = setup(policy, scenario, evader)
+    params, one = _recorder(policy, scenario, evader)
     first = None
     for s in range(seed, seed + (1 if min_success_s is None else tries)):
-        episode = (s, *record_episode(jax.random.PRNGKey(s), pol, params))
+        episode = (s, *one(s))
         first = first or episode
         rec = episode[1]
         if min_success_s is None or (bool(rec.success) and int(rec.length) * params.dt >= min_success_s):
@@ -204,7 +226,10 @@ def record_policy(policy: str, scenario: str = "S0", evader: str | None = None, 
     s, rec, s0, traj = episode
     fell = bool(rec.collision | rec.departure)
     outcome = "success" if bool(rec.success) else ("collision/departure" if fell else "timeout")
-    title = f"{policy} on {scenario} ({params.evader}), seed {s}: {outcome} at t = {int(rec.length) * params.dt:.0f} s"
+    from uavsearch.env.worlds import parse
+
+    evader_of = "a drawn world" if parse(scenario) else params.evader
+    title = f"{policy} on {scenario} ({evader_of}), seed {s}: {outcome} at t = {int(rec.length) * params.dt:.0f} s"
     return {"states": episode_states(s0, traj, int(rec.length)), "params": params, "outcome": outcome,
             "return": float(rec.ret), "seed": s, "title": title}  # fmt: skip
 

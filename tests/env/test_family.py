@@ -71,3 +71,13 @@ def test_family_names_are_scenarios_of_evaluate(tmp_path):
 
     with pytest.raises(ValueError, match="is a family of worlds"):
         make("family:train")
+
+
+def test_render_records_an_episode_in_a_drawn_world():
+    from uavsearch.episodes import record_policy
+
+    ep = record_policy("heuristic", "family:test", None, seed=1)
+    first = ep["states"][0]
+    active = np.asarray(first.pos[:, 0]) > -1e3  # parked slots wait far outside
+    assert 2 <= active.sum() <= 6 and np.all((np.asarray(first.pos)[active] >= 0) & (np.asarray(first.pos)[active] <= 1000))
+    assert "family:test (a drawn world), seed 1" in ep["title"] and len(ep["states"]) >= 2

@@ -35,7 +35,7 @@ def make(scenario: str = "S0", evader: str | None = None, **overrides) -> EnvPar
         params = SCENARIOS[scenario]() if evader is None else SCENARIOS[scenario](evader)
     elif family_of(scenario) is not None:
         raise ValueError(f"scenario={scenario!r} is a family of worlds, one drawn per episode: `uavsearch evaluate` "
-                         "takes it (--scenario, --scenarios); one parameter set cannot hold it")  # fmt: skip
+                         "(--scenario, --scenarios) and `uavsearch render` take it; one parameter set cannot hold it")  # fmt: skip
     elif is_map_file(scenario):
         params = load_map(scenario)
         params = params if evader is None else params.replace(evader=evader)

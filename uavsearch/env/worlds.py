@@ -16,6 +16,7 @@ Shape legend: N searcher slots (6), M obstacle slots (25).
 from __future__ import annotations
 
 import dataclasses
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -186,9 +187,10 @@ def draw(seed: jax.Array, family: Family, base: Env) -> Env:
     return Env(base.spec, world._replace(free=free, start_radar=radar0, start_covered=covered))
 
 
+@partial(jax.jit, static_argnums=1)
 def draw_many(seeds: jax.Array, family: Family, base: Env) -> Env:
-    """The worlds of `seeds` [E], stacked on a leading axis of the world's leaves."""
-    return jax.jit(jax.vmap(lambda s: draw(s, family, base)))(seeds)
+    """The worlds of `seeds` [E], stacked on a leading axis of the world's leaves (one program per family and spec)."""
+    return jax.vmap(lambda s: draw(s, family, base))(seeds)
 
 
 def is_valid(env: Env, family: Family) -> jax.Array:

@@ -149,16 +149,20 @@ class Scripted:
         return self.make(params)
 
 
-@partial(jax.jit, static_argnums=(1, 4))
-def _record_in(key, build, weights, params, n_episodes):
+@partial(jax.jit, static_argnums=(1, 4, 5))
+def _record_in(key, build, weights, params, n_episodes, batched):
     """Jitted `record_in`."""
+    keys = jax.random.split(key, n_episodes)
+    if batched:
+        return jax.vmap(lambda k, env: _episode(k, build(weights, env), env, True))(keys, params)
     policy = build(weights, params)
-    return jax.vmap(lambda k: _episode(k, policy, params, True))(jax.random.split(key, n_episodes))
+    return jax.vmap(lambda k: _episode(k, policy, params, True))(keys)
 
 
-def record_in(key: jax.Array, build, weights, params, n_episodes: int):
-    """(records, (initial states, trajectories)) of `n_episodes` episodes like `evaluate_in`'s, every step kept."""
-    return _record_in(key, build, weights, as_env(params), n_episodes)
+def record_in(key: jax.Array, build, weights, params, n_episodes: int, batched: bool = False):
+    """(records, (initial states, trajectories)) of `n_episodes` episodes like `evaluate_in`'s, every step kept;
+    `batched`: one world per episode (an Env whose world leaves have a leading [E] axis, like `evaluate_many`'s)."""
+    return _record_in(key, build, weights, params if batched else as_env(params), n_episodes, batched)
 
 
 @partial(jax.jit, static_argnums=1)
