@@ -15,7 +15,7 @@ from uavsearch.env.core import reset, step_env
 from uavsearch.env.make import make
 from uavsearch.env.world import PARKED_SEARCHER, bind, group_by_spec, spec_for, spec_of
 from uavsearch.evaluation import rollout
-from uavsearch.evaluation.rollout import Scripted, evaluate_in
+from uavsearch.evaluation.rollout import evaluate_in, scripted
 
 TWO = ((80.0, 80.0), (100.0, 80.0))
 
@@ -36,7 +36,7 @@ def test_every_world_of_a_spec_runs_in_one_compiled_program():
     (spec, members), = group_by_spec(worlds)
     assert members == list(range(8)) and spec.n_obstacles == 20 and spec.random_layout
     before = rollout._evaluate_in._cache_size()
-    returns = [float(jnp.mean(evaluate_in(jax.random.PRNGKey(0), Scripted(make_heuristic), (), bind(p, spec), 16).ret))
+    returns = [float(jnp.mean(evaluate_in(jax.random.PRNGKey(0), scripted(make_heuristic), (), bind(p, spec), 16).ret))
                for p in worlds]  # fmt: skip
     assert rollout._evaluate_in._cache_size() - before == 1
     assert len(set(returns)) == len(worlds)  # and they are different worlds

@@ -23,7 +23,7 @@ from uavsearch.algorithms.common.team import for_scenario
 from uavsearch.algorithms import pretrained
 from uavsearch.algorithms.sac.train import make_trainer as make_sac_trainer
 from uavsearch.env.params import policy_interface
-from uavsearch.evaluation.rollout import Scripted
+from uavsearch.evaluation.rollout import scripted
 
 POLICIES: dict[str, Callable[..., Policy]] = {"random": random_policy, "heuristic": make_heuristic}
 # algorithm name -> (config dataclass, make_trainer(config, env_params=None))
@@ -106,7 +106,7 @@ def resolve_builder(name: str, params) -> tuple[object, object, object]:
     world, so that one compiled rollout serves every world of a spec (`rollout.evaluate_in`); the parameters
     adjusted as `resolve` does."""
     if name in POLICIES:
-        return params, Scripted(POLICIES[name]), ()
+        return params, scripted(POLICIES[name]), ()
     params, make_policy, weights = resolve_weights(name, params)
     return params, make_policy.world_builder(), weights
 

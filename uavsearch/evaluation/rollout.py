@@ -94,7 +94,7 @@ def evaluate_in(key: jax.Array, build, weights, params, n_episodes: int) -> Epis
     """Like `evaluate` for the policy build(weights, env), built inside the program.
 
     `build` is static (hashable) and both weights and the world traced: one compiled program per
-    spec evaluates every world and every checkpoint of a config (`policy_in_world` makes a builder)."""
+    spec evaluates every world and every checkpoint of a config (`registry.resolve_builder` makes one)."""
     return _evaluate_in(key, build, weights, as_env(params), n_episodes)
 
 
@@ -114,15 +114,21 @@ def evaluate_many(key: jax.Array, build, weights, envs, n_episodes: int) -> Epis
 
 
 @dataclasses.dataclass(frozen=True)
-class _Weights:
-    """A builder from a weights -> Policy builder that holds its own world."""
+class Built:
+    """A hashable builder (weights, world) -> Policy from a function of one of the two: `make(world)` for a
+    scripted policy (the heuristic, random: `scripted`), `make(weights)` for one that holds its own world."""
 
-    make_policy: Any
+    make: Any
+    of: str  # "world" or "weights"
 
     def __call__(self, weights, params) -> Policy:
-        """The policy of these weights (the world is the builder's own)."""
-        del params
-        return self.make_policy(weights)
+        """The policy `make` builds from its argument."""
+        return self.make(params if self.of == "world" else weights)
+
+
+def scripted(make) -> Built:
+    """The builder of a policy made from its world alone, make(env)."""
+    return Built(make, "world")
 
 
 def evaluate_weights(key: jax.Array, make_policy, weights, params, n_episodes: int) -> EpisodeRecord:
@@ -133,20 +139,8 @@ def evaluate_weights(key: jax.Array, make_policy, weights, params, n_episodes: i
     built in the traced one, so every world of a spec shares the program too (the same numbers).
     """
     world_builder = getattr(make_policy, "world_builder", None)
-    build = world_builder() if world_builder is not None else _Weights(make_policy)
+    build = world_builder() if world_builder is not None else Built(make_policy, "weights")
     return evaluate_in(key, build, weights, params, n_episodes)
-
-
-@dataclasses.dataclass(frozen=True)
-class Scripted:
-    """A builder for a policy made from its world alone, make(env) (the heuristic, random): it has no weights."""
-
-    make: Any
-
-    def __call__(self, weights, params) -> Policy:
-        """The policy of this world."""
-        del weights
-        return self.make(params)
 
 
 @partial(jax.jit, static_argnums=(1, 4, 5))
