@@ -160,9 +160,10 @@ def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None
     from uavsearch.evaluation.metrics import aggregate
     from uavsearch.evaluation.rollout import evaluate_weights
 
+    from uavsearch.algorithms.common.rundir import RunDir
+
     run = pathlib.Path(run)
-    tops = sorted((run / "checkpoints" / "top").glob("step_*"), key=lambda d: int(d.name[5:]))
-    dirs = tops or [run / "checkpoints" / "best"]
+    dirs = RunDir(run).tops() or [RunDir(run).best]
     # the scenario as this policy observes and acts in it; the best checkpoint's weights as the template
     params, builder, template = resolve_weights(f"{run}:best", make(scenario, evader))
     key = jax.random.fold_in(jax.random.PRNGKey(seed), SELECTION_STREAM)

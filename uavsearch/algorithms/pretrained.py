@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import pathlib
 import shutil
+from uavsearch.algorithms.common.rundir import RunDir
 
 PREFIX = "pretrained:"
 ROOT = pathlib.Path(__file__).resolve().parent.parent / "pretrained"
@@ -62,14 +63,15 @@ def ship(report_dir: str | pathlib.Path, name: str, root: pathlib.Path = ROOT, r
     metrics = json.loads((report_dir / "metrics.json").read_text())
     run, _, which = metrics["meta"]["selection"]["chosen"].partition(":")
     run = pathlib.Path(runs_root) / run
-    ckpt = run / "checkpoints" / ("top/" + which if which.startswith("step_") else which or "best")
+    ckpt = RunDir(run).checkpoint(which or "best")
     if not (ckpt / "state.npz").exists():
         raise FileNotFoundError(f"the chosen checkpoint {ckpt} of report {report_dir} is not on this machine")
     if out.exists():
         shutil.rmtree(out)
-    (out / "checkpoints").mkdir(parents=True)
-    shutil.copy(run / "config.json", out / "config.json")
-    shutil.copytree(ckpt, out / "checkpoints" / "best")
+    shipped = RunDir(out)
+    shipped.checkpoints.mkdir(parents=True)
+    shutil.copy(RunDir(run).config, shipped.config)
+    shutil.copytree(ckpt, shipped.best)
     shutil.copy(report_dir / "metrics.json", out / "report.json")
     shutil.copy(report_dir / "table.md", out / "report.md")
     return out

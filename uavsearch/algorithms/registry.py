@@ -11,6 +11,7 @@ import jax
 
 from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.common.checkpoint import without_replay
+from uavsearch.algorithms.common.rundir import PolicySpec
 from uavsearch.algorithms.common.config import read_saved
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.policy import Policy, random_policy
@@ -60,18 +61,16 @@ def load_run(spec: str, check: Callable | None = None):
     A damaged checkpoint is a ValueError naming its file and the run's intact checkpoints."""
     if spec.startswith(pretrained.PREFIX):
         spec = f"{pretrained.run_dir(spec)}:best"
-    path_str, _, which = spec.partition(":")
-    which = which or "best"
-    if which not in ("best", "last", "start") and not (which.startswith("step_") and which[5:].isdigit()):
-        raise ValueError(f"checkpoint={which!r} in {spec!r} is unknown; valid: best, last, start, step_N")
-    run_dir = pathlib.Path(path_str)
-    if not (run_dir / "config.json").exists():
+    named = PolicySpec.parse(spec, scripted=())
+    which, run = named.checkpoint, named.run
+    run_dir = run.path
+    if not run.config.exists():
         raise ValueError(f"policy={spec!r} is neither a policy name nor a run directory with a config.json")
-    fields = read_saved(json.loads((run_dir / "config.json").read_text()))
+    fields = read_saved(json.loads(run.config.read_text()))
     seed = fields.pop("seed")
     config = make_config(**fields)
     trainer = TRAINERS[config.algo][1](config)
-    ckpt = run_dir / "checkpoints" / ("top/" + which if which.startswith("step_") else which)
+    ckpt = run.checkpoint(which)
     if not checkpoint.present(ckpt):
         raise ValueError(f"policy={spec!r}: no {which} checkpoint in {run_dir} yet")
     if check is not None:

@@ -28,6 +28,7 @@ from uavsearch.episodes import evaluate_both_readings, render_policy, select_che
 from uavsearch.experiments.paper import reported
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
+from uavsearch.algorithms.common.rundir import RunDir
 
 ROWS = [("reward", "reward_mean", "reward_std", 1.0), ("paper_reward", "paper_reward_mean", "paper_reward_std", 1.0),
         ("success", "success_rate", None, 100.0),
@@ -107,13 +108,13 @@ def main(argv=None) -> None:
     run, out = pathlib.Path(a.run), pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     config = json.loads((run / "config.json").read_text())
-    last = json.loads((run / "checkpoints" / "last" / "meta.json").read_text())
+    last = RunDir(run).last_meta()
     algo, scenario, asked = config["algo"], config["scenario"], config.get("evader")
     t0 = time.perf_counter()
     selection = select_checkpoint(run, scenario, asked, a.select_episodes, a.seed)
     results = {}
     columns = [(algo, "chosen", selection["chosen"]), (f"{algo} (last)", "last", f"{run}:last")]
-    if (run / "checkpoints" / "start" / "state.npz").exists():  # the imitated actors training started from
+    if (RunDir(run).start / "state.npz").exists():  # the imitated actors training started from
         columns.append((f"{algo} (start)", "start", f"{run}:start"))
     for label, _, name in (*columns, ("heuristic", None, "heuristic")):
         results[label], evaluated = evaluate_both_readings(name, scenario, asked, a.episodes, a.seed)

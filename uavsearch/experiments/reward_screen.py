@@ -34,6 +34,7 @@ from uavsearch.algorithms.registry import TRAINERS, make_config
 from uavsearch.env.params import parse_overrides
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
+from uavsearch.algorithms.common.rundir import RunDir
 
 LAST = 10  # evaluations at the end of a run that the "late" column averages
 
@@ -122,7 +123,7 @@ def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], st
             run_dir = runs_dir / f"{algo}_{name}_s{seed}"
             train_or_reuse(algo, where, env_set, seed, steps, run_dir)
             records[seed] = read(run_dir)
-            metas[seed] = json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
+            metas[seed] = RunDir(run_dir).last_meta()
             copy_record(run_dir, out / "runs" / run_dir.name)
         figures = {s: {**seed_figures(r), "wall_clock_s": metas[s]["wall_clock_s"], "commits": metas[s].get("commits"),
                        "train_machine": metas[s].get("machine")} for s, r in records.items()}  # fmt: skip

@@ -113,10 +113,11 @@ def load(path: pathlib.Path, template) -> tuple[object, dict[str, np.ndarray], d
 
 def intact(run_dir: pathlib.Path) -> dict[str, int | None]:
     """name -> step of every checkpoint of a run that reads back whole: last, best, start, step_N (newest first)."""
-    ckpts = run_dir / "checkpoints"
-    tops = sorted(ckpts.glob("top/step_*"), key=lambda d: -int(d.name[5:]))
+    from uavsearch.algorithms.common.rundir import RunDir
+
+    run = RunDir(pathlib.Path(run_dir))
     out = {}
-    for d in [ckpts / "last", ckpts / "best", ckpts / "start", *tops]:
+    for d in [run.last, run.best, run.start, *reversed(run.tops())]:
         if not present(d):
             continue
         try:

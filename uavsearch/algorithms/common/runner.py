@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavsearch.algorithms.common import checkpoint, replay
+from uavsearch.algorithms.common.rundir import RunDir, step_of
 from uavsearch.algorithms.common.checkpoint import without_replay
 from uavsearch.algorithms.common.config import read_saved
 from uavsearch.algorithms.common.logger import MetricsLogger
@@ -39,12 +40,12 @@ TOP_K = 5  # acting checkpoints kept by evaluation success, for an unbiased choi
 
 def keep_top(run_dir: pathlib.Path, weights, step: int, success: float, k: int = TOP_K) -> None:
     """Save weights as top/step_N if their success is among the k highest so far (earlier wins ties)."""
-    top = run_dir / "checkpoints" / "top"
-    kept = sorted(((json.loads((d / "meta.json").read_text())["success_rate"], -int(d.name[5:]), d)
-                   for d in top.glob("step_*") if (d / "meta.json").exists()), reverse=True)  # fmt: skip
+    run = RunDir(run_dir)
+    kept = sorted(((json.loads((d / "meta.json").read_text())["success_rate"], -step_of(d.name), d)
+                   for d in run.tops() if (d / "meta.json").exists()), reverse=True)  # fmt: skip
     if len(kept) >= k and success <= kept[k - 1][0]:
         return
-    checkpoint.save(top / f"step_{step}", weights, meta={"step": step, "success_rate": success})
+    checkpoint.save(run.top(step), weights, meta={"step": step, "success_rate": success})
     for _, _, d in kept[k - 1:]:
         for f in d.iterdir():
             f.unlink()
@@ -107,7 +108,7 @@ def check_run_dir(run_dir: pathlib.Path, config: dict, defaults: dict | None = N
 
 def read_last_meta(run_dir: pathlib.Path) -> dict | None:
     """checkpoints/last's meta, or None before the first save (a LastUnusableError when it cannot be read)."""
-    last = run_dir / "checkpoints" / "last"
+    last = RunDir(run_dir).last
     checkpoint.recover(last)
     if not (last / "meta.json").exists():
         return None
@@ -146,7 +147,7 @@ def _save_last(run_dir, state, step, wall, best, commits, finished=False, histor
     if history:
         meta["history"] = list(history)
     extra = replay.compact(state.replay) if hasattr(state, "replay") else None
-    checkpoint.save(run_dir / "checkpoints" / "last", without_replay(state), extra, meta)
+    checkpoint.save(RunDir(run_dir).last, without_replay(state), extra, meta)
 
 
 def load_state(run_dir: pathlib.Path, trainer, seed: int):
@@ -155,7 +156,7 @@ def load_state(run_dir: pathlib.Path, trainer, seed: int):
     file and the run's intact checkpoints."""
     template = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
     try:
-        tree, extra, meta = checkpoint.load(run_dir / "checkpoints" / "last", without_replay(template))
+        tree, extra, meta = checkpoint.load(RunDir(run_dir).last, without_replay(template))
     except checkpoint.DamagedCheckpoint as e:
         raise LastUnusableError(f"{e}; {checkpoint.intact_note(run_dir, 'train')}") from None
     if hasattr(template, "replay"):
@@ -171,9 +172,8 @@ def restart_state(run_dir: pathlib.Path, trainer, seed: int, name: str):
     if name not in found:
         raise RunDirError(f"--from {name}: no intact checkpoint of that name in {str(run_dir)!r}; "
                           f"{checkpoint.intact_note(run_dir, 'train')}")  # fmt: skip
-    ckpts = run_dir / "checkpoints"
     template = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
-    weights, _, got = checkpoint.load(ckpts / ("top/" + name if name.startswith("step_") else name), trainer.weights(template))
+    weights, _, got = checkpoint.load(RunDir(run_dir).checkpoint(name), trainer.weights(template))
     state = trainer.set_weights(trainer.init(jax.random.PRNGKey(seed)), weights)
     step = int(got["step"])
     if hasattr(state, "step"):
@@ -259,12 +259,12 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
         keep_top(run_dir, trainer.weights(state), step, ev["success_rate"])
         if ev["success_rate"] > best:
             best = ev["success_rate"]
-            checkpoint.save(run_dir / "checkpoints" / "best", trainer.weights(state), meta={"step": step, "success_rate": best})
+            checkpoint.save(RunDir(run_dir).best, trainer.weights(state), meta={"step": step, "success_rate": best})
         return record, best
 
     if mode == "new" and cfg.imitation != "none":  # the imitated actors are where training starts: keep and log them
         record, best = evaluate(state, 0, best)
-        checkpoint.save(run_dir / "checkpoints" / "start", trainer.weights(state),
+        checkpoint.save(RunDir(run_dir).start, trainer.weights(state),
                         meta={"step": 0, "success_rate": record["eval/success_rate"]})  # fmt: skip
         logger.log(0, record)
     while step < end:
@@ -285,7 +285,7 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
         bar(step, record)
     logger.close()
     bar(None, None)
-    return json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
+    return RunDir(run_dir).last_meta()
 
 
 def _progress(enabled: bool, total: int, start: int):

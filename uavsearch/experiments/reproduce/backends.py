@@ -26,14 +26,14 @@ from concurrent.futures.process import BrokenProcessPool
 
 from uavsearch.experiments.reproduce import plan
 from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_table4, recorded, train_cell
+from uavsearch.algorithms.common.rundir import RunDir
 
 BACKENDS = ("local", "ray")
 
 
 def finished(run_dir: pathlib.Path) -> bool:
     """Whether run_dir holds a finished training."""
-    meta = run_dir / "checkpoints" / "last" / "meta.json"
-    return meta.exists() and bool(json.loads(meta.read_text()).get("finished"))
+    return RunDir(run_dir).finished
 
 
 def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, table4: bool,

@@ -16,6 +16,7 @@ import platform
 import time
 
 from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS, Cell
+from uavsearch.algorithms.common.rundir import RunDir
 
 EVAL_SEED = 0
 
@@ -86,7 +87,7 @@ def train_cell(cell: Cell, runs: pathlib.Path, budget: Budget, progress: bool = 
     config = cell.config(budget.steps, budget.quick)
     run_dir = runs / cell.name
     train_unless_finished(TRAINERS[config.algo][1](config), run_dir, cell.seed, progress=progress)  # TensorBoard as `train`
-    return json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
+    return RunDir(run_dir).last_meta()
 
 
 def _meta(t0: float, commit: str, **fields) -> dict:
@@ -101,7 +102,7 @@ def evaluate_cell(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
     from uavsearch.episodes import select_checkpoint
 
     run_dir = runs / cell.name
-    last = json.loads((run_dir / "checkpoints" / "last" / "meta.json").read_text())
+    last = RunDir(run_dir).last_meta()
     if not last.get("finished"):
         raise RuntimeError(f"run {run_dir} is not finished (step {last['step']}); train it first")
     identity = {"cell": dataclasses.asdict(cell), "train_steps": last["step"], "train_commits": last.get("commits"),

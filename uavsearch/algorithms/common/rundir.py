@@ -1,0 +1,115 @@
+"""A run directory's layout, and a policy named on the command line, each parsed once.
+
+A run directory holds config.json, metrics.jsonl, tb/ and checkpoints/: last (the whole state),
+best (the best-evaluated actors), start (the imitated actors training began from) and top/step_N (the
+acting checkpoints kept by evaluation success). `RunDir` names each of them; `PolicySpec` reads
+`heuristic`, `random`, `pretrained:NAME` or `RUN[:best|last|start|step_N]`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+
+CHECKPOINTS = ("best", "last", "start")  # and step_N, a top checkpoint
+
+
+def is_step(name: str) -> bool:
+    """Whether `name` is a top checkpoint's, step_N."""
+    return name.startswith("step_") and name[len("step_"):].isdigit()
+
+
+def step_of(name: str) -> int:
+    """N of step_N."""
+    return int(name[len("step_"):])
+
+
+@dataclasses.dataclass(frozen=True)
+class RunDir:
+    """The paths of one run directory."""
+
+    path: pathlib.Path
+
+    @property
+    def config(self) -> pathlib.Path:
+        """config.json."""
+        return self.path / "config.json"
+
+    @property
+    def checkpoints(self) -> pathlib.Path:
+        """checkpoints/."""
+        return self.path / "checkpoints"
+
+    @property
+    def last(self) -> pathlib.Path:
+        """checkpoints/last: the whole state."""
+        return self.checkpoints / "last"
+
+    @property
+    def best(self) -> pathlib.Path:
+        """checkpoints/best: the best-evaluated actors."""
+        return self.checkpoints / "best"
+
+    @property
+    def start(self) -> pathlib.Path:
+        """checkpoints/start: the imitated actors training began from."""
+        return self.checkpoints / "start"
+
+    @property
+    def top_dir(self) -> pathlib.Path:
+        """checkpoints/top."""
+        return self.checkpoints / "top"
+
+    def top(self, step: int) -> pathlib.Path:
+        """checkpoints/top/step_N."""
+        return self.top_dir / f"step_{step}"
+
+    def tops(self) -> list[pathlib.Path]:
+        """The top checkpoints' directories, oldest step first."""
+        return sorted((d for d in self.top_dir.glob("step_*") if is_step(d.name)), key=lambda d: step_of(d.name))
+
+    def checkpoint(self, name: str) -> pathlib.Path:
+        """The directory of checkpoint `name`: best, last, start or step_N (ValueError otherwise)."""
+        if is_step(name):
+            return self.top(step_of(name))
+        if name not in CHECKPOINTS:
+            raise ValueError(f"checkpoint={name!r} is unknown; valid: {', '.join(CHECKPOINTS)}, step_N")
+        return self.checkpoints / name
+
+    def last_meta(self) -> dict:
+        """checkpoints/last/meta.json."""
+        return json.loads((self.last / "meta.json").read_text())
+
+    @property
+    def finished(self) -> bool:
+        """Whether last says its training finished."""
+        meta = self.last / "meta.json"
+        return meta.exists() and bool(json.loads(meta.read_text()).get("finished"))
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicySpec:
+    """A policy as the command line names it: scripted, shipped in the package, or a run's checkpoint."""
+
+    kind: str  # "scripted", "pretrained" or "run"
+    name: str  # the policy's name, the pretrained policy's name, or the run directory
+    checkpoint: str = "best"  # of a run (a pretrained policy is its best)
+
+    @staticmethod
+    def parse(text: str, scripted=("heuristic", "random"), prefix: str = "pretrained:") -> "PolicySpec":
+        """Read `heuristic`, `random`, `pretrained:NAME` or `RUN[:best|last|start|step_N]` (ValueError names a bad one)."""
+        if text in scripted:
+            return PolicySpec("scripted", text)
+        if text.startswith(prefix):
+            return PolicySpec("pretrained", text[len(prefix):])
+        path, _, which = text.partition(":")
+        which = which or "best"
+        if which not in CHECKPOINTS and not is_step(which):
+            raise ValueError(f"checkpoint={which!r} in {text!r} is unknown; valid: {', '.join(CHECKPOINTS)}, step_N")
+        return PolicySpec("run", path, which)
+
+    @property
+    def run(self) -> RunDir:
+        """The run directory of a run's checkpoint."""
+        return RunDir(pathlib.Path(self.name))
