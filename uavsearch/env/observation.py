@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 
 from uavsearch.env.geometry import length, rect_distance, relative_sin_cos
+from uavsearch.env.phases import disc_radius
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
 from uavsearch.env.world import as_env
 
@@ -178,8 +179,7 @@ def known_target(state: EnvState, params):
 
 def suspected_radius(state: EnvState, params) -> jax.Array:
     """Radius of the suspected disc, v_e * t_lost, while focused; 0 otherwise."""
-    lost_time = jnp.maximum(state.lost_steps * params.dt, params.dt)
-    return jnp.where(state.phase == FOCUSED, params.evader_speed * lost_time, 0.0)
+    return jnp.where(state.phase == FOCUSED, disc_radius(state.lost_steps, params), 0.0)
 
 
 def _teammates(state: EnvState, params) -> jax.Array:

@@ -70,6 +70,12 @@ def _move_evader(key, state: EnvState, params):
     return p_e[None], h_e[None]
 
 
+def disc_radius(lost_steps: jax.Array, params) -> jax.Array:
+    """The suspected disc's radius, v_e t_lost with t_lost at least one step (§4.1): the one formula the phase
+    machine, the observation, the rewards and the heuristic's aim all read."""
+    return params.evader_speed * jnp.maximum(lost_steps, 1) * params.dt
+
+
 def pursuit(state: EnvState, target_pos: jax.Array, seen_each: jax.Array, covered: jax.Array, params) -> PhaseUpdate:
     """The phase machine of one evader (§4.1): detection streak, loss, suspected disc, timeout."""
     seen = seen_each[0]
@@ -80,7 +86,7 @@ def pursuit(state: EnvState, target_pos: jax.Array, seen_each: jax.Array, covere
     last_known = jnp.where(seen, target_pos[0], state.last_known)
     detect_steps = jnp.where(seen, state.detect_steps + 1, 0)
     since_loss = jnp.where(seen, jnp.uint32(0), state.covered_since_loss | covered)
-    radius = params.evader_speed * jnp.maximum(lost_steps, 1) * params.dt
+    radius = disc_radius(lost_steps, params)
     suspect = grid.disc_bits(last_known, radius, params.grid_cells, params.cell_size) & state.free
     sus_cells = grid.count(since_loss & suspect)
     return PhaseUpdate(

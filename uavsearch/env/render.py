@@ -12,7 +12,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
 from uavsearch.env import grid  # noqa: E402
-from uavsearch.env.phases import task_of  # noqa: E402
+from uavsearch.env.phases import disc_radius, task_of  # noqa: E402
 from uavsearch.env.state import FOCUSED, PHASE_NAMES  # noqa: E402
 
 PHASE_COLOURS = ("tab:blue", "tab:green", "gold")  # search, track, focused
@@ -33,7 +33,7 @@ def draw_state(ax, state, params, history=None, show_grid: bool = True) -> None:
     for p in pos:
         ax.add_patch(Circle(p, params.sensing_radius, fill=False, ls="--", lw=0.6, color="tab:blue"))
     if int(state.phase) == FOCUSED:
-        radius = params.evader_speed * max(int(state.lost_steps), 1) * params.dt
+        radius = float(disc_radius(int(state.lost_steps), params))
         ax.add_patch(Circle(np.asarray(state.last_known), radius, color="gold", alpha=0.25))
     if history is not None:
         draw_paths(ax, *history)

@@ -23,6 +23,7 @@ import jax.numpy as jnp
 
 from uavsearch.env import grid
 from uavsearch.env.geometry import length, relative_sin_cos
+from uavsearch.env.phases import disc_radius
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
 from uavsearch.env.world import APPROACHES, READINGS, as_env
 
@@ -119,7 +120,7 @@ def estimate_distance(state: EnvState, params) -> jax.Array:
     suspected disc (radius v_e t_lost around beta, 0 inside it) while focused, size / 2 in search."""
     far = 0.5 * params.size
     to_evader = length(state.target_pos[0] - state.pos)
-    radius = params.evader_speed * jnp.maximum(state.lost_steps, 1) * params.dt
+    radius = disc_radius(state.lost_steps, params)
     to_disc = jnp.maximum(length(state.last_known - state.pos) - radius, 0.0)
     d = jnp.select([state.phase == TRACK, state.phase == FOCUSED], [to_evader, to_disc], jnp.full_like(to_evader, far))
     return jnp.minimum(d, far)
@@ -135,7 +136,7 @@ def potential(state: EnvState, progress: jax.Array, params) -> jax.Array:
     explored = grid.count(state.explored) / jnp.maximum(grid.count(state.free), 1)
     close = _total(1.0 - estimate_distance(state, params) / (0.5 * params.size), as_env(params).active)
     phi = params.shaping_explore * explored + params.shaping_approach * close + params.shaping_detect * progress
-    radius = params.evader_speed * jnp.maximum(state.lost_steps, 1) * params.dt
+    radius = disc_radius(state.lost_steps, params)
     covered_m2 = state.suspected_area / params.area_per_cell * params.cell_size**2
     share = jnp.where(state.phase == FOCUSED, jnp.minimum(covered_m2 / (jnp.pi * radius**2), 1.0), 0.0)
     return phi + params.shaping_cover * share  # + 0 exactly at the default weight
