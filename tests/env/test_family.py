@@ -49,12 +49,12 @@ def test_a_world_is_its_seed():
 def test_episodes_in_drawn_worlds_start_clear_and_the_evader_spawns_unseen():
     envs = worlds.draw_many(worlds.test_seeds()[:40], FAMILY, BASE)
     keys = jax.random.split(jax.random.PRNGKey(2), 40)
-    obs, s = jax.vmap(reset)(keys, envs)
+    obs, s = jax.jit(jax.vmap(reset))(keys, envs)
     w = envs.world
     inside = jax.vmap(lambda p, r, v, a: jnp.any(inside_rects(p, r) & v[None] & a[:, None]))(s.pos, w.obstacles, w.obstacle_valid, w.active)
     seen = jnp.any(length2(s.target_pos[:, 0][:, None] - s.pos) <= 200.0**2 * w.active, -1)
     assert not bool(jnp.any(inside)) and not bool(jnp.any(seen))
-    _, _, _, term, _, _ = jax.vmap(step_env)(keys, s, jnp.zeros((40, 6, 2)), envs)
+    _, _, _, term, _, _ = jax.jit(jax.vmap(step_env))(keys, s, jnp.zeros((40, 6, 2)), envs)
     assert not bool(jnp.any(term))  # nobody fails on the first step
 
 

@@ -93,8 +93,8 @@ def test_two_inactive_slots_at_the_same_point_are_not_a_collision():
     p = make("S0").replace(starts=TWO[:1], observed_teammates=0)
     env = bind(p, spec_for([p, make("S0").replace(observed_teammates=0)]))
     assert env.n_agents == 3
-    obs, s = reset(jax.random.PRNGKey(0), env)
-    _, s, _, term, _, info = step_env(jax.random.PRNGKey(1), s, jnp.zeros((3, 2)), env)
+    obs, s = jax.jit(reset)(jax.random.PRNGKey(0), env)
+    _, s, _, term, _, info = jax.jit(step_env)(jax.random.PRNGKey(1), s, jnp.zeros((3, 2)), env)
     assert not bool(info["collision"]) and not bool(info["departure"]) and not bool(term)
 
 
@@ -105,7 +105,7 @@ def test_a_missing_teammate_is_a_zero_block():
     p = make("S0").replace(observed_teammates=3)
     layout = ObsLayout.of(p)
     for env in (bind(p), bind(p, spec_for([p, make("S4")]))):
-        obs, _ = reset(jax.random.PRNGKey(0), env)
+        obs, _ = jax.jit(reset)(jax.random.PRNGKey(0), env)
         mates = layout.read_teammates(obs, "distance")[:3, :, 0]  # [3 active, J = 3]
         assert np.all(mates[:, :2] > 0) and np.all(mates[:, 2] == 0)
 
