@@ -178,10 +178,11 @@ def restart_state(run_dir: pathlib.Path, trainer, seed: int, name: str):
     step = int(got["step"])
     if hasattr(state, "step"):
         state = state._replace(step=jnp.asarray(step, state.step.dtype))
-    if (ckpts / "last").exists():  # kept, never overwritten: last.damaged, last.damaged-2, ...
+    run = RunDir(run_dir)
+    if run.last.exists():  # kept, never overwritten: last.damaged, last.damaged-2, ...
         names = ("last.damaged" if i == 1 else f"last.damaged-{i}" for i in itertools.count(1))
-        os.replace(ckpts / "last", next(ckpts / n for n in names if not (ckpts / n).exists()))
-    best = json.loads((ckpts / "best" / "meta.json").read_text())["success_rate"] if "best" in found else -1.0
+        os.replace(run.last, next(run.checkpoints / n for n in names if not (run.checkpoints / n).exists()))
+    best = json.loads((run.best / "meta.json").read_text())["success_rate"] if "best" in found else -1.0
     event = {"step": step, "event": f"restarted from {name}: last was damaged; critics, optimisers and replay anew"}
     return state, {"step": step, "wall_clock_s": 0.0, "best_success": best, "history": [event]}
 
