@@ -14,6 +14,7 @@ compilation.
 
 from __future__ import annotations
 
+import gc
 import os
 
 _KEPT = os.environ.get("UAVSEARCH_TEST_JAX_CACHE")
@@ -23,6 +24,7 @@ if _KEPT:
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")  # the many small programs add up too
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES", "0")
 
+import jax  # noqa: E402
 import pytest  # noqa: E402
 
 from uavsearch.env import make  # noqa: E402
@@ -39,3 +41,11 @@ def s0():
 def open_params():
     """S0's searchers and rules in an area without obstacles."""
     return EnvParams(evader="evasive")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _release_executables():
+    """Drop the compiled programs of a test file once it is done (see the module's docstring)."""
+    yield
+    jax.clear_caches()
+    gc.collect()
