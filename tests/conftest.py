@@ -1,12 +1,11 @@
 """Shared fixtures: small parameter sets and a state builder for hand-made situations; an optional XLA
 compilation cache for the whole run.
 
-Most of the suite's time is XLA compiling, and many tests compile the same programs. JAX's persistent
-compilation cache could XLA-compile each of them once across tests, but with jax 0.10.2 a cache write
-(`executable.serialize()`) aborted the whole process twice in full runs, at different tests, each of
-which passes alone, so the suite compiles in memory only by default (JAX still reuses a program
-within a process). `UAVSEARCH_TEST_JAX_CACHE=DIR` turns the cache on and keeps it in DIR across runs;
-it is set in the environment before JAX is imported, so spawned workers (pinned jobs, Ray) use it too,
+Most of the suite's time is XLA compiling. JAX reuses a program within a process; its persistent
+compilation cache, which could also share programs between the workers and across runs, is off by
+default (two full runs with it aborted in a cache write, `executable.serialize()`, where runs without
+it crashed in a compilation: most likely both the mapping limit below, which runs without it were
+seen to reach). `UAVSEARCH_TEST_JAX_CACHE=DIR` turns the cache on and keeps it in DIR across runs; it is set in the environment before JAX is imported, so spawned workers (pinned jobs, Ray) use it too,
 and a size limit turns on JAX's file lock, so one worker never reads an entry another is still
 writing. A cached executable is the compiled program itself, so results are bitwise those of a fresh
 compilation.
@@ -14,7 +13,6 @@ compilation.
 
 from __future__ import annotations
 
-import gc
 import os
 
 _KEPT = os.environ.get("UAVSEARCH_TEST_JAX_CACHE")
@@ -24,9 +22,9 @@ if _KEPT:
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")  # the many small programs add up too
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES", "0")
 
-import jax  # noqa: E402
 import pytest  # noqa: E402
 
+from uavsearch.compiled import release_if_crowded  # noqa: E402
 from uavsearch.env import make  # noqa: E402
 from uavsearch.env.params import EnvParams  # noqa: E402
 
@@ -43,9 +41,8 @@ def open_params():
     return EnvParams(evader="evasive")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _release_executables():
-    """Drop the compiled programs of a test file once it is done (see the module's docstring)."""
+@pytest.fixture(autouse=True)
+def _release_compiled():
+    """After each test, drop the compiled programs if the worker holds too many (see the module's docstring)."""
     yield
-    jax.clear_caches()
-    gc.collect()
+    release_if_crowded()

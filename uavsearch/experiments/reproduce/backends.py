@@ -25,6 +25,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
 from uavsearch.experiments.reproduce import plan
+from uavsearch.compiled import release_if_crowded
 from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_table4, recorded, train_cell
 from uavsearch.algorithms.common.rundir import RunDir
 
@@ -71,8 +72,12 @@ def with_retry(fn, *args, attempts: int = 2) -> dict:
 
 
 def _task(*args) -> dict:
-    """One cell with its retry (what a Ray worker runs)."""
-    return with_retry(run_cell, *args)
+    """One cell with its retry (what every backend runs), then the process's compiled programs dropped
+    if they crowd its memory mappings (`compiled.release_if_crowded`: a worker runs many cells)."""
+    try:
+        return with_retry(run_cell, *args)
+    finally:
+        release_if_crowded()
 
 
 def run_local(tasks: list[tuple], jobs: int = 1) -> list[dict]:
