@@ -1,0 +1,181 @@
+"""Environment throughput before and after worlds became data, interleaved in one run.
+
+    python benchmarks/world_throughput.py --base b57a243 --out benchmarks/results/world_throughput.json
+
+Two long-lived worker processes, one importing the package from a checkout of `--base` (a git
+worktree made under /tmp if none is given with `--base-dir`) and one from this checkout, each
+compile their rollouts once and then time one call whenever the parent asks, so that the figures
+of both codes (and MPE2's simple_tag, timed in the parent) alternate under the same machine load.
+Each figure is `--num-envs` auto-resetting environments stepped `--steps` times with random
+actions drawn before the clock starts, split over one XLA CPU device per core with pmap, as
+`benchmarks/env_throughput.py` does. The new code is timed twice: with the world a constant of
+the program (an EnvParams closed over, as the old code always was) and with the world a traced
+argument (the `Env` passed in, what training on many worlds needs). Reports the medians, the
+median of the per-round ratios new/old (masking's cost at N = 3 on S0 is in it: every slot is
+active there) and the ratio to MPE2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import platform
+import statistics
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def _xla_flags() -> str:
+    """One CPU device per core, and 512-bit vectors where the CPU has AVX-512 (as env_throughput)."""
+    flags = f"--xla_force_host_platform_device_count={os.cpu_count() or 1}"
+    try:
+        if " avx512f" in pathlib.Path("/proc/cpuinfo").read_text():
+            flags += " --xla_cpu_prefer_vector_width=512"
+    except OSError:
+        pass
+    return flags
+
+
+def worker(scenarios: list[str], num_envs: int, steps: int, traced: bool) -> None:
+    """Compile one pmapped rollout per scenario, then answer each stdin line (a scenario) with a rate."""
+    import jax
+    import jax.numpy as jnp
+
+    from uavsearch.env.batched import random_actions, rollout
+    from uavsearch.env.make import make
+
+    n_dev = jax.local_device_count()
+    timed = {}
+    for name in scenarios:
+        params = make(name, "evasive")
+        if traced:
+            from uavsearch.env.world import bind
+
+            env = bind(params)
+        k_act, k_env = jax.random.split(jax.random.PRNGKey(0))
+
+        def actions(key, params=params):
+            return jax.vmap(lambda k: random_actions(k, num_envs // n_dev, params))(jax.random.split(key, steps))
+
+        def checksum(_, out):
+            obs, _, reward, *_ = out
+            return jnp.sum(reward) + jnp.sum(obs)
+
+        acts = jax.pmap(actions)(jax.random.split(k_act, n_dev))
+        keys = jax.random.split(k_env, n_dev)
+        if traced:
+            fn = jax.pmap(lambda k, a, e: jnp.sum(rollout(k, e, a, checksum)), in_axes=(0, 0, None))
+            args = (keys, acts, env)
+        else:
+            fn = jax.pmap(lambda k, a, p=params: jnp.sum(rollout(k, p, a, checksum)))
+            args = (keys, acts)
+        jax.block_until_ready(fn(*args))
+        timed[name] = (fn, args)
+    print("ready", flush=True)
+    for line in sys.stdin:
+        fn, args = timed[line.strip()]
+        jax.block_until_ready(fn(*args))  # an untimed call first, as env_throughput does
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        print(num_envs * steps / (time.perf_counter() - t0), flush=True)
+
+
+class Worker:
+    """A worker process on one checkout; `rate(scenario)` times one call there."""
+
+    def __init__(self, checkout: pathlib.Path, a, traced: bool):
+        env = dict(os.environ, PYTHONPATH=str(checkout), XLA_FLAGS=_xla_flags(), JAX_PLATFORMS="cpu")
+        cmd = [sys.executable, str(pathlib.Path(__file__).resolve()), "--worker", "--num-envs", str(a.num_envs),
+               "--steps", str(a.steps), "--scenarios", *a.scenarios] + (["--traced"] if traced else [])  # fmt: skip
+        self.proc = subprocess.Popen(cmd, cwd=checkout, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     text=True)  # fmt: skip
+        if self.proc.stdout.readline().strip() != "ready":
+            raise RuntimeError(f"the worker on {checkout} did not start")
+
+    def rate(self, scenario: str) -> float:
+        self.proc.stdin.write(scenario + "\n")
+        self.proc.stdin.flush()
+        return float(self.proc.stdout.readline())
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait()
+
+
+def _base_checkout(rev: str, given: str | None) -> pathlib.Path:
+    """A worktree of `rev` (made under /tmp when not given)."""
+    if given:
+        return pathlib.Path(given)
+    path = pathlib.Path(f"/tmp/uavsearch-base-{rev}")
+    if not path.exists():
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), rev], check=True,
+                       capture_output=True)  # fmt: skip
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", default="b57a243", help="the commit before the change")
+    ap.add_argument("--base-dir", default=None, help="a checkout of --base (else a worktree under /tmp)")
+    ap.add_argument("--scenarios", nargs="+", default=["S0", "S3", "S4"])
+    ap.add_argument("--num-envs", type=int, default=1024)
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--mpe-steps", type=int, default=10000)
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--traced", action="store_true", help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.worker:
+        return worker(a.scenarios, a.num_envs, a.steps, a.traced)
+    t0 = time.perf_counter()
+    workers = {"old": Worker(_base_checkout(a.base, a.base_dir), a, traced=False),
+               "new": Worker(ROOT, a, traced=False), "new_traced": Worker(ROOT, a, traced=True)}  # fmt: skip
+    sys.path.insert(0, str(ROOT))
+    from uavsearch.bench.env_throughput import mpe2_timer
+    from uavsearch.provenance import git_commit
+
+    mpe = mpe2_timer(a.mpe_steps)
+    rates = {(s, k): [] for s in a.scenarios for k in workers}
+    mpe_rates = []
+    for _ in range(a.repeats):
+        for s in a.scenarios:
+            for k, w in workers.items():
+                rates[s, k].append(w.rate(s))
+        if mpe is not None:
+            mpe_rates.append(mpe())
+    for w in workers.values():
+        w.close()
+    med = statistics.median
+    out = {"scenarios": {}}
+    for s in a.scenarios:
+        row = {f"{k}_env_steps_per_s": med(rates[s, k]) for k in workers}
+        for k in ("new", "new_traced"):
+            row[f"{k}_over_old"] = med([n / o for n, o in zip(rates[s, k], rates[s, "old"])])
+        if mpe_rates:
+            row["new_traced_over_mpe2"] = med([n / m for n, m in zip(rates[s, "new_traced"], mpe_rates)])
+            row["old_over_mpe2"] = med([n / m for n, m in zip(rates[s, "old"], mpe_rates)])
+        row["repeats"] = {k: rates[s, k] for k in workers}
+        out["scenarios"][s] = row
+    out.update({
+        "mpe2_env_steps_per_s": med(mpe_rates) if mpe_rates else None,
+        "num_envs": a.num_envs, "steps": a.steps, "repeats": a.repeats, "base": a.base,
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        "xla_flags": _xla_flags(),
+        "command": " ".join(["python", *sys.argv]),
+        "commit": git_commit(),
+        "wall_clock_s": round(time.perf_counter() - t0, 1),
+    })  # fmt: skip
+    text = json.dumps(out, indent=2)
+    print(text)
+    if a.out:
+        pathlib.Path(a.out).write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
