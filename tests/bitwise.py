@@ -2,20 +2,17 @@
 
 `python -m tests.bitwise --record` writes tests/data/bitwise.json from the code as it is;
 `tests/test_bitwise.py` recomputes every digest and compares. A digest is the SHA-256 of every
-leaf's dtype, shape and bytes, in pytree order. What a recorded change was meant to alter (the
-replay's graph leaves for critics that do not read them, the disappearance-time split) is left
-out of the digests: the replay is digested by its transition fields (and the loop's current graph
-input is left out), episode records without their loss-time field, MAPPO's state without the return
-statistics of value normalisation. Later defaults that change results (the aligned reward, value
-normalisation) are pinned back to the recorded ones (`LEGACY_ENV`, `tests.helpers.TINY_LEGACY`).
+leaf's dtype, shape and bytes, in pytree order, at today's defaults: a change of the defaults is a
+re-recording, with the reason in the commit.
 
-XLA compiles for the CPU it runs on, so the rounding of a training (its dots and reductions) differs
-between CPUs with other vector units, at the same code: `digests` are the reference machine's, and
-`hosts` holds, by `host_key()`, those of other machines, each recorded there at a named commit (the
-reference's code, or one that left the numbers alone), with the shipped policies' success on their
-reports' episodes. `recorded()` gives this machine's. Where a change of the code moved some numbers,
-the machine that recorded them anew lists the reference's now outdated keys under `stale`. `python -m tests.bitwise --record-host` adds
-this machine's entry; `--record` rewrites the reference.
+XLA compiles for the CPU it runs on, so the rounding of a training or an episode (its dots and
+reductions) differs between CPUs with other vector units, at the same code. The file holds the
+machine that recorded it (`host`, by `host_key()`) with its digests and the shipped policies' success
+on their reports' episodes, and, under `hosts`, those of other machines recorded at the same code.
+`recorded()` gives this machine's; on a machine with no entry only the environment rollouts
+(the same on every machine recorded so far) are checked, and the rest is skipped saying how to
+record an entry: `python -m tests.bitwise --record` rewrites the reference (and drops the other
+machines' entries, which belonged to the old numbers); `--record-host` adds this machine's.
 """
 
 from __future__ import annotations
@@ -30,15 +27,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from uavsearch.env.params import GENERATION_1
-
 PATH = pathlib.Path(__file__).parent / "data" / "bitwise.json"
 # the preset, random obstacles with the random evader, a fourth searcher, the static-targets task
 ENV_CASES = (("S0", "evasive"), ("S3", "random"), ("S4", "random"), ("S5", "evasive"))
 HEURISTIC_CASES = (("S0", "evasive"), ("S4", "random"))
 ENV_STEPS, ENV_COUNT, EPISODES = 300, 4, 32
-# the defaults the digests were recorded under, where later defaults differ
-LEGACY_ENV = GENERATION_1
 
 
 def host_key() -> str:
@@ -61,16 +54,21 @@ def host_key() -> str:
     return f"{platform.machine()}-jaxlib{jaxlib.__version__}-{hashlib.sha256(' '.join(isa).encode()).hexdigest()[:12]}"
 
 
+# digests that every machine recorded so far computes alike (no dots, no reassociated reductions)
+MACHINE_FREE = ("env/",)
+
+
 def recorded() -> dict:
-    """{"digests": ..., "pretrained_success": ...} recorded for this machine; on a machine without its own
-    entry the reference's digests less those the reference has not recorded since the code changed them
-    (`stale`), and no exact successes (None)."""
+    """{"digests": ..., "pretrained_success": ...} recorded for this machine; on a machine without an
+    entry the reference's machine-free digests and no exact successes (None)."""
     data = json.loads(PATH.read_text())
+    if data.get("host") == host_key():
+        return {"digests": data["digests"], "pretrained_success": data.get("pretrained_success")}
     host = data.get("hosts", {}).get(host_key())
     if host is not None:
         return host
-    stale = set(data.get("stale", {}).get("keys", ()))
-    return {"digests": {k: v for k, v in data["digests"].items() if k not in stale}, "pretrained_success": None}
+    return {"digests": {k: v for k, v in data["digests"].items() if k.startswith(MACHINE_FREE)},
+            "pretrained_success": None}  # fmt: skip
 
 
 def expect(key: str) -> str:
@@ -79,8 +77,8 @@ def expect(key: str) -> str:
 
     digests = recorded()["digests"]
     if key not in digests:
-        pytest.skip(f"{key}: the reference's digest predates a change of these numbers and this machine "
-                    f"({host_key()}) has no entry; record one with `python -m tests.bitwise --record-host`")  # fmt: skip
+        pytest.skip(f"{key}: XLA rounds it for the CPU it runs on and this machine ({host_key()}) has no entry; "
+                    f"record one with `python -m tests.bitwise --record-host`")  # fmt: skip
     return digests[key]
 
 
@@ -110,7 +108,7 @@ def env_rollout(scenario: str, evader: str):
     """Everything `step` returns over ENV_STEPS vmapped auto-resetting steps with uniform random actions."""
     from uavsearch.env import make, reset, step
 
-    params = make(scenario, evader, **LEGACY_ENV)
+    params = make(scenario, evader)
     bound = jnp.array([params.accel_max, params.turn_rate_max])
 
     def run(key):
@@ -129,19 +127,18 @@ def env_rollout(scenario: str, evader: str):
 
 
 def heuristic_episodes(scenario: str, evader: str):
-    """The heuristic's episode records (without the loss-time field) on EPISODES episodes."""
+    """The heuristic's episode records on EPISODES episodes."""
     from uavsearch.algorithms.heuristic.policy import make_heuristic
     from uavsearch.env import make
     from uavsearch.evaluation.rollout import evaluate
 
-    params = make(scenario, evader, **LEGACY_ENV)
+    params = make(scenario, evader)
     rec = evaluate(jax.random.PRNGKey(3), make_heuristic(params), params, EPISODES)
-    return {k: v for k, v in rec._asdict().items() if k in ("ret", "success", "collision", "departure", "length",
-                                                            "first_seen", "losses")}  # fmt: skip
+    return rec
 
 
 def training(algo: str, run_dir):
-    """(state without replay and graph, the replay's transition fields, the logged metrics without timings)
+    """(state without its replay, the replay, the logged metrics without timings)
     of the tiny config trained from seed 0 by the run loop into run_dir (two chunks, each evaluated)."""
     from tests.helpers import tiny_trainer
     from uavsearch.algorithms.common.logger import read
@@ -159,11 +156,7 @@ def training_digests(trainer, run_dir, records) -> dict:
     state, _ = load_state(pathlib.Path(run_dir), trainer, 0)
     replay = None
     if hasattr(state, "replay"):
-        exp = state.replay.experience
-        replay = (exp.obs, exp.action, exp.reward, exp.terminated, exp.next_obs)
-        state = state._replace(replay=None, graph=None)
-    if hasattr(state, "vnorm"):  # MAPPO's return statistics came later (unused, and untouched, without value_norm)
-        state = state._replace(vnorm=None)
+        replay, state = state.replay, state._replace(replay=None)
     rows = [{k: v for k, v in sorted(r.items()) if k != "train/steps_per_s"} for r in records]
     return {"state": digest(state), "replay": digest(replay), "metrics": hashlib.sha256(json.dumps(rows).encode()).hexdigest()}
 
@@ -190,11 +183,11 @@ if __name__ == "__main__":
     from uavsearch.provenance import git_commit
 
     data = json.loads(PATH.read_text()) if PATH.exists() else {}
+    entry = {"commit": git_commit(), "digests": all_digests(), "pretrained_success": pretrained_success()}
     if sys.argv[1:] == ["--record"]:
-        data.update({"commit": git_commit(), "digests": all_digests()})
+        data = {"host": host_key(), **entry, "hosts": {}}
     else:
-        data.setdefault("hosts", {})[host_key()] = {"commit": git_commit(), "digests": all_digests(),
-                                                    "pretrained_success": pretrained_success()}  # fmt: skip
+        data.setdefault("hosts", {})[host_key()] = entry
     PATH.parent.mkdir(exist_ok=True)
     PATH.write_text(json.dumps(data, indent=2) + "\n")
     print(f"wrote {PATH} ({host_key()})")

@@ -74,8 +74,6 @@ def leaves_equal(a, b) -> bool:
 # batch of 16 make 201 updates; MAPPO's 50 iterations of 80 steps make 50 x 2 epochs x 2 minibatches
 # = 200 updates
 TINY_BUDGET = {"mappo": (4000, 2000)}  # algo -> (steps, eval_every); others (216, 108)
-# the tiny runs keep the defaults their digests were recorded under (tests/bitwise.py)
-TINY_LEGACY = {"value_norm": False}
 
 
 def tiny_config(algo: str):
@@ -85,13 +83,8 @@ def tiny_config(algo: str):
     from uavsearch.algorithms.registry import TRAINERS, tiny_fields
 
     cls = TRAINERS[algo][0]
-    names = {f.name for f in dataclasses.fields(cls)}
     steps, every = TINY_BUDGET.get(algo, (216, 108))
-    from tests.bitwise import LEGACY_ENV
-
-    fields = {**tiny_fields(algo), **{k: v for k, v in TINY_LEGACY.items() if k in names}}
-    env_set = tuple(f"{k}={v}" for k, v in LEGACY_ENV.items())  # bools as True/False: read as the field's type
-    return cls(algo=algo, steps=steps, eval_every=every, env_set=env_set, **fields)
+    return cls(algo=algo, steps=steps, eval_every=every, **tiny_fields(algo))
 
 
 def tiny_trainer(algo: str):

@@ -1,4 +1,4 @@
-"""Environment rollouts and heuristic episodes are bitwise the ones recorded before the refactors.
+"""Environment rollouts and heuristic episodes are bitwise the recorded ones (tests/bitwise.py).
 
 The digests (tests/data/bitwise.json) were written by `python -m tests.bitwise --record` at the
 commit the file names; the trainings' digests are checked in tests/algorithms/test_contract.py.

@@ -1,6 +1,6 @@
 """The trainer contract over every registered algorithm, at the tiny size of tests/helpers.py.
 
-Same seed -> same state (in another process: the digests recorded before the refactors,
+Same seed -> same state (in another process: the recorded digests,
 tests/bitwise.py; after a resume: bitwise where an uninterrupted run ends), another seed ->
 another state, the run loop compiles once, and `jax.vmap` over seeds gives each seed's run. A new
 algorithm is covered by registering it (and, if needed, giving it a tiny budget in helpers.py).

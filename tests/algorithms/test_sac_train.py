@@ -149,7 +149,7 @@ def test_keep_top_keeps_the_k_best_and_earlier_on_ties(tmp_path):
 
 
 def test_a_config_saved_before_the_aligned_defaults_reads_as_trained():
-    from uavsearch.algorithms.common.config import read_saved
+    from uavsearch.algorithms.common.compat import read_saved
 
     old = {"algo": "mappo", "env_set": ["area_unit=m2"], "seed": 0}
     legacy = ["reward=paper", "obs_time=false", "obs_detection=false", "obs_since_loss=false", "accel_action=symmetric"]

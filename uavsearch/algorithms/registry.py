@@ -12,7 +12,7 @@ import jax
 from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.common.checkpoint import without_replay
 from uavsearch.algorithms.common.rundir import PolicySpec
-from uavsearch.algorithms.common.config import read_saved
+from uavsearch.algorithms.common.compat import read_saved
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.policy import Policy, random_policy
 from uavsearch.algorithms.maddpg.config import MADDPGConfig

@@ -224,7 +224,7 @@ def _target_block(state: EnvState, params) -> jax.Array:
         "suspected_radius": jnp.broadcast_to(radius, (n, 1)),
     })  # fmt: skip
     onehot = jnp.broadcast_to(jax.nn.one_hot(state.phase, 3), (n, 3))
-    # one select over the packed block: the same program as the training results were made with
+    # what the team knows, zeros where it knows nothing (one select over the packed block)
     return jnp.concatenate([onehot, jnp.where(known, info, 0.0)], axis=-1)
 
 
@@ -247,7 +247,7 @@ def observations(state: EnvState, params) -> jax.Array:
     mates = _teammates(state, params)
     parts = [_self_block(state, params), mates.reshape(mates.shape[0], -1), _target_block(state, params)]
     extras = extras_layout(params)
-    if extras.names:  # static: without extras the program is the one the recorded results were made with
+    if extras.names:  # static: the observation options fix the width
         parts.append(jnp.broadcast_to(extras.pack(_extras(state, params)), (params.n_agents, extras.size)))
     return jnp.where(params.active[:, None], jnp.concatenate(parts, axis=-1), 0.0)  # an inactive searcher sees nothing
 

@@ -157,9 +157,6 @@ class EnvParams:
         return validate(dataclasses.replace(self, **changes))
 
 
-# the defaults before the aligned reading (configs of generation 1, the recorded bitwise digests)
-GENERATION_1 = {"reward": "paper", "obs_time": False, "obs_detection": False, "obs_since_loss": False,
-                "accel_action": "symmetric"}  # fmt: skip
 # what a trained policy's inputs and outputs depend on: evaluation elsewhere keeps them as trained
 POLICY_INTERFACE = ("obs_time", "obs_detection", "obs_since_loss", "obs_evader_heading", "accel_action")
 

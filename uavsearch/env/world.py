@@ -234,7 +234,7 @@ def bind(params: EnvParams, spec: Spec | None = None) -> Env:
     """The Env of a parameter set in `spec` (its own spec if None); ValueError where the spec cannot hold it.
 
     Computed eagerly (also when called while tracing), so a fixed layout's free cells and first radar
-    returns are constants of the world, computed as before the split.
+    returns are computed once per world, not in every program that uses it.
     """
     spec = spec or spec_of(params)
     _fits(params, spec)

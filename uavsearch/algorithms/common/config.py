@@ -11,33 +11,14 @@ import math
 import typing
 from typing import ClassVar, Literal
 
+from uavsearch.algorithms.common.compat import CONFIG_GENERATION
+
 
 def parse_env_set(items) -> dict:
     """['key=value', ...] -> EnvParams keyword arguments, typed by the fields (`params.parse_overrides`)."""
     from uavsearch.env.params import parse_overrides
 
     return parse_overrides(items)
-
-
-CONFIG_GENERATION = 2  # the defaults' generation; configs saved before the field existed are generation 1
-
-
-def read_saved(fields: dict) -> dict:
-    """A saved config.json's fields as the config that was trained: generation 1 (no `config_generation`
-    key) meant the environment defaults of `params.GENERATION_1` and MAPPO without value normalisation,
-    so those are made explicit."""
-    from uavsearch.env.params import GENERATION_1
-
-    if "config_generation" in fields:
-        return fields
-    fields = dict(fields, config_generation=1)
-    env_set = list(fields.get("env_set") or [])
-    named = {item.partition("=")[0] for item in env_set}
-    fields["env_set"] = [f"{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in GENERATION_1.items()
-                         if k not in named] + env_set  # fmt: skip
-    if fields.get("algo") == "mappo":
-        fields.setdefault("value_norm", False)
-    return fields
 
 
 def _rule_errors(config, names, test, rule: str) -> list[str]:
@@ -97,7 +78,7 @@ class RunConfig:
     actor_warmup: int = 0
     """environment steps at the start without actor updates: the critics first learn the initial actors' values"""
     config_generation: int = CONFIG_GENERATION
-    """the generation of defaults the run was made under (a saved config without it reads as 1, see read_saved)"""
+    """the generation of defaults the run was made under (a saved config without it reads as 1, see compat.read_saved)"""
 
     def __post_init__(self):
         """env_set as a tuple however it was given (JSON gives a list): configs stay hashable."""

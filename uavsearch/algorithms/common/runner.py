@@ -27,7 +27,7 @@ import numpy as np
 from uavsearch.algorithms.common import checkpoint, replay
 from uavsearch.algorithms.common.rundir import RunDir, step_of
 from uavsearch.algorithms.common.checkpoint import without_replay
-from uavsearch.algorithms.common.config import read_saved
+from uavsearch.algorithms.common.compat import read_saved
 from uavsearch.algorithms.common.logger import MetricsLogger
 from uavsearch.algorithms.common.trainer import jit_run
 from uavsearch.evaluation.metrics import aggregate
