@@ -42,6 +42,23 @@ def test_every_world_of_a_spec_runs_in_one_compiled_program():
     assert len(set(returns)) == len(worlds)  # and they are different worlds
 
 
+def test_equal_policies_of_one_config_share_one_compiled_program():
+    """Two equal team policies (the same config, rebuilt as a run's evaluation, selection and report do)
+    give equal world builders, so their weights evaluate in one program."""
+    import dataclasses
+
+    from tests.helpers import tiny_trainer
+
+    trainer = tiny_trainer("mappo")
+    weights = trainer.weights(trainer.init(jax.random.PRNGKey(0)))
+    again = dataclasses.replace(trainer.policy)
+    assert again is not trainer.policy and again.world_builder() == trainer.policy.world_builder()
+    before = rollout._evaluate_in._cache_size()
+    for policy in (trainer.policy, again):
+        rollout.evaluate_weights(jax.random.PRNGKey(1), policy, weights, make("S0"), 2)
+    assert rollout._evaluate_in._cache_size() - before == 1
+
+
 def test_worlds_with_another_task_or_observation_need_their_own_program():
     groups = group_by_spec([make("S0"), make("S4"), make("S5"), make("S1")])
     # the heuristic's S4 observes three teammates, S5 has three static targets

@@ -73,13 +73,22 @@ class TeamPolicy:
         """The same builder acting in other (compatible) env parameters."""
         return dataclasses.replace(self, env_params=env_params)
 
-    def in_world(self, weights: ActorWeights, env) -> Policy:
-        """The team policy of these weights acting in `env` (an Env whose world may be traced)."""
-        return self.for_params(env)(weights)
-
-    def world_builder(self):
+    def world_builder(self) -> "InWorld":
         """A hashable builder (weights, env) -> Policy that holds no world: one compiled rollout per spec."""
-        return dataclasses.replace(self, env_params=None).in_world
+        return InWorld(dataclasses.replace(self, env_params=None))
+
+
+@dataclasses.dataclass(frozen=True)
+class InWorld:
+    """(weights, env) -> the team policy of these weights acting in `env` (an Env whose world may be
+    traced). Equal for equal teams, so a jit keyed on it compiles once per config; a bound method
+    would not do: it compares its object by identity."""
+
+    team: TeamPolicy
+
+    def __call__(self, weights: ActorWeights, env) -> Policy:
+        """The policy."""
+        return self.team.for_params(env)(weights)
 
 
 def for_scenario(env_params, trained_agents: int):
