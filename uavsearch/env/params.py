@@ -28,6 +28,11 @@ class RandomObstacles:
     start_clearance: NonNegative = 50.0  # m from every searcher start (choice)
 
 
+def cells_per_side(size: float, cell_size: float) -> int:
+    """Cells along each side of an area's coverage grid."""
+    return int(round(size / cell_size))
+
+
 @dataclasses.dataclass(frozen=True)
 class EnvParams:
     """Everything that defines a scenario; frozen so that it can be a static jit argument."""
@@ -140,7 +145,7 @@ class EnvParams:
     @property
     def grid_cells(self) -> int:
         """Cells along each side of the coverage grid."""
-        return int(round(self.size / self.cell_size))
+        return cells_per_side(self.size, self.cell_size)
 
     @property
     def area_per_cell(self) -> float:

@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavsearch.env.obstacles import PARKED
-from uavsearch.env.params import EnvParams, RandomObstacles
+from uavsearch.env.params import EnvParams, RandomObstacles, cells_per_side
 
 # where an inactive searcher waits: far outside any area and any parked obstacle, so that no disc, ray or
 # distance of the others reaches it (what could still count it -- moving, failures, observations, rewards -- masks it)
@@ -72,7 +72,7 @@ class Spec:
     @property
     def grid_cells(self) -> int:
         """Cells along each side of the coverage grid."""
-        return int(round(self.size / self.cell_size))
+        return cells_per_side(self.size, self.cell_size)
 
 
 # the Spec fields that come straight from EnvParams (the rest: the slots, whether layouts are drawn, J)
@@ -181,13 +181,17 @@ def spec_for(many) -> Spec:
         raise ValueError("spec_for needs at least one parameter set")
     first = specs[0]
     for s in specs[1:]:
-        for k in _SHARED:
-            if getattr(s, k) != getattr(first, k):
-                raise ValueError(f"{k}={getattr(s, k)!r} differs from {k}={getattr(first, k)!r}: these worlds need "
-                                 "separate programs")  # fmt: skip
+        if k := _first_difference(s, first):
+            raise ValueError(f"{k}={getattr(s, k)!r} differs from {k}={getattr(first, k)!r}: these worlds need "
+                             "separate programs")  # fmt: skip
     return dataclasses.replace(first, n_agents=max(s.n_agents for s in specs),
                                n_obstacles=max(s.n_obstacles for s in specs),
                                random_layout=any(s.random_layout for s in specs))  # fmt: skip
+
+
+def _first_difference(a: Spec, b: Spec) -> str | None:
+    """The first field that worlds of one spec share on which `a` and `b` differ (None if none)."""
+    return next((k for k in _SHARED if getattr(a, k) != getattr(b, k)), None)
 
 
 def spec_key(params: EnvParams) -> Spec:
@@ -207,9 +211,8 @@ def group_by_spec(many) -> list[tuple[Spec, list[int]]]:
 def _fits(params: EnvParams, spec: Spec) -> None:
     """A ValueError where `spec` cannot hold `params`."""
     own = spec_of(params)
-    for k in _SHARED:
-        if getattr(own, k) != getattr(spec, k):
-            raise ValueError(f"{k}={getattr(own, k)!r} does not fit a spec with {k}={getattr(spec, k)!r}")
+    if k := _first_difference(own, spec):
+        raise ValueError(f"{k}={getattr(own, k)!r} does not fit a spec with {k}={getattr(spec, k)!r}")
     if own.n_agents > spec.n_agents:
         raise ValueError(f"starts={params.starts!r}: {own.n_agents} searchers do not fit a spec of {spec.n_agents} "
                          "searcher slots")  # fmt: skip
