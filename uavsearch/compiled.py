@@ -16,7 +16,7 @@ import gc
 import pathlib
 
 DEFAULT_LIMIT = 65530  # Linux's default vm.max_map_count
-SHARE = 0.4  # of the limit: one more configuration's programs (~15k mappings for the largest) still fit
+SHARE = 0.4  # of the limit: what one test file of seven tiny trainings added (about 27k mappings) still fits
 
 
 def map_limit() -> int:
