@@ -5,10 +5,16 @@ Most of the suite's time is XLA compiling. JAX reuses a program within a process
 compilation cache, which could also share programs between the workers and across runs, is off by
 default (two full runs with it aborted in a cache write, `executable.serialize()`, where runs without
 it crashed in a compilation: most likely both the mapping limit below, which runs without it were
-seen to reach). `UAVSEARCH_TEST_JAX_CACHE=DIR` turns the cache on and keeps it in DIR across runs; it is set in the environment before JAX is imported, so spawned workers (pinned jobs, Ray) use it too,
+seen to reach). `UAVSEARCH_TEST_JAX_CACHE=DIR` turns the cache on and keeps it in DIR across runs;
+it is set in the environment before JAX is imported, so spawned workers (pinned jobs, Ray) use it too,
 and a size limit turns on JAX's file lock, so one worker never reads an entry another is still
 writing. A cached executable is the compiled program itself, so results are bitwise those of a fresh
 compilation.
+
+After each test, JAX's compiled programs are dropped if the worker holds more than a share of the
+kernel's memory-mapping limit (`uavsearch.compiled`): kept alive, the thousands of programs one worker
+compiles over the suite pass it, and the next compilation dies in native code (a segfault or an
+abort, at whichever test comes next; this was the crash of earlier full runs).
 """
 
 from __future__ import annotations

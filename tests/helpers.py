@@ -78,8 +78,6 @@ TINY_BUDGET = {"mappo": (4000, 2000)}  # algo -> (steps, eval_every); others (21
 
 def tiny_config(algo: str):
     """A registered algorithm's config at the tiny test size."""
-    import dataclasses
-
     from uavsearch.algorithms.registry import TRAINERS, tiny_fields
 
     cls = TRAINERS[algo][0]
