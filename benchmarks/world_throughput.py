@@ -32,57 +32,37 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 def _xla_flags() -> str:
     """One CPU device per core, and 512-bit vectors where the CPU has AVX-512 (as env_throughput)."""
-    flags = f"--xla_force_host_platform_device_count={os.cpu_count() or 1}"
-    try:
-        if " avx512f" in pathlib.Path("/proc/cpuinfo").read_text():
-            flags += " --xla_cpu_prefer_vector_width=512"
-    except OSError:
-        pass
-    return flags
+    from uavsearch.bench.env_throughput import DEVICES_FLAG, WIDE_FLAG, _has_avx512
+
+    return DEVICES_FLAG + (" " + WIDE_FLAG if _has_avx512() else "")
 
 
 def worker(scenarios: list[str], num_envs: int, steps: int, traced: bool) -> None:
-    """Compile one pmapped rollout per scenario, then answer each stdin line (a scenario) with a rate."""
+    """Compile one pmapped rollout per scenario (env_throughput's, in the checkout this process imports),
+    then answer each stdin line (a scenario) with a rate."""
     import jax
-    import jax.numpy as jnp
 
-    from uavsearch.env.batched import random_actions, rollout
+    from uavsearch.bench.env_throughput import _actions, _rollout, _timer
     from uavsearch.env.make import make
 
     n_dev = jax.local_device_count()
-    timed = {}
+    rates = {}
     for name in scenarios:
         params = make(name, "evasive")
+        k_act, k_env = jax.random.split(jax.random.PRNGKey(0))
+        acts = jax.pmap(_actions(params, num_envs // n_dev, steps))(jax.random.split(k_act, n_dev))
+        keys = jax.random.split(k_env, n_dev)
         if traced:
             from uavsearch.env.world import bind
 
-            env = bind(params)
-        k_act, k_env = jax.random.split(jax.random.PRNGKey(0))
-
-        def actions(key, params=params):
-            return jax.vmap(lambda k: random_actions(k, num_envs // n_dev, params))(jax.random.split(key, steps))
-
-        def checksum(_, out):
-            obs, _, reward, *_ = out
-            return jnp.sum(reward) + jnp.sum(obs)
-
-        acts = jax.pmap(actions)(jax.random.split(k_act, n_dev))
-        keys = jax.random.split(k_env, n_dev)
-        if traced:
-            fn = jax.pmap(lambda k, a, e: jnp.sum(rollout(k, e, a, checksum)), in_axes=(0, 0, None))
-            args = (keys, acts, env)
+            fn = jax.pmap(lambda k, a, env: _rollout(env)(k, a), in_axes=(0, 0, None))
+            args = (keys, acts, bind(params))
         else:
-            fn = jax.pmap(lambda k, a, p=params: jnp.sum(rollout(k, p, a, checksum)))
-            args = (keys, acts)
-        jax.block_until_ready(fn(*args))
-        timed[name] = (fn, args)
+            fn, args = jax.pmap(_rollout(params)), (keys, acts)
+        rates[name] = _timer(fn, args, num_envs * steps)
     print("ready", flush=True)
     for line in sys.stdin:
-        fn, args = timed[line.strip()]
-        jax.block_until_ready(fn(*args))  # an untimed call first, as env_throughput does
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        print(num_envs * steps / (time.perf_counter() - t0), flush=True)
+        print(rates[line.strip()](), flush=True)
 
 
 class Worker:
