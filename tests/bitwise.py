@@ -153,10 +153,11 @@ def training_digests(trainer, run_dir, records) -> dict:
     """The three digests of a finished tiny run in run_dir (records: its metrics.jsonl rows)."""
     from uavsearch.algorithms.common.runner import load_state
 
+    from uavsearch.algorithms.common.checkpoint import saved_tree
+
     state, _ = load_state(pathlib.Path(run_dir), trainer, 0)
-    replay = None
-    if hasattr(state, "replay"):
-        replay, state = state.replay, state._replace(replay=None)
+    replay = getattr(state, "replay", None)
+    state = saved_tree(state)  # the world is the trainer's own, not a result
     rows = [{k: v for k, v in sorted(r.items()) if k != "train/steps_per_s"} for r in records]
     return {"state": digest(state), "replay": digest(replay), "metrics": hashlib.sha256(json.dumps(rows).encode()).hexdigest()}
 

@@ -1,15 +1,12 @@
-"""Shared fixtures: small parameter sets and a state builder for hand-made situations; an optional XLA
-compilation cache for the whole run.
+"""Shared fixtures: small parameter sets and a state builder for hand-made situations; the persistent
+XLA compilation cache for the whole run.
 
 Most of the suite's time is XLA compiling. JAX reuses a program within a process; its persistent
-compilation cache, which could also share programs between the workers and across runs, is off by
-default (two full runs with it aborted in a cache write, `executable.serialize()`, where runs without
-it crashed in a compilation: most likely both the mapping limit below, which runs without it were
-seen to reach). `UAVSEARCH_TEST_JAX_CACHE=DIR` turns the cache on and keeps it in DIR across runs;
-it is set in the environment before JAX is imported, so spawned workers (pinned jobs, Ray) use it too,
-and a size limit turns on JAX's file lock, so one worker never reads an entry another is still
-writing. A cached executable is the compiled program itself, so results are bitwise those of a fresh
-compilation.
+compilation cache (`uavsearch.compiled.use_persistent_cache`, the one the commands use) also shares
+programs between the workers and across runs: on by default in the user cache directory, every program
+cached however quickly it compiled, `UAVSEARCH_JAX_CACHE=DIR` to move it, `=off` to run without. It is
+set in the environment before anything compiles, so spawned workers (pinned jobs, Ray) use it too. A
+cached executable is the compiled program itself, so results are bitwise those of a fresh compilation.
 
 After each test, JAX's compiled programs are dropped if the worker holds more than a share of the
 kernel's memory-mapping limit (`uavsearch.compiled`): kept alive, the thousands of programs one worker
@@ -19,18 +16,12 @@ abort, at whichever test comes next; this was the crash of earlier full runs).
 
 from __future__ import annotations
 
-import os
+from uavsearch.compiled import release_if_crowded, use_persistent_cache
 
-_KEPT = os.environ.get("UAVSEARCH_TEST_JAX_CACHE")
-if _KEPT:
-    os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", _KEPT)
-    os.environ.setdefault("JAX_COMPILATION_CACHE_MAX_SIZE", str(16 << 30))  # a limit turns on the file lock
-    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")  # the many small programs add up too
-    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES", "0")
+use_persistent_cache(min_compile_s=0)  # the many small programs add up too
 
 import pytest  # noqa: E402
 
-from uavsearch.compiled import release_if_crowded  # noqa: E402
 from uavsearch.env import make  # noqa: E402
 from uavsearch.env.params import EnvParams  # noqa: E402
 

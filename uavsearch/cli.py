@@ -233,7 +233,10 @@ COMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the `uavsearch` command."""
+    """Entry point of the `uavsearch` command (compiled programs persist between calls: `compiled.use_persistent_cache`)."""
+    from uavsearch.compiled import use_persistent_cache
+
+    use_persistent_cache()
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["train"]:
         cmd_train(argv[1:])

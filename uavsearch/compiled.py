@@ -1,4 +1,8 @@
-"""Keeping a long process's compiled programs within what the kernel allows.
+"""Compiled programs: kept across processes on disk, and within what the kernel allows in a long process.
+
+`use_persistent_cache` turns on JAX's persistent compilation cache in a user cache directory, so a
+repeated command or test run reads its programs back instead of compiling them again (a cached
+executable is the compiled program itself: results are bitwise a fresh compilation's).
 
 Every live XLA:CPU executable keeps its machine code in memory mappings, hundreds of them for a
 training loop or an evaluation (and a few for every op run eagerly). JAX keeps the executables
@@ -13,10 +17,47 @@ calls recompile what they need, with results bitwise those of the first compilat
 from __future__ import annotations
 
 import gc
+import os
 import pathlib
 
 DEFAULT_LIMIT = 65530  # Linux's default vm.max_map_count
 SHARE = 0.4  # of the limit: what one test file of seven tiny trainings added (about 27k mappings) still fits
+CACHE_ENV = "UAVSEARCH_JAX_CACHE"  # a directory for the persistent cache, or "off"
+CACHE_MAX_BYTES = 4 << 30  # least recently used entries go beyond this (a limit also turns on JAX's file lock)
+
+
+def cache_dir() -> pathlib.Path | None:
+    """Where compiled programs persist: $UAVSEARCH_JAX_CACHE, else ($XDG_CACHE_HOME or ~/.cache)/uavsearch/jax;
+    None when the variable says off ("off", "0", "none" or empty)."""
+    given = os.environ.get(CACHE_ENV)
+    if given is not None:
+        return None if given.strip().lower() in ("", "0", "off", "none", "false") else pathlib.Path(given).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache"
+    return pathlib.Path(base) / "uavsearch" / "jax"
+
+
+def use_persistent_cache(min_compile_s: float = 1.0) -> pathlib.Path | None:
+    """Turn on JAX's persistent compilation cache in `cache_dir()` for programs that took at least
+    `min_compile_s` to compile (0: every one), in this process and the processes it starts (through the
+    environment); returns the directory, or None when it is off. Call it before the first compilation.
+    A cache already on (JAX_COMPILATION_CACHE_DIR, an earlier call) is kept as it is. Safe under
+    concurrent processes: an entry is written and read under JAX's file lock, and its key holds the
+    program, the compiler options, the backend and the jax/jaxlib versions."""
+    import jax
+
+    if jax.config.jax_compilation_cache_dir:
+        return pathlib.Path(jax.config.jax_compilation_cache_dir)
+    where = cache_dir()
+    if where is None:
+        return None
+    os.environ.update({"JAX_COMPILATION_CACHE_DIR": str(where), "JAX_COMPILATION_CACHE_MAX_SIZE": str(CACHE_MAX_BYTES),
+                       "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": str(float(min_compile_s)),
+                       "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES": "0"})  # the processes this one starts
+    jax.config.update("jax_compilation_cache_dir", str(where))
+    jax.config.update("jax_compilation_cache_max_size", CACHE_MAX_BYTES)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", float(min_compile_s))
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return where
 
 
 def map_limit() -> int:

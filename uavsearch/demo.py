@@ -64,6 +64,9 @@ class DemoArgs:
 
 def main(argv=None) -> None:
     """Run the demo."""
+    from uavsearch.compiled import use_persistent_cache
+
+    use_persistent_cache()
     a = tyro.cli(DemoArgs, args=argv, prog="python -m uavsearch.demo")
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -17,7 +17,7 @@ from jax._src import monitoring
 from tests import bitwise
 from tests.helpers import leaves_equal, tiny_trainer
 from uavsearch.algorithms.common import checkpoint
-from uavsearch.algorithms.common.checkpoint import without_replay
+from uavsearch.algorithms.common.checkpoint import saved_tree
 from uavsearch.algorithms.common.logger import read
 from uavsearch.algorithms.common.runner import load_state, train_run
 from uavsearch.algorithms.common.trainer import jit_run, pure_train
@@ -80,7 +80,7 @@ def test_the_run_loop_compiles_once(runs):
 
 def test_resume_continues_exactly(runs):
     _, trainer, root, _ = runs
-    template = without_replay(jax.eval_shape(trainer.init, jax.random.PRNGKey(0)))
+    template = saved_tree(jax.eval_shape(trainer.init, jax.random.PRNGKey(0)))
     a, extra_a, _ = checkpoint.load(root / "straight" / "checkpoints" / "last", template)
     b, extra_b, meta_b = checkpoint.load(root / "split" / "checkpoints" / "last", template)
     assert leaves_equal(a, b) and extra_a.keys() == extra_b.keys() and meta_b["finished"]

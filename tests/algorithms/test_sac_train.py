@@ -164,7 +164,7 @@ def test_a_config_saved_before_the_aligned_defaults_reads_as_trained():
 def test_a_finished_run_extends_to_the_run_trained_straight(tmp_path):
     """--steps larger than a finished run's goes on from its last checkpoint, to the state, replay and records of a
     run trained straight to the larger count (without lr_decay, whose schedule spans the run's steps)."""
-    from uavsearch.algorithms.common.checkpoint import load, without_replay
+    from uavsearch.algorithms.common.checkpoint import load, saved_tree
     from uavsearch.algorithms.common.logger import read
     from uavsearch.algorithms.common.runner import FinishedRunError
 
@@ -177,7 +177,7 @@ def test_a_finished_run_extends_to_the_run_trained_straight(tmp_path):
     meta = train_run(long, tmp_path / "extended", 0, **quiet)
     assert meta["finished"] and meta["history"] == [{"step": TINY.steps, "event": f"extended to {TINY.steps + CHUNK} steps"}]
     train_run(long, tmp_path / "straight", 0, **quiet)
-    template = without_replay(jax.eval_shape(long.init, jax.random.PRNGKey(0)))
+    template = saved_tree(jax.eval_shape(long.init, jax.random.PRNGKey(0)))
     a, extra_a, _ = load(tmp_path / "extended" / "checkpoints" / "last", template)
     b, extra_b, _ = load(tmp_path / "straight" / "checkpoints" / "last", template)
     assert leaves_equal(a, b) and all(np.array_equal(extra_a[k], extra_b[k]) for k in extra_b)

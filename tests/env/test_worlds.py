@@ -43,20 +43,26 @@ def test_every_world_of_a_spec_runs_in_one_compiled_program():
 
 
 def test_equal_policies_of_one_config_share_one_compiled_program():
-    """Two equal team policies (the same config, rebuilt as a run's evaluation, selection and report do)
-    give equal world builders, so their weights evaluate in one program."""
+    """Two equal team policies (the same config, rebuilt as a run's evaluation, selection and report do), and
+    the policy of that config trained in another world of the spec, give equal world builders, so their
+    weights evaluate in one program."""
     import dataclasses
 
-    from tests.helpers import tiny_trainer
+    from tests.helpers import tiny_config
+    from uavsearch.algorithms.mappo.train import make_trainer
 
-    trainer = tiny_trainer("mappo")
+    trainer = make_trainer(tiny_config("mappo"))
+    elsewhere = make_trainer(dataclasses.replace(tiny_config("mappo"), evader="random"))
     weights = trainer.weights(trainer.init(jax.random.PRNGKey(0)))
     again = dataclasses.replace(trainer.policy)
     assert again is not trainer.policy and again.world_builder() == trainer.policy.world_builder()
-    before = rollout._evaluate_in._cache_size()
-    for policy in (trainer.policy, again):
+    assert elsewhere.policy != trainer.policy and elsewhere.policy.world_builder() == trainer.policy.world_builder()
+    rollout.evaluate_weights(jax.random.PRNGKey(1), trainer.policy, weights, make("S0"), 2)
+    compiled = rollout._evaluate_in._cache_size()
+    assert compiled >= 1
+    for policy in (again, elsewhere.policy):
         rollout.evaluate_weights(jax.random.PRNGKey(1), policy, weights, make("S0"), 2)
-    assert rollout._evaluate_in._cache_size() - before == 1
+    assert rollout._evaluate_in._cache_size() == compiled
 
 
 def test_worlds_with_another_task_or_observation_need_their_own_program():

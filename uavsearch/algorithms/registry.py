@@ -10,7 +10,7 @@ from typing import Callable
 import jax
 
 from uavsearch.algorithms.common import checkpoint
-from uavsearch.algorithms.common.checkpoint import without_replay
+from uavsearch.algorithms.common.checkpoint import saved_tree
 from uavsearch.algorithms.common.rundir import PolicySpec
 from uavsearch.algorithms.common.compat import read_saved
 from uavsearch.algorithms.heuristic.policy import make_heuristic
@@ -80,7 +80,7 @@ def load_run(spec: str, check: Callable | None = None):
         if which != "last":
             weights, _, _ = checkpoint.load(ckpt, trainer.weights(state))
         else:
-            tree, _, _ = checkpoint.load(ckpt, without_replay(state))
+            tree, _, _ = checkpoint.load(ckpt, saved_tree(state))
             weights = trainer.weights(tree)
     except checkpoint.DamagedCheckpoint as e:
         raise ValueError(f"policy={spec!r}: {e}; {checkpoint.intact_note(run_dir, 'evaluate')}") from None

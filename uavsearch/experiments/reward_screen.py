@@ -7,7 +7,10 @@ Each variant is NAME=SETTINGS, SETTINGS a comma-separated list of KEY=VALUE item
 the scenario as it is): a KEY that names a field of the algorithm's config sets it (e.g.
 `imitation=dagger`), any other is an `--env-set` item. Every (variant, seed) is a run `RUNS_DIR/ALGO_NAME_sSEED` (one runs dir per
 scenario and evader), trained unless a finished one with the same config is already there (it is
-reused, never overwritten). MAPPO is the default because it trains 5e5 steps in about a minute on
+reused, never overwritten). The runs still to train that share one program -- the variants that change
+only the world's values (reward readings and coefficients, the evader...), every seed -- train together,
+vmapped in one program (`runner.train_runs`); a variant that changes the algorithm's config or a shape
+(the spec) trains in its own. MAPPO is the default because it trains 5e5 steps in about a minute on
 2 cores, so a screen of many settings costs less than one NGASAC run. Writes under --out: table.md
 (per variant over the seeds: the mean evaluation success over the whole run and over its last 10
 evaluations, and the best; each seed's figures), curves.png (evaluation success and reward
@@ -29,7 +32,8 @@ import time
 import tyro
 
 from uavsearch.algorithms.common.logger import copy_record, read
-from uavsearch.algorithms.common.runner import RunDirError, train_unless_finished
+from uavsearch.algorithms.common.runner import (FinishedRunError, RunDirError, check_run_dir, config_defaults,
+                                                run_config, train_runs)
 from uavsearch.algorithms.registry import TRAINERS, make_config
 from uavsearch.env.params import parse_overrides
 from uavsearch.plotting.curves import learning_curves
@@ -60,12 +64,28 @@ def split_settings(algo: str, settings: tuple[str, ...]) -> tuple[dict, tuple[st
     return parse_overrides(own, cls, "variants"), tuple(s for s in settings if s not in own)
 
 
-def train_or_reuse(algo: str, where: tuple[str, str], settings: tuple[str, ...], seed: int, steps: int,
-                   run_dir: pathlib.Path) -> None:  # fmt: skip
-    """Train one run (where = (scenario, evader)) to the end unless its finished twin is already in run_dir."""
+def trainer_of(algo: str, where: tuple[str, str], settings: tuple[str, ...], steps: int):
+    """The trainer of a variant's settings (where = (scenario, evader))."""
     fields, env_set = split_settings(algo, settings)
     config = make_config(algo, **{"scenario": where[0], "evader": where[1], "steps": steps, **fields, "env_set": env_set})
-    train_unless_finished(TRAINERS[algo][1](config), run_dir, seed, progress=False, tensorboard=False)
+    return TRAINERS[algo][1](config)
+
+
+def train_missing(runs: list[tuple[object, int, pathlib.Path]]) -> list[list[pathlib.Path]]:
+    """Train every (trainer, seed, run dir) to the end unless its finished twin is already there, those that
+    share one program and stand at one step together (`runner.train_runs`); returns the groups trained."""
+    groups: dict = {}
+    for trainer, seed, run_dir in runs:
+        try:
+            mode = check_run_dir(run_dir, run_config(trainer, seed), config_defaults(trainer))
+        except FinishedRunError:
+            continue
+        step = 0 if mode == "new" else RunDir(run_dir).last_meta()["step"]
+        groups.setdefault((trainer.run, step), []).append((trainer, seed, run_dir))
+    for group in groups.values():
+        trainers, seeds, dirs = zip(*group)
+        train_runs(trainers, dirs, seeds, progress=False, tensorboard=False)
+    return [[d for _, _, d in g] for g in groups.values()]
 
 
 def _evals(records: list[dict]) -> list[dict]:
@@ -116,12 +136,14 @@ def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], st
            runs_dir: pathlib.Path, out: pathlib.Path, where: tuple[str, str] = ("S0", "evasive")) -> dict:  # fmt: skip
     """Train what is missing, then write the table, the figure and the copies; return the summary."""
     t0 = time.perf_counter()
+    dirs = {(name, seed): runs_dir / f"{algo}_{name}_s{seed}" for name in variants for seed in seeds}
+    trainers = {name: trainer_of(algo, where, env_set, steps) for name, env_set in variants.items()}
+    train_missing([(trainers[name], seed, d) for (name, seed), d in dirs.items()])
     summary, averaged = {}, {}
     for name, env_set in variants.items():
         records, metas = {}, {}
         for seed in seeds:
-            run_dir = runs_dir / f"{algo}_{name}_s{seed}"
-            train_or_reuse(algo, where, env_set, seed, steps, run_dir)
+            run_dir = dirs[name, seed]
             records[seed] = read(run_dir)
             metas[seed] = RunDir(run_dir).last_meta()
             copy_record(run_dir, out / "runs" / run_dir.name)

@@ -142,6 +142,7 @@ def intact_note(run_dir: pathlib.Path, purpose: str) -> str:
             ": training restarts at that checkpoint's step from its actors, critics, optimisers and replay begun anew")
 
 
-def without_replay(state):
-    """A training state as checkpoints/last holds its tree: the replay (if any) is saved apart, compacted."""
-    return state._replace(replay=None) if hasattr(state, "replay") else state
+def saved_tree(state):
+    """A training state as checkpoints/last holds its tree: without the replay (if any), saved apart and
+    compacted, and without the world, the trainer's own, which a load puts back (`runner.load_state`)."""
+    return state._replace(**{k: None for k in ("replay", "world") if hasattr(state, k)})

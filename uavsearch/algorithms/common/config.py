@@ -94,6 +94,11 @@ class RunConfig:
 
         return make(self.scenario, self.evader, **self.env_overrides())
 
+    def without_world(self):
+        """The config with its world (scenario, evader, env_set) at the defaults: what a trainer's programs
+        are built from, beside the spec of the world (`trainer.over_spec`)."""
+        return dataclasses.replace(self, scenario="S0", evader=None, env_set=())
+
     def errors(self) -> list[str]:
         """Every bad field with its value ([] when the config is valid)."""
         out = []

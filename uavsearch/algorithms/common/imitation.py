@@ -7,7 +7,7 @@ error of their deterministic action in the actors' units (`dynamics.unscale_acti
 actors with a spread, a pull of the log-std towards log(imitation_std), so that training starts
 from a policy that explores around the heuristic rather than with unit spread. The input
 statistics take every round's observations, as training would. All of it is one pure function of
-the key, so `Trainer.init` stays pure. Shape legend: R rounds, T steps per round, E environments,
+the key and the world (traced: one program per spec), so `Trainer.init` stays pure. Shape legend: R rounds, T steps per round, E environments,
 M = T E samples per round, N searchers, O observation size.
 """
 
@@ -38,9 +38,9 @@ def with_imitation(trainer: Trainer, set_weights) -> Trainer:
         return trainer
     pretrain = make_pretrain(trainer)
 
-    def init(key: jax.Array):
-        state = trainer.init(key)
-        return set_weights(state, pretrain(trainer.weights(state), jax.random.fold_in(key, STREAM))[0])
+    def init(key: jax.Array, env):
+        state = trainer.init(key, env)
+        return set_weights(state, pretrain(trainer.weights(state), jax.random.fold_in(key, STREAM), state.world)[0])
 
     return trainer._replace(init=init)
 
@@ -55,27 +55,29 @@ def imitation_loss(module, shared: bool, actor, obs: jax.Array, target: jax.Arra
 
 
 def make_pretrain(trainer: Trainer):
-    """pretrain(weights, key) -> (weights, final loss per round [R]): DAgger of the heuristic."""
-    cfg, params = trainer.config, trainer.env_params
+    """pretrain(weights, key, env) -> (weights, final loss per round [R]): DAgger of the heuristic in the Env `env`
+    (`trainer.env` for a bound trainer's own world)."""
+    cfg = trainer.config
     module, shared = trainer.policy.make_actor(cfg), cfg.share_actor
-    heuristic = make_heuristic(params)
+    team = trainer.policy.world_builder()
     rounds, t_len = cfg.imitation_rounds, max(cfg.imitation_steps // ENVS, 1)
     opt, log_std = optax.adam(LR), float(jnp.log(cfg.imitation_std))
     normalize = (lambda n, x: n(x)) if cfg.normalize_obs else (lambda n, x: x)
-    env_reset = jax.vmap(lambda k: reset(k, params))
-    env_step = jax.vmap(lambda k, s, a: step(k, s, a, params))
-    label, fresh = jax.vmap(heuristic.act), jax.vmap(heuristic.init)
+    env_reset = jax.vmap(reset, in_axes=(0, None))
+    env_step = jax.vmap(step, in_axes=(0, 0, 0, None))
 
-    def collect(weights: ActorWeights, carry, key, use_heuristic):
+    def collect(weights: ActorWeights, carry, key, use_heuristic, params, heuristic):
         """T steps of E environments acted by the heuristic or the actors: (carry, (obs, labels) [T, E, ...])."""
+        label, fresh = jax.vmap(heuristic.act), jax.vmap(heuristic.init)
+        acting = team(weights, params)
 
         def one(c, k):
             env, obs, memory = c
             k_label, k_env, k_fresh = jax.random.split(k, 3)
             wanted, memory = label(jax.random.split(k_label, ENVS), obs, memory)
-            own = jax.vmap(lambda o: trainer.policy(weights).act(None, o, ())[0])(obs)  # the team policy's own acting
+            own = jax.vmap(lambda o: acting.act(None, o, ())[0])(obs)  # the team policy's own acting
             obs_next, env, _, term, trunc, _ = env_step(jax.random.split(k_env, ENVS), env,
-                                                        jnp.where(use_heuristic, wanted, own))  # fmt: skip
+                                                        jnp.where(use_heuristic, wanted, own), params)  # fmt: skip
             done = term | trunc
             new = fresh(jax.random.split(k_fresh, ENVS))
             memory = jax.tree.map(lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b), new, memory)
@@ -100,10 +102,11 @@ def make_pretrain(trainer: Trainer):
         (actor, opt_state), losses = jax.lax.scan(update, (actor, opt_state), jax.random.split(key, cfg.imitation_updates))
         return actor, opt_state, losses[-1]
 
-    def pretrain(weights: ActorWeights, key: jax.Array):
+    def pretrain(weights: ActorWeights, key: jax.Array, params):
         k_env, k_memory, k_rounds = jax.random.split(key, 3)
-        obs, env = env_reset(jax.random.split(k_env, ENVS))
-        carry = (env, obs, fresh(jax.random.split(k_memory, ENVS)))
+        heuristic = make_heuristic(params)
+        obs, env = env_reset(jax.random.split(k_env, ENVS), params)
+        carry = (env, obs, jax.vmap(heuristic.init)(jax.random.split(k_memory, ENVS)))
         m, n, o = t_len * ENVS, obs.shape[1], obs.shape[2]
         data = (jnp.zeros((rounds, m, n, o)), jnp.zeros((rounds, m, n, 2)))
 
@@ -111,7 +114,7 @@ def make_pretrain(trainer: Trainer):
             weights, opt_state, carry, data = c
             r, key = xs
             k_collect, k_fit = jax.random.split(key)
-            carry, (obs_r, target_r) = collect(weights, carry, k_collect, r == 0)
+            carry, (obs_r, target_r) = collect(weights, carry, k_collect, r == 0, params, heuristic)
             data = tuple(d.at[r].set(x.reshape((m,) + x.shape[2:])) for d, x in zip(data, (obs_r, target_r)))
             norm = weights.norm.update(obs_r) if cfg.normalize_obs else weights.norm
             actor, opt_state, loss = fit(weights.actor, opt_state, norm, data, r + 1, k_fit)

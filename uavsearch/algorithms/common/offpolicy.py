@@ -3,7 +3,8 @@
 An algorithm supplies its learner (networks, targets, optimiser states; a pytree with an `actor`
 field) through three pure functions, and this module does the rest: uniform random actions until
 the replay holds one batch, one environment, running input normalisation, the Flashbax replay of
-true final observations with `terminated` (not `truncated`) stored, and the per-step metrics.
+true final observations with `terminated` (not `truncated`) stored, and the per-step metrics. The world
+is the state's (`world`), so the programs are the spec's alone.
 """
 
 from __future__ import annotations
@@ -16,13 +17,13 @@ from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm
 from uavsearch.algorithms.common.replay import Transition, make_replay
 from uavsearch.algorithms.common.team import ActorWeights
-from uavsearch.algorithms.common.trainer import actor_live, episode_metrics
+from uavsearch.algorithms.common.trainer import actor_live, episode_metrics, own_world
 from uavsearch.env.core import critic_inputs, reset, step
 from uavsearch.env.dynamics import scale_actions
 
 
 class OffPolicyState(NamedTuple):
-    """Everything a run needs to continue exactly: learner, replay, env, key, step."""
+    """Everything a run needs to continue exactly: learner, replay, env, key, step, and the world."""
 
     learner: Any
     replay: Any
@@ -32,9 +33,10 @@ class OffPolicyState(NamedTuple):
     graph: Any  # GraphObs of the current step, or None when the learner does not read it
     key: jax.Array
     step: jax.Array  # int32 environment steps taken
+    world: Any  # the Env trained in (left out of checkpoints: the trainer's own)
 
 
-def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable, learn: Callable, uses_graph: bool):
+def make_offpolicy(config, spec, init_learner: Callable, explore: Callable, learn: Callable, uses_graph: bool):
     """(init, run, update) of an off-policy algorithm.
 
     uses_graph: whether the learner reads the graph inputs (GraphObs); if not, they are neither
@@ -47,16 +49,14 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
     replay = make_replay(config.buffer_size, config.batch_size)
     normalize = (lambda norm, x: norm(x)) if config.normalize_obs else (lambda norm, x: x)
 
-    def init(key: jax.Array) -> OffPolicyState:
-        """A fresh run: learner, an empty replay and the first episode."""
+    def init(key: jax.Array, env) -> OffPolicyState:
+        """A fresh run in `env` (an Env of `spec`): learner, an empty replay and the first episode."""
         k_env, k_learner, k_run = jax.random.split(key, 3)
-        obs, env_state = reset(k_env, env_params)
-        graph = critic_inputs(env_state, env_params)[1] if uses_graph else None
-        example = Transition(
-            obs, jnp.zeros((env_params.n_agents, 2)), jnp.zeros(()), jnp.zeros((), bool), obs, graph, graph
-        )
+        obs, env_state = reset(k_env, env)
+        graph = critic_inputs(env_state, env)[1] if uses_graph else None
+        example = Transition(obs, jnp.zeros((spec.n_agents, 2)), jnp.zeros(()), jnp.zeros((), bool), obs, graph, graph)
         return OffPolicyState(init_learner(k_learner, obs, graph), replay.init(example), RunningNorm.create(obs.shape[-1]),
-                              env_state, obs, graph, k_run, jnp.zeros((), jnp.int32))  # fmt: skip
+                              env_state, obs, graph, k_run, jnp.zeros((), jnp.int32), own_world(env))  # fmt: skip
 
     def update(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
         """One gradient step on a uniformly sampled batch."""
@@ -78,9 +78,7 @@ def make_offpolicy(config, env_params, init_learner: Callable, explore: Callable
         policy_act = explore(k_act, ts.learner, normalize(ts.norm, ts.obs))
         random_act = rng.uniform(k_rand, policy_act.shape, -1.0, 1.0)
         action = jnp.where(warm, random_act, policy_act)
-        obs, env_state, reward, term, trunc, info = step(
-            k_env, ts.env, scale_actions(action, env_params), env_params
-        )
+        obs, env_state, reward, term, trunc, info = step(k_env, ts.env, scale_actions(action, ts.world), ts.world)
         graph, final_graph = (info["graph"], info["final_graph"]) if uses_graph else (None, None)
         tr = Transition(ts.obs, action, reward, term, info["final_obs"], ts.graph, final_graph)
         ts = ts._replace(replay=replay.add(ts.replay, tr), norm=ts.norm.update(ts.obs) if config.normalize_obs else ts.norm,

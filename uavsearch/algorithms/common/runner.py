@@ -26,10 +26,10 @@ import numpy as np
 
 from uavsearch.algorithms.common import checkpoint, replay
 from uavsearch.algorithms.common.rundir import RunDir, step_of
-from uavsearch.algorithms.common.checkpoint import without_replay
+from uavsearch.algorithms.common.checkpoint import saved_tree
 from uavsearch.algorithms.common.compat import read_saved
 from uavsearch.algorithms.common.logger import MetricsLogger
-from uavsearch.algorithms.common.trainer import jit_run
+from uavsearch.algorithms.common.trainer import jit_many, jit_run, own_world
 from uavsearch.evaluation.metrics import aggregate
 from uavsearch.evaluation.rollout import evaluate_weights
 from uavsearch.provenance import git_commit
@@ -147,7 +147,7 @@ def _save_last(run_dir, state, step, wall, best, commits, finished=False, histor
     if history:
         meta["history"] = list(history)
     extra = replay.compact(state.replay) if hasattr(state, "replay") else None
-    checkpoint.save(RunDir(run_dir).last, without_replay(state), extra, meta)
+    checkpoint.save(RunDir(run_dir).last, saved_tree(state), extra, meta)
 
 
 def load_state(run_dir: pathlib.Path, trainer, seed: int):
@@ -156,12 +156,12 @@ def load_state(run_dir: pathlib.Path, trainer, seed: int):
     file and the run's intact checkpoints."""
     template = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
     try:
-        tree, extra, meta = checkpoint.load(RunDir(run_dir).last, without_replay(template))
+        tree, extra, meta = checkpoint.load(RunDir(run_dir).last, saved_tree(template))
     except checkpoint.DamagedCheckpoint as e:
         raise LastUnusableError(f"{e}; {checkpoint.intact_note(run_dir, 'train')}") from None
     if hasattr(template, "replay"):
         tree = tree._replace(replay=replay.expand(extra, template.replay))
-    return tree, meta
+    return tree._replace(world=own_world(trainer.env)), meta
 
 
 def restart_state(run_dir: pathlib.Path, trainer, seed: int, name: str):
@@ -206,87 +206,147 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     A finished run of the same config with fewer steps is extended from its last checkpoint; `start_from`
     (a checkpoint name) goes on from an acting checkpoint when last is damaged (`restart_state`).
     """
-    run_dir = pathlib.Path(run_dir)
-    cfg, config = trainer.config, run_config(trainer, seed)
-    try:
-        mode = check_run_dir(run_dir, config, config_defaults(trainer))
-        if mode != "new":
-            state, meta = load_state(run_dir, trainer, seed)
-    except LastUnusableError:
-        if start_from is None:
-            raise
-        saved = json.loads((run_dir / "config.json").read_text())["steps"]
-        mode = "extend" if cfg.steps > saved else "resume"
-        state, meta = restart_state(run_dir, trainer, seed, start_from)
-    else:
-        if start_from is not None:
-            why = "holds no run to go on from" if mode == "new" else "has an intact checkpoints/last: resume without --from"
-            raise RunDirError(f"--from {start_from}: run_dir={str(run_dir)!r} {why}")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    history = list(meta.get("history", [])) if mode != "new" else []
-    if mode == "extend":
-        history.append({"step": meta["step"], "event": f"extended to {cfg.steps} steps"})
-        if cfg.lr_decay:
-            from uavsearch.notices import warn
+    run = _Run(trainer, pathlib.Path(run_dir), seed, tensorboard, start_from)
+    return _loop([run], jit_run(trainer, donate=True), progress, stop_after)[0]
 
-            warn(f"lr_decay: from step {meta['step']} the learning rates follow the schedule of a {cfg.steps}-step "
-                 f"run (a step up from where the shorter run ended), so this run differs from one trained straight "
-                 f"to {cfg.steps}; --no-lr-decay runs match")  # fmt: skip
-    if mode != "resume":
-        (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
-    if mode == "new":
-        t0 = time.perf_counter()
-        state = jax.block_until_ready(trainer.init(jax.random.PRNGKey(seed)))  # with imitation, part of training's time
-        meta = {"step": 0, "wall_clock_s": time.perf_counter() - t0, "best_success": -1.0}
-    state = jax.tree.map(jnp.copy, state)  # one buffer per leaf: the loop donates the state
-    logger = MetricsLogger(run_dir, tensorboard)
-    logger.truncate_after(-1 if mode == "new" else meta["step"])  # a new start keeps no earlier record
-    run = jit_run(trainer, donate=True)
-    key_eval = jax.random.fold_in(jax.random.PRNGKey(seed), 0x5EED)
-    step, wall, best = meta["step"], meta["wall_clock_s"], meta["best_success"]
-    # the code that runs is the code at start: one entry per (re)start whose commit differs
-    commits, now = meta.get("commits", []), git_commit()
-    commits = commits if commits[-1:] == [now] else commits + [now]
-    end = cfg.steps if stop_after is None else min(cfg.steps, stop_after)
-    bar = _progress(progress, cfg.steps, step)
 
-    def evaluate(state, step: int, best: float) -> tuple[dict, float]:
-        """(eval/ records, best success) of the acting weights at `step`, kept among the top and as best."""
-        rec = evaluate_weights(jax.random.fold_in(key_eval, step), trainer.policy, trainer.weights(state),
-                               trainer.env_params, cfg.eval_episodes)  # fmt: skip
+def train_runs(trainers, run_dirs, seeds, progress: bool = True, tensorboard: bool = True,
+               stop_after: int | None = None) -> list[dict]:  # fmt: skip
+    """Train (or resume) several runs in one program, vmapped over the runs; returns their final metas.
+
+    The trainers must share their programs (`trainer.over_spec`: one algorithm config, worlds of one spec;
+    seeds may differ) and their runs stand at one step (all new, or resumed from the same step). Each run
+    directory gets what `train_run` writes, its evaluations included; each run's wall-clock is that of the
+    whole program. The vmapped program is another compilation than the solo one (and than a group of
+    another size), so a run's floats differ from its solo run's by rounding, and the episodes drift apart
+    as under any rounding change: a run's meta `history` names the group size it trained in.
+    """
+    trainers, run_dirs, seeds = list(trainers), [pathlib.Path(d) for d in run_dirs], list(seeds)
+    if not len(trainers) == len(run_dirs) == len(seeds) or not trainers:
+        raise ValueError(f"train_runs needs as many trainers, run dirs and seeds, at least one: got {len(trainers)}, "
+                         f"{len(run_dirs)}, {len(seeds)}")  # fmt: skip
+    if len({t.run for t in trainers}) != 1:
+        raise ValueError("train_runs: these trainers do not share one program (another algorithm config, or worlds "
+                         "of another spec); train them apart")  # fmt: skip
+    if len(set(run_dirs)) != len(run_dirs):
+        raise ValueError(f"train_runs: a run dir is given twice ({[str(d) for d in run_dirs]})")
+    at = {}  # each run's step, checked before anything is written
+    for t, d, s in zip(trainers, run_dirs, seeds):
+        mode = check_run_dir(d, run_config(t, s), config_defaults(t))
+        at[d] = 0 if mode == "new" else read_last_meta(d)["step"]
+    if len(set(at.values())) != 1:
+        shown = ", ".join(f"{d}: {step}" for d, step in at.items())
+        raise RunDirError(f"train_runs: these runs stand at different steps ({shown}); train them apart")
+    runs = [_Run(t, d, s, tensorboard, None) for t, d, s in zip(trainers, run_dirs, seeds)]
+    if len(runs) > 1:  # the numbers are this program's: say so where the run's history is kept
+        for r in runs:
+            r.history.append({"step": r.step, "event": f"trained with {len(runs)} runs in one vmapped program"})
+    return _loop(runs, jit_many(trainers[0]), progress, stop_after)
+
+
+class _Run:
+    """One run directory in the loop: its start (new, resumed or extended), evaluations, logs and checkpoints."""
+
+    def __init__(self, trainer, run_dir: pathlib.Path, seed: int, tensorboard: bool, start_from: str | None):
+        cfg, config = trainer.config, run_config(trainer, seed)
+        try:
+            mode = check_run_dir(run_dir, config, config_defaults(trainer))
+            if mode != "new":
+                state, meta = load_state(run_dir, trainer, seed)
+        except LastUnusableError:
+            if start_from is None:
+                raise
+            saved = json.loads((run_dir / "config.json").read_text())["steps"]
+            mode = "extend" if cfg.steps > saved else "resume"
+            state, meta = restart_state(run_dir, trainer, seed, start_from)
+        else:
+            if start_from is not None:
+                why = "holds no run to go on from" if mode == "new" else "has an intact checkpoints/last: resume without --from"
+                raise RunDirError(f"--from {start_from}: run_dir={str(run_dir)!r} {why}")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        self.history = list(meta.get("history", [])) if mode != "new" else []
+        if mode == "extend":
+            self.history.append({"step": meta["step"], "event": f"extended to {cfg.steps} steps"})
+            if cfg.lr_decay:
+                from uavsearch.notices import warn
+
+                warn(f"lr_decay: from step {meta['step']} the learning rates follow the schedule of a {cfg.steps}-step "
+                     f"run (a step up from where the shorter run ended), so this run differs from one trained straight "
+                     f"to {cfg.steps}; --no-lr-decay runs match")  # fmt: skip
+        if mode != "resume":
+            (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+        if mode == "new":
+            t0 = time.perf_counter()
+            state = jax.block_until_ready(trainer.init(jax.random.PRNGKey(seed)))  # with imitation, part of training's time
+            meta = {"step": 0, "wall_clock_s": time.perf_counter() - t0, "best_success": -1.0}
+        self.trainer, self.run_dir, self.state = trainer, run_dir, state
+        self.logger = MetricsLogger(run_dir, tensorboard)
+        self.logger.truncate_after(-1 if mode == "new" else meta["step"])  # a new start keeps no earlier record
+        self.key_eval = jax.random.fold_in(jax.random.PRNGKey(seed), 0x5EED)
+        self.step, self.wall, self.best = meta["step"], meta["wall_clock_s"], meta["best_success"]
+        # the code that runs is the code at start: one entry per (re)start whose commit differs
+        commits, now = meta.get("commits", []), git_commit()
+        self.commits = commits if commits[-1:] == [now] else commits + [now]
+        if mode == "new" and cfg.imitation != "none":  # the imitated actors are where training starts: keep and log them
+            record = self.evaluate(state, 0)
+            checkpoint.save(RunDir(run_dir).start, trainer.weights(state),
+                            meta={"step": 0, "success_rate": record["eval/success_rate"]})  # fmt: skip
+            self.logger.log(0, record)
+
+    def evaluate(self, state, step: int) -> dict:
+        """The eval/ records of the acting weights at `step`, kept among the top and as best."""
+        trainer, run = self.trainer, RunDir(self.run_dir)
+        rec = evaluate_weights(jax.random.fold_in(self.key_eval, step), trainer.policy, trainer.weights(state),
+                               trainer.env_params, trainer.config.eval_episodes)  # fmt: skip
         ev = aggregate(rec, trainer.env_params)
         record = {f"eval/{k}": ev[k] for k in ("success_rate", "reward_mean", "task_time_mean",
                                                "collision_departure_rate") if ev[k] is not None}  # fmt: skip
-        keep_top(run_dir, trainer.weights(state), step, ev["success_rate"])
-        if ev["success_rate"] > best:
-            best = ev["success_rate"]
-            checkpoint.save(RunDir(run_dir).best, trainer.weights(state), meta={"step": step, "success_rate": best})
-        return record, best
+        keep_top(self.run_dir, trainer.weights(state), step, ev["success_rate"])
+        if ev["success_rate"] > self.best:
+            self.best = ev["success_rate"]
+            checkpoint.save(run.best, trainer.weights(state), meta={"step": step, "success_rate": self.best})
+        return record
 
-    if mode == "new" and cfg.imitation != "none":  # the imitated actors are where training starts: keep and log them
-        record, best = evaluate(state, 0, best)
-        checkpoint.save(RunDir(run_dir).start, trainer.weights(state),
-                        meta={"step": 0, "success_rate": record["eval/success_rate"]})  # fmt: skip
-        logger.log(0, record)
+    def chunk(self, state, metrics: dict, n: int, seconds: float) -> dict:
+        """Book a chunk of n steps that took `seconds` and ended in `state`: logs, evaluation, checkpoints."""
+        cfg = self.trainer.config
+        record = _summary(metrics)
+        self.step += n
+        if self.step % cfg.eval_every == 0 or self.step == cfg.steps:
+            record.update(self.evaluate(state, self.step))
+        self.wall += seconds
+        record["train/steps_per_s"] = n / seconds
+        self.logger.log(self.step, record)
+        _save_last(self.run_dir, state, self.step, round(self.wall, 1), self.best, self.commits,
+                   finished=self.step == cfg.steps, history=self.history)  # fmt: skip
+        return record
+
+
+def _loop(runs: list[_Run], run, progress: bool, stop_after: int | None) -> list[dict]:
+    """Chunks of `run` (one state, or the runs' states stacked when there are several) to the runs' steps."""
+    cfg, step = runs[0].trainer.config, runs[0].step
+    states = [jax.tree.map(jnp.copy, r.state) for r in runs]  # one buffer per leaf: the loop donates the state
+    state = states[0] if len(runs) == 1 else jax.tree.map(lambda *x: jnp.stack(x), *states)
+    del states
+    end = cfg.steps if stop_after is None else min(cfg.steps, stop_after)
+    bar = _progress(progress, cfg.steps, step)
     while step < end:
         n = min(cfg.eval_every - step % cfg.eval_every, end - step)
         t0 = time.perf_counter()
         state, m = run(state, n)
         jax.block_until_ready(state)
-        record = _summary(m)
-        step += n
-        if step % cfg.eval_every == 0 or step == cfg.steps:
-            ev_record, best = evaluate(state, step, best)
-            record.update(ev_record)
         dt = time.perf_counter() - t0
-        wall += dt
-        record["train/steps_per_s"] = n / dt
-        logger.log(step, record)
-        _save_last(run_dir, state, step, round(wall, 1), best, commits, finished=step == cfg.steps, history=history)
+        step += n
+        if len(runs) == 1:
+            record = runs[0].chunk(state, m, n, dt)
+        else:
+            part = lambda tree, i: jax.tree.map(lambda x: x[i], tree)  # noqa: E731
+            record = [r.chunk(part(state, i), part(m, i), n, dt) for i, r in enumerate(runs)][0]
         bar(step, record)
-    logger.close()
     bar(None, None)
-    return RunDir(run_dir).last_meta()
+    for r in runs:
+        r.logger.close()
+    return [RunDir(r.run_dir).last_meta() for r in runs]
 
 
 def _progress(enabled: bool, total: int, start: int):

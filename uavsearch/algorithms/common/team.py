@@ -74,8 +74,9 @@ class TeamPolicy:
         return dataclasses.replace(self, env_params=env_params)
 
     def world_builder(self) -> "InWorld":
-        """A hashable builder (weights, env) -> Policy that holds no world: one compiled rollout per spec."""
-        return InWorld(dataclasses.replace(self, env_params=None))
+        """A hashable builder (weights, env) -> Policy that holds no world (nor the config's): one compiled
+        rollout per spec and algorithm config."""
+        return InWorld(dataclasses.replace(self, env_params=None, config=self.config.without_world()))
 
 
 @dataclasses.dataclass(frozen=True)

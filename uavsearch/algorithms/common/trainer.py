@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Any, NamedTuple
 
@@ -14,6 +15,8 @@ class Trainer(NamedTuple):
     """What the run loop needs from an algorithm.
 
     init(key) -> state; run(state, n) -> (state, per-step metrics [n]) with n static;
+    the state holds the world it trains in (`world`, an Env), so run and update are programs of the
+    spec alone: trainers of one algorithm config share them across every world of a spec (`over_spec`);
     weights(state) -> what `policy` (a hashable weights -> Policy builder) acts with;
     update(state, key) -> (state, losses): one gradient step alone (for benchmarks).
     Metrics hold "updated" (bool per loss entry) so that the logs average real updates only.
@@ -30,13 +33,41 @@ class Trainer(NamedTuple):
     env_params: Any
     compiler_options: dict | None = None
     set_weights: Any = None
+    env: Any = None  # the Env of env_params that init puts in the state
 
 
-def memoized(make_trainer):
-    """`make_trainer(config, env_params=None)` cached on its arguments (frozen, hashable): an equal
-    config gets the same Trainer, whose functions are then the same Python objects, so that jax.jit
-    compiles each of them once per process however many runs, resumes or evaluations use it."""
-    return functools.cache(make_trainer)
+def over_spec(build):
+    """`make_trainer(config, env_params=None)` from `build(config, spec) -> Trainer`, whose `init(key, env)`
+    puts the Env it is given into the state, and whose other functions read the world from there.
+
+    `build` sees the config without its world (`RunConfig.without_world`) and the spec only, and is
+    cached on them: every world of one spec and algorithm config gets the same functions, the same
+    Python objects, so jax.jit compiles each once per process however many worlds, runs, resumes or
+    evaluations use it. The Trainer returned binds `init` to this config's world and holds the config
+    and parameters themselves (what a run directory records), cached on its arguments too.
+    """
+    from uavsearch.env.world import bind
+
+    core = functools.cache(build)
+
+    @functools.cache
+    def make_trainer(config, env_params=None) -> Trainer:
+        config = config.validate()
+        env_params = env_params or config.make_env_params()
+        env = bind(env_params)
+        t = core(config.without_world(), env.spec)
+        policy = dataclasses.replace(t.policy, config=config, env_params=env_params)
+        return t._replace(init=functools.partial(t.init, env=env), policy=policy, config=config,
+                          env_params=env_params, env=env)  # fmt: skip
+
+    make_trainer.__doc__ = build.__doc__
+    return make_trainer
+
+
+def own_world(env):
+    """The Env a fresh state holds: its own buffers, so that a run loop donating the state never deletes
+    the arrays of `world.bind`'s cached Env."""
+    return jax.tree.map(jnp.copy, env)
 
 
 def library_dots_only() -> dict:
@@ -59,6 +90,22 @@ def jit_run(trainer: Trainer, donate: bool = False):
     """`trainer.run` jitted with the trainer's compiler options (n, the step count, static)."""
     return jax.jit(trainer.run, static_argnums=1, donate_argnums=0 if donate else (),
                    compiler_options=trainer.compiler_options or None)  # fmt: skip
+
+
+@functools.cache
+def _many(run, options: tuple):
+    """The jitted vmap of `run` over stacked states (cached, so that every call shares its compilations)."""
+
+    def many(states, n: int):
+        return jax.vmap(lambda s: run(s, n))(states)
+
+    return jax.jit(many, static_argnums=1, donate_argnums=0, compiler_options=dict(options) or None)
+
+
+def jit_many(trainer: Trainer):
+    """`trainer.run` vmapped over states stacked on a leading axis (several runs, seeds or worlds of one spec
+    in one program), jitted like `jit_run` with the state donated."""
+    return _many(trainer.run, tuple(sorted((trainer.compiler_options or {}).items())))
 
 
 def adam(lr: float, config, updates: int, max_grad_norm: float | None = None):

@@ -18,7 +18,7 @@ from uavsearch.algorithms.common.imitation import with_imitation
 from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy, set_actor_weights
 from uavsearch.algorithms.common.replay import Transition
 from uavsearch.algorithms.common.team import TeamPolicy, apply_actors, init_actors
-from uavsearch.algorithms.common.trainer import Trainer, adam, gated, memoized, pure_train
+from uavsearch.algorithms.common.trainer import Trainer, adam, gated, over_spec, pure_train
 from uavsearch.algorithms.maddpg import losses
 from uavsearch.algorithms.maddpg.config import MADDPGConfig
 from uavsearch.networks.actors import TanhActor
@@ -41,11 +41,9 @@ def make_actor(config) -> TanhActor:
     return TanhActor(hidden=config.hidden)
 
 
-@memoized
-def make_trainer(config: MADDPGConfig, env_params=None) -> Trainer:
+@over_spec
+def make_trainer(config: MADDPGConfig, spec) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
-    config = config.validate()
-    env_params = env_params or config.make_env_params()
     actor_mod, critic_mod, shared = make_actor(config), MLPCritic(hidden=config.hidden), config.share_actor
     updates = config.steps - config.batch_size + 1
     opt_actor, opt_critic = adam(config.lr_actor, config, updates), adam(config.lr_critic, config, updates)
@@ -93,9 +91,9 @@ def make_trainer(config: MADDPGConfig, env_params=None) -> Trainer:
                            opt_critic_state)  # fmt: skip
         return ln, {"losses/q": q_loss, "losses/actor": pi_loss, "losses/q_mean": jnp.mean(pred)}
 
-    init, run, update = make_offpolicy(config, env_params, init_learner, explore, learn, uses_graph=False)
-    policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
-    trainer = Trainer(init, run, update, actor_weights, policy, config, env_params)
+    init, run, update = make_offpolicy(config, spec, init_learner, explore, learn, uses_graph=False)
+    policy = TeamPolicy(make_actor, config, None, spec.n_agents)
+    trainer = Trainer(init, run, update, actor_weights, policy, config, None)
     return with_imitation(trainer, lambda ts, w: set_actor_weights(ts, w, "target_actor"))
 
 

@@ -2,7 +2,8 @@
 
 The actor is NGASAC's Gaussian actor without flows (`networks/actors.py`, tanh-squashed): a stored
 pre-squash sample u keeps its exact log-density, and the squash's Jacobian cancels in the PPO ratio.
-The value V(s) reads the normalised global state (eq. 14). Shape legend: E envs, T rollout steps,
+The value V(s) reads the normalised global state (eq. 14). The world is the state's (`world`), so the
+programs are the spec's alone. Shape legend: E envs, T rollout steps,
 N searchers, O observation size, S global-state size.
 """
 
@@ -18,7 +19,8 @@ from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm, standardize, unstandardize
 from uavsearch.algorithms.common.team import ActorWeights, TeamPolicy, apply_actors, init_actors
 from uavsearch.algorithms.common.imitation import with_imitation
-from uavsearch.algorithms.common.trainer import Trainer, actor_live, adam, episode_metrics, gated, memoized, pure_train
+from uavsearch.algorithms.common.trainer import (Trainer, actor_live, adam, episode_metrics, gated, over_spec, own_world,
+                                                 pure_train)
 from uavsearch.algorithms.mappo import losses
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.env.core import critic_inputs, reset, step
@@ -42,6 +44,7 @@ class MAPPOState(NamedTuple):
     gstate: jax.Array  # [E, S]
     key: jax.Array
     step: jax.Array
+    world: Any  # the Env trained in (left out of checkpoints: the trainer's own)
 
 
 class Rollout(NamedTuple):
@@ -61,11 +64,9 @@ def make_actor(config) -> Actor:
     return Actor(hidden=config.hidden, flows=0)
 
 
-@memoized
-def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
+@over_spec
+def make_trainer(config: MAPPOConfig, spec) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
-    config = config.validate()
-    env_params = env_params or config.make_env_params()
     actor_mod, critic_mod, shared = make_actor(config), MLP((config.hidden, config.hidden), out=1), config.share_actor
     e, t_len = config.num_envs, config.rollout_steps
     n_updates = config.steps // config.batch_steps * config.epochs * config.minibatches
@@ -73,8 +74,8 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
     opt_actor = adam(config.lr_actor, config, n_updates, config.max_grad_norm)
     opt_critic = adam(config.lr_critic, config, n_updates, config.max_grad_norm)
     norm_obs = (lambda n, x: n(x)) if config.normalize_obs else (lambda n, x: x)
-    env_reset = jax.vmap(lambda k: reset(k, env_params))
-    env_step = jax.vmap(lambda k, s, a: step(k, s, a, env_params))
+    env_reset = jax.vmap(reset, in_axes=(0, None))
+    env_step = jax.vmap(step, in_axes=(0, 0, 0, None))
 
     def value(params, gstate):
         return critic_mod.apply(params, gstate)[..., 0]
@@ -83,14 +84,15 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         """The value's output in return units."""
         return unstandardize(vnorm, v) if config.value_norm else v
 
-    def init(key: jax.Array) -> MAPPOState:
+    def init(key: jax.Array, env) -> MAPPOState:
         k_env, k_actor, k_critic, k_run = jax.random.split(key, 4)
-        obs, env_state = env_reset(jax.random.split(k_env, e))
-        gstate = jax.vmap(lambda s: critic_inputs(s, env_params)[0])(env_state)
+        obs, env_state = env_reset(jax.random.split(k_env, e), env)
+        gstate = jax.vmap(lambda s: critic_inputs(s, env)[0])(env_state)
         actor = init_actors(actor_mod, k_actor, obs[0], shared)
         critic = critic_mod.init(k_critic, gstate[0])
         return MAPPOState(actor, critic, opt_actor.init(actor), opt_critic.init(critic), RunningNorm.create(obs.shape[-1]),
-                          RunningNorm.create(gstate.shape[-1]), RunningNorm.create(1), env_state, obs, gstate, k_run, jnp.zeros((), jnp.int32))  # fmt: skip
+                          RunningNorm.create(gstate.shape[-1]), RunningNorm.create(1), env_state, obs, gstate, k_run, jnp.zeros((), jnp.int32),
+                          own_world(env))  # fmt: skip
 
     def collect(ts: MAPPOState, _):
         """One step of the E environments."""
@@ -100,7 +102,7 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
         u, logp = dist.pre_squash(rng.normal(k_act, dist.mean.shape))
         v = value(ts.critic, g_n)
         obs, env_state, reward, term, trunc, info = env_step(rng.split(k_env, e), ts.env,
-                                                             scale_actions(jnp.tanh(u), env_params))  # fmt: skip
+                                                             scale_actions(jnp.tanh(u), ts.world), ts.world)  # fmt: skip
         final_v = in_returns(ts.vnorm, value(ts.critic, norm_obs(ts.gnorm, info["final_global_state"])))
         norm = ts.norm.update(ts.obs) if config.normalize_obs else ts.norm
         gnorm = ts.gnorm.update(ts.gstate) if config.normalize_obs else ts.gnorm
@@ -179,8 +181,8 @@ def make_trainer(config: MAPPOConfig, env_params=None) -> Trainer:
     def set_weights(ts: MAPPOState, w: ActorWeights) -> MAPPOState:
         return ts._replace(actor=w.actor, norm=w.norm)
 
-    policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
-    return with_imitation(Trainer(init, run, update, weights, policy, config, env_params), set_weights)
+    policy = TeamPolicy(make_actor, config, None, spec.n_agents)
+    return with_imitation(Trainer(init, run, update, weights, policy, config, None), set_weights)
 
 
 def make_train(config: MAPPOConfig, env_params=None):

@@ -18,7 +18,7 @@ import optax
 from uavsearch import rng
 from uavsearch.algorithms.common.imitation import with_imitation
 from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy, set_actor_weights
-from uavsearch.algorithms.common.trainer import Trainer, adam, gated, library_dots_only, memoized, pure_train
+from uavsearch.algorithms.common.trainer import Trainer, adam, gated, library_dots_only, over_spec, pure_train
 from uavsearch.algorithms.common.replay import Transition
 from uavsearch.algorithms.common.team import TeamPolicy
 from uavsearch.algorithms.sac import losses
@@ -38,17 +38,15 @@ class SACLearner(NamedTuple):
     opt_alpha: Any
 
 
-@memoized
-def make_trainer(config: SACConfig, env_params=None) -> Trainer:
+@over_spec
+def make_trainer(config: SACConfig, spec) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
-    config = config.validate()
-    env_params = env_params or config.make_env_params()
     nets = make_networks(config)
     updates = config.steps - config.batch_size + 1
     opt_actor = adam(config.lr_actor, config, updates)
     opt_critic = adam(config.lr_critic, config, updates)
     opt_alpha = adam(config.lr_alpha, config, updates)
-    target_entropy = -float(env_params.n_agents * 2)  # -N dim(a), joint entropy
+    target_entropy = -float(spec.n_agents * 2)  # -N dim(a), joint entropy
 
     def init_learner(key, obs, graph) -> SACLearner:
         actor, critic = nets.init(key, obs, graph)
@@ -94,9 +92,9 @@ def make_trainer(config: SACConfig, env_params=None) -> Trainer:
                    "losses/alpha_value": alpha, "losses/entropy": -jnp.mean(logp)}  # fmt: skip
         return ln, metrics
 
-    init, run, update = make_offpolicy(config, env_params, init_learner, explore, learn, uses_graph=config.use_graph)
-    policy = TeamPolicy(make_actor, config, env_params, env_params.n_agents)
-    trainer = Trainer(init, run, update, actor_weights, policy, config, env_params, library_dots_only())
+    init, run, update = make_offpolicy(config, spec, init_learner, explore, learn, uses_graph=config.use_graph)
+    policy = TeamPolicy(make_actor, config, None, spec.n_agents)
+    trainer = Trainer(init, run, update, actor_weights, policy, config, None, library_dots_only())
     return with_imitation(trainer, set_actor_weights)
 
 
