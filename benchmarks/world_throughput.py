@@ -13,6 +13,13 @@ the program (an EnvParams closed over, as the old code always was) and with the 
 argument (the `Env` passed in, what training on many worlds needs). Reports the medians, the
 median of the per-round ratios new/old (masking's cost at N = 3 on S0 is in it: every slot is
 active there) and the ratio to MPE2.
+
+    python benchmarks/world_throughput.py --base a3830cf --algos mappo ngasac --out benchmarks/results/trainer_world.json
+
+With `--algos`, the workers time training instead: each algorithm's default config on S0 (evasive), its
+run loop (`trainer.jit_run`) over `--train-steps` environment steps per call, on one device (as `uavsearch
+train` runs), from a state warmed by one call; the new code's trainers step the world they hold in their
+state (traced), the old ones closed over it.
 """
 
 from __future__ import annotations
@@ -35,6 +42,33 @@ def _xla_flags() -> str:
     from uavsearch.bench.env_throughput import DEVICES_FLAG, WIDE_FLAG, _has_avx512
 
     return DEVICES_FLAG + (" " + WIDE_FLAG if _has_avx512() else "")
+
+
+def train_worker(algos: list[str], steps: dict) -> None:
+    """Compile each algorithm's run loop (in the checkout this process imports), run it once, then answer
+    each stdin line (an algorithm) with the environment steps per second of one more call."""
+    import jax
+    import jax.numpy as jnp
+
+    from uavsearch.algorithms.common.trainer import jit_run
+    from uavsearch.algorithms.registry import TRAINERS
+
+    timers = {}
+    for algo in algos:
+        cls, make_trainer = TRAINERS[algo]
+        trainer = make_trainer(cls(algo=algo, scenario="S0", evader="evasive"))
+        run, n = jit_run(trainer, donate=True), steps[algo]
+        box = [jax.block_until_ready(run(jax.tree.map(jnp.copy, trainer.init(jax.random.PRNGKey(0))), n)[0])]
+
+        def timed(run=run, n=n, box=box):
+            t0 = time.perf_counter()
+            box[0] = jax.block_until_ready(run(box[0], n)[0])
+            return n / (time.perf_counter() - t0)
+
+        timers[algo] = timed
+    print("ready", flush=True)
+    for line in sys.stdin:
+        print(timers[line.strip()](), flush=True)
 
 
 def worker(scenarios: list[str], num_envs: int, steps: int, traced: bool) -> None:
@@ -69,9 +103,13 @@ class Worker:
     """A worker process on one checkout; `rate(scenario)` times one call there."""
 
     def __init__(self, checkout: pathlib.Path, a, traced: bool):
-        env = dict(os.environ, PYTHONPATH=str(checkout), XLA_FLAGS=_xla_flags(), JAX_PLATFORMS="cpu")
+        env = dict(os.environ, PYTHONPATH=str(checkout), JAX_PLATFORMS="cpu")
         cmd = [sys.executable, str(pathlib.Path(__file__).resolve()), "--worker", "--num-envs", str(a.num_envs),
                "--steps", str(a.steps), "--scenarios", *a.scenarios] + (["--traced"] if traced else [])  # fmt: skip
+        if a.algos:
+            cmd += ["--algos", *a.algos, "--train-steps", *map(str, a.train_steps)]
+        else:
+            env["XLA_FLAGS"] = _xla_flags()
         self.proc = subprocess.Popen(cmd, cwd=checkout, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      text=True)  # fmt: skip
         if self.proc.stdout.readline().strip() != "ready":
@@ -108,11 +146,19 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--mpe-steps", type=int, default=10000)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--algos", nargs="*", default=[], help="time these algorithms' training instead")
+    ap.add_argument("--train-steps", nargs="*", type=int, default=[], help="environment steps per call, one per algo")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--traced", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.algos and len(a.train_steps) != len(a.algos):
+        ap.error(f"--train-steps needs one count per algorithm ({len(a.algos)}), got {len(a.train_steps)}")
     if a.worker:
+        if a.algos:
+            return train_worker(a.algos, dict(zip(a.algos, a.train_steps)))
         return worker(a.scenarios, a.num_envs, a.steps, a.traced)
+    if a.algos:
+        return compare_training(a)
     t0 = time.perf_counter()
     workers = {"old": Worker(_base_checkout(a.base, a.base_dir), a, traced=False),
                "new": Worker(ROOT, a, traced=False), "new_traced": Worker(ROOT, a, traced=True)}  # fmt: skip
@@ -151,6 +197,34 @@ def main() -> None:
         "commit": git_commit(),
         "wall_clock_s": round(time.perf_counter() - t0, 1),
     })  # fmt: skip
+    text = json.dumps(out, indent=2)
+    print(text)
+    if a.out:
+        pathlib.Path(a.out).write_text(text + "\n")
+
+
+def compare_training(a) -> None:
+    """Training steps per second of the old and the new code, interleaved, per algorithm."""
+    t0 = time.perf_counter()
+    workers = {"old": Worker(_base_checkout(a.base, a.base_dir), a, traced=False), "new": Worker(ROOT, a, traced=False)}
+    sys.path.insert(0, str(ROOT))
+    from uavsearch.provenance import git_commit
+
+    rates = {(algo, k): [] for algo in a.algos for k in workers}
+    for _ in range(a.repeats):
+        for algo in a.algos:
+            for k, w in workers.items():
+                rates[algo, k].append(w.rate(algo))
+    for w in workers.values():
+        w.close()
+    med = statistics.median
+    out = {"algos": {algo: {"old_steps_per_s": med(rates[algo, "old"]), "new_steps_per_s": med(rates[algo, "new"]),
+                            "new_over_old": med([n / o for n, o in zip(rates[algo, "new"], rates[algo, "old"])]),
+                            "steps_per_call": steps, "repeats": {k: rates[algo, k] for k in workers}}
+                     for algo, steps in zip(a.algos, a.train_steps)},
+           "repeats": a.repeats, "base": a.base, "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+           "command": " ".join(["python", *sys.argv]), "commit": git_commit(),
+           "wall_clock_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
     text = json.dumps(out, indent=2)
     print(text)
     if a.out:
