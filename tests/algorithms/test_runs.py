@@ -47,7 +47,8 @@ def test_trainers_of_one_spec_share_their_programs_and_keep_their_worlds():
     sa, sb = (jax.eval_shape(t.init, jax.random.PRNGKey(0)) for t in (a, b))
     lowered = [jax.jit(a.run, static_argnums=1).lower(s, TINY.batch_steps).as_text() for s in (sa, sb)]
     assert lowered[0] == lowered[1]
-    assert bool(a.init(jax.random.PRNGKey(0)).world.world.evasive) and not bool(b.init(jax.random.PRNGKey(0)).world.world.evasive)
+    evasive = [bool(t.init(jax.random.PRNGKey(0)).world.world.evasive) for t in (a, b)]
+    assert evasive == [True, False]
 
 
 def test_a_run_of_a_group_starts_as_its_solo_run_and_records_what_a_solo_run_does(together):

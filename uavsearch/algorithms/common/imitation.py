@@ -7,8 +7,8 @@ error of their deterministic action in the actors' units (`dynamics.unscale_acti
 actors with a spread, a pull of the log-std towards log(imitation_std), so that training starts
 from a policy that explores around the heuristic rather than with unit spread. The input
 statistics take every round's observations, as training would. All of it is one pure function of
-the key and the world (traced: one program per spec), so `Trainer.init` stays pure. Shape legend: R rounds, T steps per round, E environments,
-M = T E samples per round, N searchers, O observation size.
+the key and the world (traced: one program per spec), so `Trainer.init` stays pure. Shape legend:
+R rounds, T steps per round, E environments, M = T E samples per round, N searchers, O observation size.
 """
 
 from __future__ import annotations

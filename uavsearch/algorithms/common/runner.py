@@ -215,7 +215,9 @@ def train_runs(trainers, run_dirs, seeds, progress: bool = True, tensorboard: bo
     """Train (or resume) several runs in one program, vmapped over the runs; returns their final metas.
 
     The trainers must share their programs (`trainer.over_spec`: one algorithm config, worlds of one spec;
-    seeds may differ) and their runs stand at one step (all new, or resumed from the same step). Each run
+    seeds may differ) and their runs stand at one step (all new, or resumed from the same step); a finished
+    one among them is a FinishedRunError, as `train_run` raises (`reward_screen.train_missing` leaves those
+    out). Each run
     directory gets what `train_run` writes, its evaluations included; each run's wall-clock is that of the
     whole program. The vmapped program is another compilation than the solo one (and than a group of
     another size), so a run's floats differ from its solo run's by rounding, and the episodes drift apart
@@ -326,6 +328,8 @@ def _loop(runs: list[_Run], run, progress: bool, stop_after: int | None) -> list
     """Chunks of `run` (one state, or the runs' states stacked when there are several) to the runs' steps."""
     cfg, step = runs[0].trainer.config, runs[0].step
     states = [jax.tree.map(jnp.copy, r.state) for r in runs]  # one buffer per leaf: the loop donates the state
+    for r in runs:
+        r.state = None  # the start's buffers (a replay among them) are not kept beside the loop's
     state = states[0] if len(runs) == 1 else jax.tree.map(lambda *x: jnp.stack(x), *states)
     del states
     end = cfg.steps if stop_after is None else min(cfg.steps, stop_after)
