@@ -12,7 +12,6 @@ timer); reports the medians and the median per-round ratio of each variant to th
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pathlib
 import platform
@@ -34,10 +33,10 @@ def main() -> None:
 
     import uavsearch.env.core as core
     from uavsearch.bench.env_throughput import _actions, _rollout, _timer
+    from uavsearch.bench.report import emit, interleaved
     from uavsearch.env.make import make
     from uavsearch.env.reward import REWARDS
     from uavsearch.env.world import bind
-    from uavsearch.provenance import git_commit
 
     t0 = time.perf_counter()
     params = make("S0", "evasive")
@@ -56,23 +55,15 @@ def main() -> None:
         timed.update(timers("aligned_only"))
     finally:
         core.reward_of = as_is
-    rates = {k: [] for k in timed}
-    for _ in range(a.repeats):
-        for k, t in timed.items():
-            rates[k].append(t())
+    rates = interleaved(timed, a.repeats)
     med = statistics.median
     out = {k: {"env_steps_per_s": med(v)} for k, v in rates.items()}
     for mode in ("closed", "traced"):
         base = rates[f"every_reading_{mode}"]
         out[f"aligned_only_{mode}"]["over_every_reading"] = med([x / y for x, y in zip(rates[f"aligned_only_{mode}"], base)])
     out.update({"repeats": rates, "num_envs": a.num_envs, "steps": a.steps,
-                "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-                "command": " ".join(["python", *sys.argv]), "commit": git_commit(),
-                "wall_clock_s": round(time.perf_counter() - t0, 1)})  # fmt: skip
-    text = json.dumps(out, indent=2)
-    print(text)
-    if a.out:
-        pathlib.Path(a.out).write_text(text + "\n")
+                "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"})  # fmt: skip
+    emit(out, "benchmarks/reward_branches.py", None, t0, False, a.out)
 
 
 if __name__ == "__main__":

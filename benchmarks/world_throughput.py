@@ -25,7 +25,6 @@ state (traced), the old ones closed over it.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pathlib
 import platform
@@ -164,17 +163,12 @@ def main() -> None:
                "new": Worker(ROOT, a, traced=False), "new_traced": Worker(ROOT, a, traced=True)}  # fmt: skip
     sys.path.insert(0, str(ROOT))
     from uavsearch.bench.env_throughput import mpe2_timer
-    from uavsearch.provenance import git_commit
+    from uavsearch.bench.report import emit, interleaved
 
     mpe = mpe2_timer(a.mpe_steps)
-    rates = {(s, k): [] for s in a.scenarios for k in workers}
-    mpe_rates = []
-    for _ in range(a.repeats):
-        for s in a.scenarios:
-            for k, w in workers.items():
-                rates[s, k].append(w.rate(s))
-        if mpe is not None:
-            mpe_rates.append(mpe())
+    timers = {(s, k): (lambda s=s, w=w: w.rate(s)) for s in a.scenarios for k, w in workers.items()}
+    rates = interleaved({**timers, **({"mpe2": mpe} if mpe is not None else {})}, a.repeats)
+    mpe_rates = rates.pop("mpe2", [])
     for w in workers.values():
         w.close()
     med = statistics.median
@@ -193,14 +187,8 @@ def main() -> None:
         "num_envs": a.num_envs, "steps": a.steps, "repeats": a.repeats, "base": a.base,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "xla_flags": _xla_flags(),
-        "command": " ".join(["python", *sys.argv]),
-        "commit": git_commit(),
-        "wall_clock_s": round(time.perf_counter() - t0, 1),
     })  # fmt: skip
-    text = json.dumps(out, indent=2)
-    print(text)
-    if a.out:
-        pathlib.Path(a.out).write_text(text + "\n")
+    emit(out, "benchmarks/world_throughput.py", None, t0, False, a.out)
 
 
 def compare_training(a) -> None:
@@ -208,13 +196,10 @@ def compare_training(a) -> None:
     t0 = time.perf_counter()
     workers = {"old": Worker(_base_checkout(a.base, a.base_dir), a, traced=False), "new": Worker(ROOT, a, traced=False)}
     sys.path.insert(0, str(ROOT))
-    from uavsearch.provenance import git_commit
+    from uavsearch.bench.report import emit, interleaved
 
-    rates = {(algo, k): [] for algo in a.algos for k in workers}
-    for _ in range(a.repeats):
-        for algo in a.algos:
-            for k, w in workers.items():
-                rates[algo, k].append(w.rate(algo))
+    rates = interleaved({(algo, k): (lambda algo=algo, w=w: w.rate(algo)) for algo in a.algos
+                         for k, w in workers.items()}, a.repeats)  # fmt: skip
     for w in workers.values():
         w.close()
     med = statistics.median
@@ -222,13 +207,9 @@ def compare_training(a) -> None:
                             "new_over_old": med([n / o for n, o in zip(rates[algo, "new"], rates[algo, "old"])]),
                             "steps_per_call": steps, "repeats": {k: rates[algo, k] for k in workers}}
                      for algo, steps in zip(a.algos, a.train_steps)},
-           "repeats": a.repeats, "base": a.base, "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-           "command": " ".join(["python", *sys.argv]), "commit": git_commit(),
-           "wall_clock_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
-    text = json.dumps(out, indent=2)
-    print(text)
-    if a.out:
-        pathlib.Path(a.out).write_text(text + "\n")
+           "repeats": a.repeats, "base": a.base,
+           "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"}  # fmt: skip
+    emit(out, "benchmarks/world_throughput.py", None, t0, False, a.out)
 
 
 if __name__ == "__main__":
