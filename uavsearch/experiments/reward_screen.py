@@ -32,8 +32,7 @@ import time
 import tyro
 
 from uavsearch.algorithms.common.logger import copy_record, read
-from uavsearch.algorithms.common.runner import (FinishedRunError, RunDirError, check_run_dir, config_defaults,
-                                                run_config, train_runs)
+from uavsearch.algorithms.common.runner import FinishedRunError, RunDirError, standing, train_runs
 from uavsearch.algorithms.registry import TRAINERS, make_config
 from uavsearch.env.params import parse_overrides
 from uavsearch.plotting.curves import learning_curves
@@ -77,10 +76,9 @@ def train_missing(runs: list[tuple[object, int, pathlib.Path]]) -> list[list[pat
     groups: dict = {}
     for trainer, seed, run_dir in runs:
         try:
-            mode = check_run_dir(run_dir, run_config(trainer, seed), config_defaults(trainer))
+            step = standing(trainer, run_dir, seed)
         except FinishedRunError:
             continue
-        step = 0 if mode == "new" else RunDir(run_dir).last_meta()["step"]
         groups.setdefault((trainer.run, step), []).append((trainer, seed, run_dir))
     for group in groups.values():
         trainers, seeds, dirs = zip(*group)

@@ -187,6 +187,13 @@ def restart_state(run_dir: pathlib.Path, trainer, seed: int, name: str):
     return state, {"step": step, "wall_clock_s": 0.0, "best_success": best, "history": [event]}
 
 
+def standing(trainer, run_dir: pathlib.Path, seed: int) -> int:
+    """The step this config's run in run_dir stands at (0 for a new one), writing nothing: a FinishedRunError
+    for a finished run, a RunDirError for a directory `train_run` refuses (`check_run_dir`)."""
+    mode = check_run_dir(run_dir, run_config(trainer, seed), config_defaults(trainer))
+    return 0 if mode == "new" else read_last_meta(run_dir)["step"]
+
+
 def train_unless_finished(trainer, run_dir: str | pathlib.Path, seed: int = 0, **kwargs) -> dict | None:
     """`train_run`, unless run_dir already holds this config's finished run: then None, and nothing is touched.
 
@@ -232,10 +239,7 @@ def train_runs(trainers, run_dirs, seeds, progress: bool = True, tensorboard: bo
                          "of another spec); train them apart")  # fmt: skip
     if len(set(run_dirs)) != len(run_dirs):
         raise ValueError(f"train_runs: a run dir is given twice ({[str(d) for d in run_dirs]})")
-    at = {}  # each run's step, checked before anything is written
-    for t, d, s in zip(trainers, run_dirs, seeds):
-        mode = check_run_dir(d, run_config(t, s), config_defaults(t))
-        at[d] = 0 if mode == "new" else read_last_meta(d)["step"]
+    at = {d: standing(t, d, s) for t, d, s in zip(trainers, run_dirs, seeds)}  # checked before anything is written
     if len(set(at.values())) != 1:
         shown = ", ".join(f"{d}: {step}" for d, step in at.items())
         raise RunDirError(f"train_runs: these runs stand at different steps ({shown}); train them apart")
