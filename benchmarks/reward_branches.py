@@ -1,10 +1,11 @@
-"""What computing every reward reading costs a step: S0's rollout as it is against one whose reward is the
-aligned reading alone, both with the world a constant and traced, interleaved in one process.
+"""What computing every reward reading costs a step: S0's rollout as it is against one that computes every
+reading and selects the world's, both with the world a constant and traced, interleaved in one process.
 
     python benchmarks/reward_branches.py --out benchmarks/results/reward_branches.json
 
-`reward.reward_of` computes every reading and selects the world's (so worlds of other readings share a
-program); the variant calls the aligned reading directly. One device, `--num-envs` auto-resetting
+`reward.reward_of` switches on the world's reading (`lax.switch`), so one world's batch computes one
+reading; the variant computes every reading and selects one, what a vmap over worlds of several readings
+computes (and what `reward_of` did before the switch). One device, `--num-envs` auto-resetting
 environments for `--steps` steps with random actions (`uavsearch.bench.env_throughput`'s rollout and
 timer); reports the medians and the median per-round ratio of each variant to the step as it is.
 """
@@ -35,8 +36,10 @@ def main() -> None:
     from uavsearch.bench.env_throughput import _actions, _rollout, _timer
     from uavsearch.bench.report import emit, interleaved
     from uavsearch.env.make import make
+    import jax.numpy as jnp
+
     from uavsearch.env.reward import REWARDS
-    from uavsearch.env.world import bind
+    from uavsearch.env.world import READINGS, as_env, bind
 
     t0 = time.perf_counter()
     params = make("S0", "evasive")
@@ -48,11 +51,15 @@ def main() -> None:
         traced = _timer(jax.jit(lambda k, x, e: _rollout(e)(k, x)), (key, acts, env), a.num_envs * a.steps)
         return {f"{prefix}_closed": closed, f"{prefix}_traced": traced}
 
-    timed = timers("every_reading")  # compiled before the patch below
+    def every_reading(outcome, p):
+        paid = jnp.stack([REWARDS[name](outcome, p) for name in READINGS])
+        return paid[as_env(p).reward_index]
+
+    timed = timers("switch")  # compiled before the patch below
     as_is = core.reward_of
-    core.reward_of = lambda outcome, p: REWARDS["aligned"](outcome, p)
+    core.reward_of = every_reading
     try:
-        timed.update(timers("aligned_only"))
+        timed.update(timers("every_reading"))
     finally:
         core.reward_of = as_is
     rates = interleaved(timed, a.repeats)
@@ -60,7 +67,7 @@ def main() -> None:
     out = {k: {"env_steps_per_s": med(v)} for k, v in rates.items()}
     for mode in ("closed", "traced"):
         base = rates[f"every_reading_{mode}"]
-        out[f"aligned_only_{mode}"]["over_every_reading"] = med([x / y for x, y in zip(rates[f"aligned_only_{mode}"], base)])
+        out[f"switch_{mode}"]["over_every_reading"] = med([x / y for x, y in zip(rates[f"switch_{mode}"], base)])
     out.update({"repeats": rates, "num_envs": a.num_envs, "steps": a.steps,
                 "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"})  # fmt: skip
     emit(out, "benchmarks/reward_branches.py", None, t0, False, a.out)

@@ -191,18 +191,28 @@ def step_env(key: jax.Array, state: EnvState, actions: jax.Array, params):
 
 
 def step(key: jax.Array, state: EnvState, actions: jax.Array, params):
-    """Advance one step and auto-reset a finished episode, keeping its true last observation in info."""
+    """Advance one step and auto-reset a finished episode, keeping its true last observation in info.
+
+    The observation, global state and graph after a reset are each picked between those of the reset
+    state and those of the step's end: the same values as computing them from the picked state, but a
+    reset state's are nearly free under vmap (all but the fresh evader is the world's, one value for the
+    whole batch), and the step's end's are needed for `final_obs` anyway (1.1x a step with the final
+    observations in use; benchmarks/env_throughput.py).
+    """
     params = as_env(params)
     k_step, k_reset = rng.split(key)
     obs, new_state, reward, terminated, truncated, info = step_env(k_step, state, actions, params)
     done = terminated | truncated
-    _, state_reset = reset(k_reset, params)
-    info = dict(info, final_obs=obs, final_global_state=info["global_state"], final_graph=info["graph"],
-                final_state=new_state)  # fmt: skip
-    state_out = jax.tree.map(lambda r, s: jnp.where(done, r, s), state_reset, new_state)
-    info["global_state"] = global_state(state_out, params)
-    info["graph"] = graph_inputs(state_out, params)
-    return observations(state_out, params), state_out, reward, terminated, truncated, info
+    obs_reset, state_reset = reset(k_reset, params)
+
+    def pick(fresh, ended):
+        return jax.tree.map(lambda r, s: jnp.where(done, r, s), fresh, ended)
+
+    out = dict(info, final_obs=obs, final_global_state=info["global_state"], final_graph=info["graph"],
+               final_state=new_state)  # fmt: skip
+    out["global_state"] = pick(global_state(state_reset, params), info["global_state"])
+    out["graph"] = pick(graph_inputs(state_reset, params), info["graph"])
+    return pick(obs_reset, obs), pick(state_reset, new_state), reward, terminated, truncated, out
 
 
 def critic_inputs(state: EnvState, params):
