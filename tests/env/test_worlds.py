@@ -122,15 +122,18 @@ def test_two_inactive_slots_at_the_same_point_are_not_a_collision():
 
 
 def test_a_missing_teammate_is_a_zero_block():
-    """Three searchers observing three teammates, alone and in four slots: each sees two, then a block of zeros."""
-    from uavsearch.env.observation import ObsLayout
+    """Three searchers observing three teammates, alone and in four slots: each sees two, then a block of zeros
+    (every feature: a searcher never sees itself in the missing one, whose heading cosine would be 1)."""
+    from uavsearch.env.observation import TEAMMATE, ObsLayout
 
     p = make("S0").replace(observed_teammates=3)
     layout = ObsLayout.of(p)
     for env in (bind(p), bind(p, spec_for([p, make("S4")]))):
         obs, _ = jax.jit(reset)(jax.random.PRNGKey(0), env)
         mates = layout.read_teammates(obs, "distance")[:3, :, 0]  # [3 active, J = 3]
-        assert np.all(mates[:, :2] > 0) and np.all(mates[:, 2] == 0)
+        assert np.all(mates[:, :2] > 0)
+        for name in TEAMMATE.names:
+            assert np.all(layout.read_teammates(obs, name)[:3, 2] == 0), name
 
 
 def test_evaluate_across_worlds_prints_one_table_and_matches_each_world_alone(tmp_path, capsys):

@@ -190,7 +190,8 @@ def _teammates(state: EnvState, params) -> jax.Array:
     gap = state.pos[None, :, :] - state.pos[:, None, :]  # [N, N, 2] from i to k
     dist = length(gap)
     absent = jnp.eye(n, dtype=bool) | ~params.active[None, :]
-    _, order = jax.lax.top_k(-jnp.where(absent, jnp.inf, dist), j)  # [N, J] nearest
+    closeness, order = jax.lax.top_k(-jnp.where(absent, jnp.inf, dist), j)  # [N, J] nearest
+    present = closeness > -jnp.inf  # a real teammate: self and inactive slots were put at infinity
     g = jnp.take_along_axis(gap, order[..., None], axis=1)  # [N, J, 2]
     d = jnp.take_along_axis(dist, order, axis=1)
     c, s = jnp.cos(state.heading), jnp.sin(state.heading)
@@ -205,7 +206,7 @@ def _teammates(state: EnvState, params) -> jax.Array:
         "bearing_sin": sin_bear[..., None],
         "bearing_cos": cos_bear[..., None],
     })  # fmt: skip
-    return jnp.where(params.active[order][..., None], blocks, 0.0)
+    return jnp.where(present[..., None], blocks, 0.0)
 
 
 def _target_block(state: EnvState, params) -> jax.Array:
