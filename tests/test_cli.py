@@ -7,6 +7,8 @@ import imageio.v2 as imageio
 import pytest
 
 from tests.helpers import file_bytes
+from uavsearch.algorithms.common.logger import read
+from uavsearch.algorithms.common.rundir import RunDir
 from uavsearch.bench.env_throughput import run as bench_run
 from uavsearch.cli import main
 
@@ -103,7 +105,9 @@ TRAIN_TINY = ["--steps", "216", "--buffer-size", "400", "--batch-size", "16", "-
     [(["--algo", "sac"], "--algo='sac' is unknown; valid: ngasac"), (["--steps", "-5"], "steps=-5 must be > 0"),
      (["--tau", "2.0"], "tau=2.0 must lie in"), (["--algo", "masac", "--batch-size", "900", "--buffer-size", "100"], "batch_size=900"),
      (["--algo", "ngasac", "--clip", "0.3"], "--clip=0.3 applies to mappo, not to ngasac"),
-     (["--algo", "mappo", "--tau", "0.1"], "--tau=0.1 applies to ngasac, ablation1, ablation2, masac, maddpg, not to mappo")],
+     (["--algo", "mappo", "--tau", "0.1"], "--tau=0.1 applies to ngasac, ablation1, ablation2, masac, maddpg, not to mappo"),
+     (["--num-seeds", "0"], "--num-seeds=0 must be >= 1"),
+     (["--num-seeds", "2", "--from", "best"], "--from='best' goes on from one run's checkpoint: with --num-seeds=2")],
 )  # fmt: skip
 def test_train_bad_input_fails_clearly_and_touches_nothing(tmp_path, capsys, args, message):
     run = tmp_path / "run"
@@ -154,6 +158,27 @@ def test_train_then_evaluate_and_render_the_run(tmp_path, capsys):
     assert (tmp_path / "e.gif").exists()
     with pytest.raises(SystemExit, match="no last checkpoint|neither a policy name"):
         main(["evaluate", "--policy", str(tmp_path / "nothing"), "--episodes", "2"])
+
+
+def test_train_num_seeds_trains_each_seed_into_its_own_run_dir_and_reruns_as_a_no_op(tmp_path, capsys):
+    """`--num-seeds 2 --seed 3`: seeds 3 and 4 in one program, each a finished run in RUN_DIR/seed_S whose config
+    names its seed and whose history says it trained in a group; a rerun changes nothing."""
+    run = tmp_path / "run"
+    argv = ["train", "--algo", "masac", *TRAIN_TINY, "--num-seeds", "2", "--seed", "3", "--run-dir", str(run)]
+    main(argv)
+    assert sorted(p.name for p in run.iterdir()) == ["seed_3", "seed_4"]
+    for seed in (3, 4):
+        assert json.loads((run / f"seed_{seed}" / "config.json").read_text())["seed"] == seed
+        meta = RunDir(run / f"seed_{seed}").last_meta()
+        assert meta["finished"] and meta["step"] == 216
+        assert any(h["event"] == "trained with 2 runs in one vmapped program" for h in meta["history"])
+    logs = [[{k: v for k, v in r.items() if k != "train/steps_per_s"} for r in read(run / f"seed_{s}")] for s in (3, 4)]
+    assert len(logs[0]) == len(logs[1]) > 0 and logs[0] != logs[1]  # two seeds, not one run written twice
+    capsys.readouterr()
+    before = file_bytes(run)
+    main(argv)
+    assert "every seed's run (3, 4) is finished; nothing to do" in capsys.readouterr().out
+    assert file_bytes(run) == before
 
 
 def test_a_finished_run_is_a_no_op_and_a_damaged_checkpoint_is_named(tmp_path, capsys):

@@ -17,6 +17,7 @@ Examples::
 from __future__ import annotations
 
 import dataclasses
+import pathlib
 import subprocess
 import sys
 from typing import Literal
@@ -120,7 +121,7 @@ def cmd_list(_: ListArgs) -> None:
               f"{r['episodes']} episodes, seed {r['seed']}; trained by `{r['train_command']}`")
 
 
-def cmd_train(argv: list[str]) -> dict | None:
+def cmd_train(argv: list[str]) -> dict | list[dict] | None:
     """Parse `train` arguments (every algorithm's options, see cli_train.py), then train, resume or extend the run
     (None, and nothing touched, when it holds this config's finished run)."""
     from uavsearch.algorithms.common.runner import FinishedRunError, RunDirError, train_run
@@ -133,6 +134,8 @@ def cmd_train(argv: list[str]) -> dict | None:
         config, run = config_of(a, configs)
         _warn_unread(config.scenario, config.evader, config.env_overrides())
         trainer = TRAINERS[config.algo][1](config)
+        if run.num_seeds != 1:
+            return _train_seeds(trainer, run)
         meta = train_run(trainer, run.run_dir, run.seed, progress=run.progress, tensorboard=run.tensorboard,
                          start_from=run.start_from)  # fmt: skip
     except FinishedRunError as e:
@@ -143,6 +146,29 @@ def cmd_train(argv: list[str]) -> dict | None:
     print(f"{config.algo}: {meta['step']} steps in {meta['wall_clock_s']} s, best eval success {meta['best_success']:.3f}; "
           f"run in {run.run_dir}")  # fmt: skip
     return meta
+
+
+def _train_seeds(trainer, run) -> list[dict] | None:
+    """`train --num-seeds K`: seeds seed..seed+K-1 in one vmapped program (`runner.train_missing`), each into
+    RUN_DIR/seed_S; the finished ones are left as they are (None when every one is)."""
+    from uavsearch.algorithms.common.rundir import RunDir
+    from uavsearch.algorithms.common.runner import train_missing
+
+    if run.num_seeds < 1:
+        raise ValueError(f"--num-seeds={run.num_seeds} must be >= 1")
+    if run.start_from is not None:
+        raise ValueError(f"--from={run.start_from!r} goes on from one run's checkpoint: with --num-seeds="
+                         f"{run.num_seeds}, rerun the damaged seed's run dir alone")  # fmt: skip
+    seeds = [run.seed + i for i in range(run.num_seeds)]
+    dirs = [pathlib.Path(run.run_dir) / f"seed_{s}" for s in seeds]
+    if not train_missing([(trainer, s, d) for s, d in zip(seeds, dirs)], run.progress, run.tensorboard):
+        print(f"{run.run_dir}: every seed's run ({', '.join(map(str, seeds))}) is finished; nothing to do")
+        return None
+    metas = [RunDir(d).last_meta() for d in dirs]
+    for d, meta in zip(dirs, metas):
+        print(f"{trainer.config.algo}: {meta['step']} steps in {meta['wall_clock_s']} s, best eval success "
+              f"{meta['best_success']:.3f}; run in {d}")  # fmt: skip
+    return metas
 
 
 # the paper's six metrics (Table 3), as a table across worlds shows them: (heading, key, scale)

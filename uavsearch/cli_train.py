@@ -48,6 +48,8 @@ class RunArgs:
     """also write TensorBoard scalars (JSONL is always written)"""
     start_from: str | None = None
     """only when the run's checkpoints/last is damaged: go on from this intact checkpoint (best, start or step_N) at its step, critics, optimisers and replay anew"""
+    num_seeds: int = 1
+    """train this many seeds (seed, seed + 1, ...) in one vmapped program, each into RUN_DIR/seed_S; a seed's numbers differ from its solo run's by rounding (docs/training.md)"""
 
 
 OPTION_NAMES = {"start_from": "from"}  # RunArgs fields whose option is not their name (`from` is a Python keyword)

@@ -92,16 +92,16 @@ def test_runs_that_cannot_share_a_program_are_refused_before_anything_is_written
     assert not any(tmp_path.iterdir())
 
 
-def test_the_reward_screen_trains_what_is_missing_together(together, tmp_path):
-    """`reward_screen.train_missing` skips finished runs and trains the rest that share a program in one group:
+def test_train_missing_trains_what_is_missing_together(together, tmp_path):
+    """`runner.train_missing` skips finished runs and trains the rest that share a program in one group:
     here the same two worlds and seeds as `together`, so the same program gives the same records."""
-    from uavsearch.experiments.reward_screen import train_missing
+    from uavsearch.algorithms.common.runner import train_missing
 
     root, (a, b) = together
     runs = [(a, 0, root / "a"), (a, 0, tmp_path / "a"), (b, 1, tmp_path / "b")]
-    assert train_missing(runs) == [[tmp_path / "a", tmp_path / "b"]]
+    assert train_missing(runs, **QUIET) == [[tmp_path / "a", tmp_path / "b"]]
     for name in "ab":
         steps_free = [[{k: v for k, v in r.items() if k != "train/steps_per_s"} for r in read(d / name)]
                       for d in (root, tmp_path)]  # fmt: skip
         assert steps_free[0] == steps_free[1]
-    assert train_missing(runs) == []  # all finished: nothing trains
+    assert train_missing(runs, **QUIET) == []  # all finished: nothing trains

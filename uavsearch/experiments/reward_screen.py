@@ -32,7 +32,7 @@ import time
 import tyro
 
 from uavsearch.algorithms.common.logger import copy_record, read
-from uavsearch.algorithms.common.runner import FinishedRunError, RunDirError, standing, train_runs
+from uavsearch.algorithms.common.runner import RunDirError, train_missing
 from uavsearch.algorithms.registry import TRAINERS, make_config
 from uavsearch.env.params import parse_overrides
 from uavsearch.plotting.curves import learning_curves
@@ -68,22 +68,6 @@ def trainer_of(algo: str, where: tuple[str, str], settings: tuple[str, ...], ste
     fields, env_set = split_settings(algo, settings)
     config = make_config(algo, **{"scenario": where[0], "evader": where[1], "steps": steps, **fields, "env_set": env_set})
     return TRAINERS[algo][1](config)
-
-
-def train_missing(runs: list[tuple[object, int, pathlib.Path]]) -> list[list[pathlib.Path]]:
-    """Train every (trainer, seed, run dir) to the end unless its finished twin is already there, those that
-    share one program and stand at one step together (`runner.train_runs`); returns the groups trained."""
-    groups: dict = {}
-    for trainer, seed, run_dir in runs:
-        try:
-            step = standing(trainer, run_dir, seed)
-        except FinishedRunError:
-            continue
-        groups.setdefault((trainer.run, step), []).append((trainer, seed, run_dir))
-    for group in groups.values():
-        trainers, seeds, dirs = zip(*group)
-        train_runs(trainers, dirs, seeds, progress=False, tensorboard=False)
-    return [[d for _, _, d in g] for g in groups.values()]
 
 
 def _evals(records: list[dict]) -> list[dict]:
@@ -136,7 +120,7 @@ def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], st
     t0 = time.perf_counter()
     dirs = {(name, seed): runs_dir / f"{algo}_{name}_s{seed}" for name in variants for seed in seeds}
     trainers = {name: trainer_of(algo, where, env_set, steps) for name, env_set in variants.items()}
-    train_missing([(trainers[name], seed, d) for (name, seed), d in dirs.items()])
+    train_missing([(trainers[name], seed, d) for (name, seed), d in dirs.items()], progress=False, tensorboard=False)
     summary, averaged = {}, {}
     for name, env_set in variants.items():
         records, metas = {}, {}

@@ -223,8 +223,7 @@ def train_runs(trainers, run_dirs, seeds, progress: bool = True, tensorboard: bo
 
     The trainers must share their programs (`trainer.over_spec`: one algorithm config, worlds of one spec;
     seeds may differ) and their runs stand at one step (all new, or resumed from the same step); a finished
-    one among them is a FinishedRunError, as `train_run` raises (`reward_screen.train_missing` leaves those
-    out). Each run
+    one among them is a FinishedRunError, as `train_run` raises (`train_missing` leaves those out). Each run
     directory gets what `train_run` writes, its evaluations included; each run's wall-clock is that of the
     whole program. The vmapped program is another compilation than the solo one (and than a group of
     another size), so a run's floats differ from its solo run's by rounding, and the episodes drift apart
@@ -248,6 +247,23 @@ def train_runs(trainers, run_dirs, seeds, progress: bool = True, tensorboard: bo
         for r in runs:
             r.history.append({"step": r.step, "event": f"trained with {len(runs)} runs in one vmapped program"})
     return _loop(runs, jit_many(trainers[0]), progress, stop_after)
+
+
+def train_missing(runs, progress: bool = True, tensorboard: bool = True) -> list[list[pathlib.Path]]:
+    """Train every (trainer, seed, run dir) of `runs` to its end unless that run dir holds its finished run: those
+    that share one program and stand at one step together (`train_runs`); returns the run dirs of each group
+    trained. Every run dir is checked (`standing`) before any trains."""
+    groups: dict = {}
+    for trainer, seed, run_dir in runs:
+        try:
+            step = standing(trainer, pathlib.Path(run_dir), seed)
+        except FinishedRunError:
+            continue
+        groups.setdefault((trainer.run, step), []).append((trainer, seed, pathlib.Path(run_dir)))
+    for group in groups.values():
+        trainers, seeds, dirs = zip(*group)
+        train_runs(trainers, dirs, seeds, progress=progress, tensorboard=tensorboard)
+    return [[d for _, _, d in g] for g in groups.values()]
 
 
 class _Run:
