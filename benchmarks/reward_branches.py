@@ -1,11 +1,10 @@
-"""What computing every reward reading costs a step: S0's rollout as it is against one that computes every
-reading and selects the world's, both with the world a constant and traced, interleaved in one process.
+"""What computing every reward reading costs a step: S0's rollout as it is (`reward.reward_of` computes every
+reading and selects the world's) against one that switches on the world's reading (`lax.switch`, so one
+world's batch computes one reading), both with the world a constant and traced, interleaved in one process.
 
     python benchmarks/reward_branches.py --out benchmarks/results/reward_branches.json
 
-`reward.reward_of` switches on the world's reading (`lax.switch`), so one world's batch computes one
-reading; the variant computes every reading and selects one, what a vmap over worlds of several readings
-computes (and what `reward_of` did before the switch). One device, `--num-envs` auto-resetting
+One device, `--num-envs` auto-resetting
 environments for `--steps` steps with random actions (`uavsearch.bench.env_throughput`'s rollout and
 timer); reports the medians and the median per-round ratio of each variant to the step as it is.
 """
@@ -36,8 +35,6 @@ def main() -> None:
     from uavsearch.bench.env_throughput import _actions, _rollout, _timer
     from uavsearch.bench.report import emit, interleaved
     from uavsearch.env.make import make
-    import jax.numpy as jnp
-
     from uavsearch.env.reward import REWARDS
     from uavsearch.env.world import READINGS, as_env, bind
 
@@ -51,15 +48,15 @@ def main() -> None:
         traced = _timer(jax.jit(lambda k, x, e: _rollout(e)(k, x)), (key, acts, env), a.num_envs * a.steps)
         return {f"{prefix}_closed": closed, f"{prefix}_traced": traced}
 
-    def every_reading(outcome, p):
-        paid = jnp.stack([REWARDS[name](outcome, p) for name in READINGS])
-        return paid[as_env(p).reward_index]
+    def switch(outcome, p):
+        env = as_env(p)
+        return jax.lax.switch(env.reward_index, [REWARDS[name] for name in READINGS], outcome, env)
 
-    timed = timers("switch")  # compiled before the patch below
+    timed = timers("every_reading")  # compiled before the patch below
     as_is = core.reward_of
-    core.reward_of = every_reading
+    core.reward_of = switch
     try:
-        timed.update(timers("every_reading"))
+        timed.update(timers("switch"))
     finally:
         core.reward_of = as_is
     rates = interleaved(timed, a.repeats)

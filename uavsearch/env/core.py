@@ -196,8 +196,7 @@ def step(key: jax.Array, state: EnvState, actions: jax.Array, params):
     The observation, global state and graph after a reset are each picked between those of the reset
     state and those of the step's end: the same values as computing them from the picked state, but a
     reset state's are nearly free under vmap (all but the fresh evader is the world's, one value for the
-    whole batch), and the step's end's are needed for `final_obs` anyway (1.1x a step with the final
-    observations in use; benchmarks/env_throughput.py).
+    whole batch), and the step's end's are needed for `final_obs` anyway (benchmarks/step_outputs.py).
     """
     params = as_env(params)
     k_step, k_reset = rng.split(key)

@@ -192,9 +192,9 @@ REWARDS = {"paper": paper_reading, "aligned": aligned_reading}  # every reading 
 
 
 def reward_of(s: StepOutcome, params) -> jax.Array:
-    """The step's reward in the reading the world names (`world.reward_index`), by `lax.switch`: where one
-    index holds for the whole batch (one world, any number of environments) only that reading is computed;
-    under a vmap over worlds of several readings every reading is computed and each world's selected, so
-    such worlds still share a program (benchmarks/reward_branches.py measures the difference)."""
-    env = as_env(params)
-    return jax.lax.switch(env.reward_index, [REWARDS[name] for name in READINGS], s, env)
+    """The step's reward in the reading the world names (`world.reward_index`): every reading is computed
+    and one selected, so worlds of other readings share a program. A `lax.switch` on the index, which
+    computes one reading where one world steps a batch, measured no faster with the world traced
+    (benchmarks/results/reward_branches.json): the readings cost little beside the grid."""
+    paid = jnp.stack([REWARDS[name](s, params) for name in READINGS])
+    return paid[as_env(params).reward_index]
