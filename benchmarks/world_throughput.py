@@ -12,7 +12,10 @@ actions drawn before the clock starts, split over one XLA CPU device per core wi
 the program (an EnvParams closed over, as the old code always was) and with the world a traced
 argument (the `Env` passed in, what training on many worlds needs). Reports the medians, the
 median of the per-round ratios new/old (masking's cost at N = 3 on S0 is in it: every slot is
-active there) and the ratio to MPE2.
+active there) and the ratio to MPE2. With `--jaxmarl-python` (an interpreter with `jaxmarl` installed, e.g.
+a venv of `pip install jaxmarl==0.2.0 jax==<this jax>`), a third worker times JaxMARL's MPE simple_tag (the
+same four agents as MPE2's, its discrete actions drawn before the clock, its own auto-reset) the same way,
+and the ratios to it are reported too.
 
     python benchmarks/world_throughput.py --base a3830cf --algos mappo ngasac --out benchmarks/results/trainer_world.json
 
@@ -98,12 +101,50 @@ def worker(scenarios: list[str], num_envs: int, steps: int, traced: bool) -> Non
         print(rates[line.strip()](), flush=True)
 
 
+def jaxmarl_worker(num_envs: int, steps: int) -> None:
+    """Compile a pmapped rollout of JaxMARL's MPE simple_tag like `worker`'s (num_envs split over the devices,
+    actions drawn before the clock, checksums of every step's rewards and observations), then answer each
+    stdin line with a rate. Runs in an interpreter that has jaxmarl, so it imports nothing of this package."""
+    import jax
+    import jax.numpy as jnp
+    from jaxmarl import make
+
+    env = make("MPE_simple_tag_v3")
+    n_dev = jax.local_device_count()
+    per = num_envs // n_dev
+
+    def actions(key):
+        keys = jax.random.split(key, len(env.agents))
+        return {a: jax.random.randint(k, (steps, per), 0, env.action_space(a).n) for a, k in zip(env.agents, keys)}
+
+    def rollout(key, acts):
+        k_reset, k_run = jax.random.split(key)
+        _, state = jax.vmap(env.reset)(jax.random.split(k_reset, per))
+
+        def body(st, x):
+            k, act = x
+            obs, st, reward, _, _ = jax.vmap(env.step)(jax.random.split(k, per), st, act)
+            return st, sum(jnp.sum(r) for r in reward.values()) + sum(jnp.sum(o) for o in obs.values())
+
+        return jnp.sum(jax.lax.scan(body, state, (jax.random.split(k_run, steps), acts))[1])
+
+    fn = jax.pmap(rollout)
+    args = (jax.random.split(jax.random.PRNGKey(0), n_dev), jax.pmap(actions)(jax.random.split(jax.random.PRNGKey(1), n_dev)))
+    jax.block_until_ready(fn(*args))
+    print("ready", flush=True)
+    for _ in sys.stdin:  # one untimed call before each timed one, as env_throughput's timer
+        jax.block_until_ready(fn(*args))
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        print(num_envs * steps / (time.perf_counter() - t0), flush=True)
+
+
 class Worker:
     """A worker process on one checkout; `rate(scenario)` times one call there."""
 
-    def __init__(self, checkout: pathlib.Path, a, traced: bool):
+    def __init__(self, checkout: pathlib.Path, a, traced: bool, python: str = sys.executable, role: str = "--worker"):
         env = dict(os.environ, PYTHONPATH=str(checkout), JAX_PLATFORMS="cpu")
-        cmd = [sys.executable, str(pathlib.Path(__file__).resolve()), "--worker", "--num-envs", str(a.num_envs),
+        cmd = [python, str(pathlib.Path(__file__).resolve()), role, "--num-envs", str(a.num_envs),
                "--steps", str(a.steps), "--scenarios", *a.scenarios] + (["--traced"] if traced else [])  # fmt: skip
         if a.algos:
             cmd += ["--algos", *a.algos, "--train-steps", *map(str, a.train_steps)]
@@ -111,7 +152,10 @@ class Worker:
             env["XLA_FLAGS"] = _xla_flags()
         self.proc = subprocess.Popen(cmd, cwd=checkout, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      text=True)  # fmt: skip
-        if self.proc.stdout.readline().strip() != "ready":
+        for line in self.proc.stdout:  # a library may print on import: wait for the worker's own word
+            if line.strip() == "ready":
+                break
+        else:
             raise RuntimeError(f"the worker on {checkout} did not start")
 
     def rate(self, scenario: str) -> float:
@@ -147,11 +191,15 @@ def main() -> None:
     ap.add_argument("--out", default=None)
     ap.add_argument("--algos", nargs="*", default=[], help="time these algorithms' training instead")
     ap.add_argument("--train-steps", nargs="*", type=int, default=[], help="environment steps per call, one per algo")
+    ap.add_argument("--jaxmarl-python", default=None, help="an interpreter with jaxmarl: also time its MPE simple_tag")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--jaxmarl-worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--traced", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.algos and len(a.train_steps) != len(a.algos):
         ap.error(f"--train-steps needs one count per algorithm ({len(a.algos)}), got {len(a.train_steps)}")
+    if a.jaxmarl_worker:
+        return jaxmarl_worker(a.num_envs, a.steps)
     if a.worker:
         if a.algos:
             return train_worker(a.algos, dict(zip(a.algos, a.train_steps)))
@@ -161,15 +209,17 @@ def main() -> None:
     t0 = time.perf_counter()
     workers = {"old": Worker(_base_checkout(a.base, a.base_dir), a, traced=False),
                "new": Worker(ROOT, a, traced=False), "new_traced": Worker(ROOT, a, traced=True)}  # fmt: skip
+    jaxmarl = Worker(ROOT, a, False, a.jaxmarl_python, "--jaxmarl-worker") if a.jaxmarl_python else None
     sys.path.insert(0, str(ROOT))
     from uavsearch.bench.env_throughput import mpe2_timer
     from uavsearch.bench.report import emit, interleaved
 
     mpe = mpe2_timer(a.mpe_steps)
     timers = {(s, k): (lambda s=s, w=w: w.rate(s)) for s in a.scenarios for k, w in workers.items()}
-    rates = interleaved({**timers, **({"mpe2": mpe} if mpe is not None else {})}, a.repeats)
-    mpe_rates = rates.pop("mpe2", [])
-    for w in workers.values():
+    baselines = {**({"mpe2": mpe} if mpe is not None else {}), **({"jaxmarl": lambda: jaxmarl.rate("")} if jaxmarl else {})}
+    rates = interleaved({**timers, **baselines}, a.repeats)
+    mpe_rates, jaxmarl_rates = rates.pop("mpe2", []), rates.pop("jaxmarl", [])
+    for w in [*workers.values(), *([jaxmarl] if jaxmarl else [])]:
         w.close()
     med = statistics.median
     out = {"scenarios": {}}
@@ -180,10 +230,14 @@ def main() -> None:
         if mpe_rates:
             row["new_traced_over_mpe2"] = med([n / m for n, m in zip(rates[s, "new_traced"], mpe_rates)])
             row["old_over_mpe2"] = med([n / m for n, m in zip(rates[s, "old"], mpe_rates)])
+        if jaxmarl_rates:
+            row["new_traced_over_jaxmarl"] = med([n / m for n, m in zip(rates[s, "new_traced"], jaxmarl_rates)])
+            row["old_over_jaxmarl"] = med([n / m for n, m in zip(rates[s, "old"], jaxmarl_rates)])
         row["repeats"] = {k: rates[s, k] for k in workers}
         out["scenarios"][s] = row
     out.update({
         "mpe2_env_steps_per_s": med(mpe_rates) if mpe_rates else None,
+        "jaxmarl_env_steps_per_s": med(jaxmarl_rates) if jaxmarl_rates else None,
         "num_envs": a.num_envs, "steps": a.steps, "repeats": a.repeats, "base": a.base,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "xla_flags": _xla_flags(),
