@@ -194,8 +194,8 @@ def step(key: jax.Array, state: EnvState, actions: jax.Array, params):
     """Advance one step and auto-reset a finished episode, keeping its true last observation in info.
 
     The observation, global state and graph after a reset are each picked between those of the reset
-    state and those of the step's end: the values of computing them from the picked state (the observations
-    after a reset within one float32 ulp, their rounding), but a reset state's are nearly free under vmap (all but the fresh evader is the world's, one value for the
+    state and those of the step's end: those computed from the picked state, within one float32 ulp, but
+    a reset state's are nearly free under vmap (all but the fresh evader is the world's, one value for the
     whole batch), and the step's end's are needed for `final_obs` anyway (benchmarks/step_outputs.py).
     """
     params = as_env(params)
