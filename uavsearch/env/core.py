@@ -209,8 +209,8 @@ def step(key: jax.Array, state: EnvState, actions: jax.Array, params):
 
     out = dict(info, final_obs=obs, final_global_state=info["global_state"], final_graph=info["graph"],
                final_state=new_state)  # fmt: skip
-    out["global_state"] = pick(global_state(state_reset, params), info["global_state"])
-    out["graph"] = pick(graph_inputs(state_reset, params), info["graph"])
+    fresh = critic_inputs(state_reset, params)
+    out["global_state"], out["graph"] = pick(fresh, (info["global_state"], info["graph"]))
     return pick(obs_reset, obs), pick(state_reset, new_state), reward, terminated, truncated, out
 
 

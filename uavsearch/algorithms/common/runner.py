@@ -255,11 +255,12 @@ def train_missing(runs, progress: bool = True, tensorboard: bool = True) -> list
     trained. Every run dir is checked (`standing`) before any trains."""
     groups: dict = {}
     for trainer, seed, run_dir in runs:
+        run_dir = pathlib.Path(run_dir)
         try:
-            step = standing(trainer, pathlib.Path(run_dir), seed)
+            step = standing(trainer, run_dir, seed)
         except FinishedRunError:
             continue
-        groups.setdefault((trainer.run, step), []).append((trainer, seed, pathlib.Path(run_dir)))
+        groups.setdefault((trainer.run, step), []).append((trainer, seed, run_dir))
     for group in groups.values():
         trainers, seeds, dirs = zip(*group)
         train_runs(trainers, dirs, seeds, progress=progress, tensorboard=tensorboard)
