@@ -10,7 +10,11 @@ Each figure is `--num-envs` auto-resetting environments stepped `--steps` times 
 actions drawn before the clock starts, split over one XLA CPU device per core with pmap, as
 `benchmarks/env_throughput.py` does. The new code is timed twice: with the world a constant of
 the program (an EnvParams closed over, as the old code always was) and with the world a traced
-argument (the `Env` passed in, what training on many worlds needs). Reports the medians, the
+argument (the `Env` passed in, what training on many worlds needs). Every figure is taken in two modes
+(`MODES`): with the rollout's last state returned beside its checksum of rewards and observations, as a
+training loop carries it ("kept", the like-for-like figure), and with the checksum alone ("checksum", how
+this benchmark timed before): XLA then drops the state fields no reward or observation reads, which the
+old code's constant world let it do for the reading the world does not use. Reports the medians, the
 median of the per-round ratios new/old (masking's cost at N = 3 on S0 is in it: every slot is
 active there) and the ratio to MPE2. With `--jaxmarl-python` (an interpreter with `jaxmarl` installed, e.g.
 a venv of `pip install jaxmarl==0.2.0 jax==<this jax>`), a third worker times JaxMARL's MPE simple_tag (the
@@ -73,12 +77,44 @@ def train_worker(algos: list[str], steps: dict) -> None:
         print(timers[line.strip()](), flush=True)
 
 
+MODES = ("kept", "checksum")  # the last state returned beside the checksum, or the checksum alone
+
+
+def _rollout(params, keep: bool):
+    """(key, actions [T, E, N, 2]) -> the checksum of every step's rewards and observations, with the last state
+    too where `keep` (as a training loop carries it). Written here with `reset`, `step` and `rng.split`, which
+    both checkouts have, so that the old and the new code are timed in one scan. With the checksum alone XLA
+    drops every state field that no reward or observation reads: in the old code, whose world was a constant,
+    the grids of the reading the world does not use; in the new code, which computes every reading and
+    selects one, nothing."""
+    import jax
+    import jax.numpy as jnp
+
+    from uavsearch import rng
+    from uavsearch.env.core import reset, step
+
+    def run(key, actions):
+        n_envs = actions.shape[1]
+        k_reset, k_run = jax.random.split(key)
+        _, state = jax.vmap(reset, in_axes=(0, None))(jax.random.split(k_reset, n_envs), params)
+        batched_step = jax.vmap(step, in_axes=(0, 0, 0, None))
+
+        def body(s, k_a):
+            obs, s, reward, *_ = batched_step(rng.split(k_a[0], n_envs), s, k_a[1], params)
+            return s, jnp.sum(reward) + jnp.sum(obs)
+
+        last, sums = jax.lax.scan(body, state, (jax.random.split(k_run, actions.shape[0]), actions))
+        return (jnp.sum(sums), last) if keep else jnp.sum(sums)
+
+    return run
+
+
 def worker(scenarios: list[str], num_envs: int, steps: int, traced: bool) -> None:
-    """Compile one pmapped rollout per scenario (env_throughput's, in the checkout this process imports),
-    then answer each stdin line (a scenario) with a rate."""
+    """Compile one pmapped rollout per scenario and mode (`MODES`, in the checkout this process imports), then
+    answer each stdin line ("SCENARIO MODE") with a rate."""
     import jax
 
-    from uavsearch.bench.env_throughput import _actions, _rollout, _timer
+    from uavsearch.bench.env_throughput import _actions, _timer
     from uavsearch.env.make import make
 
     n_dev = jax.local_device_count()
@@ -88,23 +124,26 @@ def worker(scenarios: list[str], num_envs: int, steps: int, traced: bool) -> Non
         k_act, k_env = jax.random.split(jax.random.PRNGKey(0))
         acts = jax.pmap(_actions(params, num_envs // n_dev, steps))(jax.random.split(k_act, n_dev))
         keys = jax.random.split(k_env, n_dev)
-        if traced:
-            from uavsearch.env.world import bind
+        for mode in MODES:
+            keep = mode == "kept"
+            if traced:
+                from uavsearch.env.world import bind
 
-            fn = jax.pmap(lambda k, a, env: _rollout(env)(k, a), in_axes=(0, 0, None))
-            args = (keys, acts, bind(params))
-        else:
-            fn, args = jax.pmap(_rollout(params)), (keys, acts)
-        rates[name] = _timer(fn, args, num_envs * steps)
+                fn = jax.pmap(lambda k, a, env, keep=keep: _rollout(env, keep)(k, a), in_axes=(0, 0, None))
+                args = (keys, acts, bind(params))
+            else:
+                fn, args = jax.pmap(_rollout(params, keep)), (keys, acts)
+            rates[name, mode] = _timer(fn, args, num_envs * steps)
     print("ready", flush=True)
     for line in sys.stdin:
-        print(rates[line.strip()](), flush=True)
+        print(rates[tuple(line.split())](), flush=True)
 
 
 def jaxmarl_worker(num_envs: int, steps: int) -> None:
     """Compile a pmapped rollout of JaxMARL's MPE simple_tag like `worker`'s (num_envs split over the devices,
     actions drawn before the clock, checksums of every step's rewards and observations), then answer each
-    stdin line with a rate. Runs in an interpreter that has jaxmarl, so it imports nothing of this package."""
+    stdin line (ending in a mode of `MODES`) with a rate. Runs in an interpreter that has jaxmarl, so it imports
+    nothing of this package."""
     import jax
     import jax.numpy as jnp
     from jaxmarl import make
@@ -117,7 +156,7 @@ def jaxmarl_worker(num_envs: int, steps: int) -> None:
         keys = jax.random.split(key, len(env.agents))
         return {a: jax.random.randint(k, (steps, per), 0, env.action_space(a).n) for a, k in zip(env.agents, keys)}
 
-    def rollout(key, acts):
+    def rollout(key, acts, keep):
         k_reset, k_run = jax.random.split(key)
         _, state = jax.vmap(env.reset)(jax.random.split(k_reset, per))
 
@@ -126,13 +165,16 @@ def jaxmarl_worker(num_envs: int, steps: int) -> None:
             obs, st, reward, _, _ = jax.vmap(env.step)(jax.random.split(k, per), st, act)
             return st, sum(jnp.sum(r) for r in reward.values()) + sum(jnp.sum(o) for o in obs.values())
 
-        return jnp.sum(jax.lax.scan(body, state, (jax.random.split(k_run, steps), acts))[1])
+        last, sums = jax.lax.scan(body, state, (jax.random.split(k_run, steps), acts))
+        return (jnp.sum(sums), last) if keep else jnp.sum(sums)
 
-    fn = jax.pmap(rollout)
+    fns = {"kept": jax.pmap(lambda k, a: rollout(k, a, True)), "checksum": jax.pmap(lambda k, a: rollout(k, a, False))}
     args = (jax.random.split(jax.random.PRNGKey(0), n_dev), jax.pmap(actions)(jax.random.split(jax.random.PRNGKey(1), n_dev)))
-    jax.block_until_ready(fn(*args))
+    for fn in fns.values():
+        jax.block_until_ready(fn(*args))
     print("ready", flush=True)
-    for _ in sys.stdin:  # one untimed call before each timed one, as env_throughput's timer
+    for line in sys.stdin:  # one untimed call before each timed one, as env_throughput's timer
+        fn = fns[line.split()[-1]]
         jax.block_until_ready(fn(*args))
         t0 = time.perf_counter()
         jax.block_until_ready(fn(*args))
@@ -215,29 +257,37 @@ def main() -> None:
     from uavsearch.bench.report import emit, interleaved
 
     mpe = mpe2_timer(a.mpe_steps)
-    timers = {(s, k): (lambda s=s, w=w: w.rate(s)) for s in a.scenarios for k, w in workers.items()}
-    baselines = {**({"mpe2": mpe} if mpe is not None else {}), **({"jaxmarl": lambda: jaxmarl.rate("")} if jaxmarl else {})}
+    timers = {(s, m, k): (lambda s=s, m=m, w=w: w.rate(f"{s} {m}")) for s in a.scenarios for m in MODES
+              for k, w in workers.items()}  # fmt: skip
+    baselines = {**({"mpe2": mpe} if mpe is not None else {}),
+                 **({("jaxmarl", m): (lambda m=m: jaxmarl.rate(f"simple_tag {m}")) for m in MODES} if jaxmarl else {})}
     rates = interleaved({**timers, **baselines}, a.repeats)
-    mpe_rates, jaxmarl_rates = rates.pop("mpe2", []), rates.pop("jaxmarl", [])
+    mpe_rates = rates.pop("mpe2", [])
     for w in [*workers.values(), *([jaxmarl] if jaxmarl else [])]:
         w.close()
     med = statistics.median
+
+    def ratio(xs, ys):
+        return med([x / y for x, y in zip(xs, ys)])
+
     out = {"scenarios": {}}
     for s in a.scenarios:
-        row = {f"{k}_env_steps_per_s": med(rates[s, k]) for k in workers}
-        for k in ("new", "new_traced"):
-            row[f"{k}_over_old"] = med([n / o for n, o in zip(rates[s, k], rates[s, "old"])])
-        if mpe_rates:
-            row["new_traced_over_mpe2"] = med([n / m for n, m in zip(rates[s, "new_traced"], mpe_rates)])
-            row["old_over_mpe2"] = med([n / m for n, m in zip(rates[s, "old"], mpe_rates)])
-        if jaxmarl_rates:
-            row["new_traced_over_jaxmarl"] = med([n / m for n, m in zip(rates[s, "new_traced"], jaxmarl_rates)])
-            row["old_over_jaxmarl"] = med([n / m for n, m in zip(rates[s, "old"], jaxmarl_rates)])
-        row["repeats"] = {k: rates[s, k] for k in workers}
-        out["scenarios"][s] = row
+        out["scenarios"][s] = {}
+        for m in MODES:
+            r = {k: rates[s, m, k] for k in workers}
+            row = {f"{k}_env_steps_per_s": med(v) for k, v in r.items()}
+            row.update({f"{k}_over_old": ratio(r[k], r["old"]) for k in ("new", "new_traced")})
+            if mpe_rates:
+                row.update({f"{k}_over_mpe2": ratio(r[k], mpe_rates) for k in ("old", "new_traced")})
+            if jaxmarl:
+                row.update({f"{k}_over_jaxmarl": ratio(r[k], rates["jaxmarl", m]) for k in ("old", "new_traced")})
+            row["repeats"] = r
+            out["scenarios"][s][m] = row
     out.update({
         "mpe2_env_steps_per_s": med(mpe_rates) if mpe_rates else None,
-        "jaxmarl_env_steps_per_s": med(jaxmarl_rates) if jaxmarl_rates else None,
+        "jaxmarl_env_steps_per_s": {m: med(rates["jaxmarl", m]) for m in MODES} if jaxmarl else None,
+        "modes": {"kept": "the last state returned beside the checksum (what a training loop carries)",
+                  "checksum": "the checksum of rewards and observations alone (XLA drops state fields they never read)"},
         "num_envs": a.num_envs, "steps": a.steps, "repeats": a.repeats, "base": a.base,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "xla_flags": _xla_flags(),

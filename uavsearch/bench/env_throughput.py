@@ -52,17 +52,22 @@ from uavsearch.env.make import make  # noqa: E402
 
 
 def _rollout(params):
-    """A function (key, actions [T, E, N, 2]) -> checksum of E auto-resetting envs over T steps.
+    """A function (key, actions [T, E, N, 2]) -> (checksum, last state) of E auto-resetting envs over T steps.
 
-    The checksum uses every step's rewards and observations, so nothing the step computes for
-    a learner can be optimised away.
+    The checksum uses every step's rewards and observations, and the last state is returned as a
+    training loop carries it, so nothing the step computes can be optimised away: with the checksum
+    alone, XLA drops every state field that no reward or observation of the world reads.
     """
 
     def checksum(prev_state, out):
         obs, _, reward, *_ = out
         return jnp.sum(reward) + jnp.sum(obs)
 
-    return lambda key, actions: jnp.sum(rollout(key, params, actions, checksum))
+    def run(key, actions):
+        state, sums = rollout(key, params, actions, checksum, keep_state=True)
+        return jnp.sum(sums), state
+
+    return run
 
 
 def _actions(params, n_envs: int, n_steps: int):

@@ -22,7 +22,8 @@ def random_actions(key: jax.Array, n_envs: int, params, scale: float = 1.0) -> j
 
 
 def _scan(key: jax.Array, params, n_envs: int, n_steps: int, xs, actions_of: Callable, collect: Callable):
-    """Reset E envs, then step them T times; `actions_of(step_key, x) -> (env_key, actions [E, N, 2])`."""
+    """Reset E envs, then step them T times; `actions_of(step_key, x) -> (env_key, actions [E, N, 2])`.
+    Returns (the last state, `collect`'s outputs stacked over T)."""
     k_reset, k_run = jax.random.split(key)
     _, state = jax.vmap(reset, in_axes=(0, None))(jax.random.split(k_reset, n_envs), params)
     batched_step = jax.vmap(step, in_axes=(0, 0, 0, None))
@@ -32,7 +33,7 @@ def _scan(key: jax.Array, params, n_envs: int, n_steps: int, xs, actions_of: Cal
         out = batched_step(rng.split(k_env, n_envs), s, actions, params)
         return out[1], collect(s, out)
 
-    return jax.lax.scan(body, state, (jax.random.split(k_run, n_steps), xs))[1]
+    return jax.lax.scan(body, state, (jax.random.split(k_run, n_steps), xs))
 
 
 def random_rollout(key: jax.Array, params, n_envs: int, n_steps: int, collect: Callable, scale: float = 1.0):
@@ -46,9 +47,14 @@ def random_rollout(key: jax.Array, params, n_envs: int, n_steps: int, collect: C
         k_act, k_env = rng.split(k)
         return k_env, random_actions(k_act, n_envs, params, scale)
 
-    return _scan(key, params, n_envs, n_steps, None, actions_of, collect)
+    return _scan(key, params, n_envs, n_steps, None, actions_of, collect)[1]
 
 
-def rollout(key: jax.Array, params, actions: jax.Array, collect: Callable):
-    """Step E auto-resetting envs through the given actions [T, E, N, 2]; like `random_rollout`."""
-    return _scan(key, params, actions.shape[1], actions.shape[0], actions, lambda k, a: (k, a), collect)
+def rollout(key: jax.Array, params, actions: jax.Array, collect: Callable, keep_state: bool = False):
+    """Step E auto-resetting envs through the given actions [T, E, N, 2]; like `random_rollout`.
+
+    With `keep_state`, returns (the envs' last state, the collected outputs): what a training loop
+    carries from one call to the next, so that no field of the state can be left out of the program.
+    """
+    state, out = _scan(key, params, actions.shape[1], actions.shape[0], actions, lambda k, a: (k, a), collect)
+    return (state, out) if keep_state else out
