@@ -35,14 +35,16 @@ TRAINERS: dict[str, tuple[type, Callable]] = {
 }
 ALGORITHMS: tuple[str, ...] = tuple(TRAINERS)
 # the tiny size of every trainer, for the tests and `reproduce --quick` (the plumbing, not learning)
-TINY_FIELDS = {"buffer_size": 400, "batch_size": 16, "hidden": 16, "gat_features": 4, "eval_episodes": 2,
-               "num_envs": 4, "rollout_steps": 20, "epochs": 2, "minibatches": 2}  # fmt: skip
+TINY_FIELDS = {"buffer_size": 400, "batch_size": 16, "hidden": 16, "gat_features": 4, "eval_episodes": 2}
+TINY_ROLLOUT_FIELDS = {"num_envs": 4, "rollout_steps": 20, "epochs": 2, "minibatches": 2}  # the on-policy trainers'
 
 
 def tiny_fields(algo: str) -> dict:
-    """The TINY_FIELDS that the algorithm's config has."""
+    """The TINY_FIELDS that the algorithm's config has (and TINY_ROLLOUT_FIELDS for a trainer of rollouts:
+    the off-policy trainers keep their own num_envs)."""
     names = {f.name for f in dataclasses.fields(TRAINERS[algo][0])}
-    return {k: v for k, v in TINY_FIELDS.items() if k in names}
+    fields = {**TINY_FIELDS, **(TINY_ROLLOUT_FIELDS if "rollout_steps" in names else {})}
+    return {k: v for k, v in fields.items() if k in names}
 
 
 def make_config(algo: str, **fields):

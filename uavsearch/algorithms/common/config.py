@@ -129,7 +129,8 @@ class RunConfig:
 class OffPolicyConfig(RunConfig):
     """Fields of the trainers on the shared off-policy loop (the SAC family, MADDPG): Table 2's values."""
 
-    POSITIVE: ClassVar[tuple[str, ...]] = (*RunConfig.POSITIVE, "buffer_size", "batch_size", "lr_actor", "lr_critic")
+    POSITIVE: ClassVar[tuple[str, ...]] = (*RunConfig.POSITIVE, "buffer_size", "batch_size", "lr_actor", "lr_critic",
+                                           "num_envs", "updates_per_step")  # fmt: skip
     UNIT: ClassVar[tuple[str, ...]] = (*RunConfig.UNIT, "tau")
 
     buffer_size: int = 500_000
@@ -142,10 +143,28 @@ class OffPolicyConfig(RunConfig):
     """actor learning rate"""
     lr_critic: float = 1e-3
     """critic learning rate"""
+    num_envs: int = 1
+    """environments stepped together in each collection step (vmapped); steps and eval_every count transitions"""
+    updates_per_step: int = 1
+    """gradient updates after each collection step once a batch is stored (updates per transition:
+    updates_per_step / num_envs)"""
+
+    @property
+    def gradient_updates(self) -> int:
+        """Gradient updates of a whole run: every collection step from the one that stores a full batch on."""
+        first = math.ceil(self.batch_size / self.num_envs)  # the collection step that fills the first batch
+        return max(self.steps // self.num_envs - first + 1, 0) * self.updates_per_step
 
     def errors(self) -> list[str]:
-        """RunConfig's checks, and a batch that fits the buffer."""
+        """RunConfig's checks, a batch that fits the buffer, and a budget and evaluation period in whole
+        collection steps."""
         out = super().errors()
         if self.batch_size > self.buffer_size:
             out.append(f"batch_size={self.batch_size!r} must not exceed buffer_size={self.buffer_size!r}")
+        if self.num_envs > 0:
+            for name in ("steps", "eval_every"):
+                if getattr(self, name) % self.num_envs:
+                    out.append(f"{name}={getattr(self, name)!r} must be a multiple of num_envs={self.num_envs!r}")
+            if self.num_envs > self.buffer_size:
+                out.append(f"num_envs={self.num_envs!r} must not exceed buffer_size={self.buffer_size!r}")
         return out

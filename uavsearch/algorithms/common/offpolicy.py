@@ -1,10 +1,13 @@
-"""The off-policy loop shared by the SAC family and MADDPG: act, step, store, update once per step.
+"""The off-policy loop shared by the SAC family and MADDPG: act, step, store, then update.
 
 An algorithm supplies its learner (networks, targets, optimiser states; a pytree with an `actor`
 field) through three pure functions, and this module does the rest: uniform random actions until
-the replay holds one batch, one environment, running input normalisation, the Flashbax replay of
-true final observations with `terminated` (not `truncated`) stored, and the per-step metrics. The world
-is the state's (`world`), so the programs are the spec's alone.
+the replay holds one batch, `config.num_envs` environments stepped together (vmapped; one is stepped
+as it is, with no environment axis), `config.updates_per_step` gradient updates after each collection
+step once a batch is stored, running input normalisation, the Flashbax replay of true final
+observations with `terminated` (not `truncated`) stored, and the per-step metrics. Steps count
+environment transitions: a collection step takes num_envs of them. The world is the state's
+(`world`), so the programs are the spec's alone.
 """
 
 from __future__ import annotations
@@ -28,12 +31,28 @@ class OffPolicyState(NamedTuple):
     learner: Any
     replay: Any
     norm: RunningNorm
-    env: Any
-    obs: jax.Array  # [N, O]
+    env: Any  # the environments' states (leaves [E, ...] when num_envs > 1)
+    obs: jax.Array  # [N, O], or [E, N, O] when num_envs > 1
     graph: Any  # GraphObs of the current step, or None when the learner does not read it
     key: jax.Array
-    step: jax.Array  # int32 environment steps taken
+    step: jax.Array  # int32 environment steps (transitions) taken
     world: Any  # the Env trained in (left out of checkpoints: the trainer's own)
+
+
+def _environments(n_envs: int):
+    """(reset, step, graph_of) over `n_envs` environments: the environment's own for one (no environment
+    axis: today's program of one environment), vmapped over split keys for more."""
+    graph_of = lambda state, env: critic_inputs(state, env)[1]  # noqa: E731
+    if n_envs == 1:
+        return reset, step, graph_of
+
+    def reset_all(key, env):
+        return jax.vmap(reset, in_axes=(0, None))(rng.split(key, n_envs), env)
+
+    def step_all(key, state, actions, env):
+        return jax.vmap(step, in_axes=(0, 0, 0, None))(rng.split(key, n_envs), state, actions, env)
+
+    return reset_all, step_all, jax.vmap(graph_of, in_axes=(0, None))
 
 
 def make_offpolicy(config, spec, init_learner: Callable, explore: Callable, learn: Callable, uses_graph: bool):
@@ -42,20 +61,24 @@ def make_offpolicy(config, spec, init_learner: Callable, explore: Callable, lear
     uses_graph: whether the learner reads the graph inputs (GraphObs); if not, they are neither
     carried nor stored (None in the state and in every Transition), so replay holds only what is read.
     init_learner(key, obs [N, O], graph or None) -> learner;
-    explore(key, learner, obs [N, O] normalised) -> actions [N, 2] in [-1, 1];
+    explore(key, learner, obs [..., N, O] normalised) -> actions [..., N, 2] in [-1, 1];
     learn(learner, batch: Transition with normalised obs, key, live) -> (learner, metrics dict), where
     `live` (`trainer.actor_live`) is False during `config.actor_warmup` (the actors are then not to be updated).
     """
-    replay = make_replay(config.buffer_size, config.batch_size)
+    n_envs, n_updates = config.num_envs, config.updates_per_step
+    replay = make_replay(config.buffer_size, config.batch_size, add_batches=n_envs > 1)
     normalize = (lambda norm, x: norm(x)) if config.normalize_obs else (lambda norm, x: x)
+    reset_envs, step_envs, graph_of = _environments(n_envs)
+    one = (lambda tree: tree) if n_envs == 1 else (lambda tree: jax.tree.map(lambda x: x[0], tree))  # noqa: E731
 
     def init(key: jax.Array, env) -> OffPolicyState:
-        """A fresh run in `env` (an Env of `spec`): learner, an empty replay and the first episode."""
+        """A fresh run in `env` (an Env of `spec`): learner, an empty replay and the first episodes."""
         k_env, k_learner, k_run = jax.random.split(key, 3)
-        obs, env_state = reset(k_env, env)
-        graph = critic_inputs(env_state, env)[1] if uses_graph else None
-        example = Transition(obs, jnp.zeros((spec.n_agents, 2)), jnp.zeros(()), jnp.zeros((), bool), obs, graph, graph)
-        return OffPolicyState(init_learner(k_learner, obs, graph), replay.init(example), RunningNorm.create(obs.shape[-1]),
+        obs, env_state = reset_envs(k_env, env)
+        graph = graph_of(env_state, env) if uses_graph else None
+        o, g = one(obs), one(graph)
+        example = Transition(o, jnp.zeros((spec.n_agents, 2)), jnp.zeros(()), jnp.zeros((), bool), o, g, g)
+        return OffPolicyState(init_learner(k_learner, o, g), replay.init(example), RunningNorm.create(obs.shape[-1]),
                               env_state, obs, graph, k_run, jnp.zeros((), jnp.int32), own_world(env))  # fmt: skip
 
     def update(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
@@ -66,29 +89,38 @@ def make_offpolicy(config, spec, init_learner: Callable, explore: Callable, lear
         learner, metrics = learn(ts.learner, batch, k_learn, actor_live(config, ts.step))
         return ts._replace(learner=learner), {**metrics, "updated": jnp.ones((), bool)}
 
+    def updates(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
+        """`updates_per_step` gradient steps (metrics [U] for more than one)."""
+        if n_updates == 1:
+            return update(ts, key)
+        return jax.lax.scan(update, ts, rng.split(key, n_updates))
+
     def skip(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
         """No update yet (fewer than one batch stored): zero metrics of the same shapes."""
-        shapes = jax.eval_shape(update, ts, key)[1]
+        shapes = jax.eval_shape(updates, ts, key)[1]
         return ts, jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
 
     def env_step(ts: OffPolicyState, _) -> tuple[OffPolicyState, dict]:
-        """Act, step the environment, store the transition, then update once if a batch is stored."""
+        """Act, step the environments, store their transitions, then update if a batch is stored."""
         key, k_act, k_rand, k_env, k_upd = rng.split(ts.key, 5)
         warm = ~replay.can_sample(ts.replay)
         policy_act = explore(k_act, ts.learner, normalize(ts.norm, ts.obs))
         random_act = rng.uniform(k_rand, policy_act.shape, -1.0, 1.0)
         action = jnp.where(warm, random_act, policy_act)
-        obs, env_state, reward, term, trunc, info = step(k_env, ts.env, scale_actions(action, ts.world), ts.world)
+        obs, env_state, reward, term, trunc, info = step_envs(k_env, ts.env, scale_actions(action, ts.world), ts.world)
         graph, final_graph = (info["graph"], info["final_graph"]) if uses_graph else (None, None)
         tr = Transition(ts.obs, action, reward, term, info["final_obs"], ts.graph, final_graph)
         ts = ts._replace(replay=replay.add(ts.replay, tr), norm=ts.norm.update(ts.obs) if config.normalize_obs else ts.norm,
-                         env=env_state, obs=obs, graph=graph, key=key, step=ts.step + 1)  # fmt: skip
-        ts, metrics = jax.lax.cond(replay.can_sample(ts.replay), update, skip, ts, k_upd)
+                         env=env_state, obs=obs, graph=graph, key=key, step=ts.step + n_envs)  # fmt: skip
+        ts, metrics = jax.lax.cond(replay.can_sample(ts.replay), updates, skip, ts, k_upd)
         return ts, {**metrics, **episode_metrics(reward, term | trunc, info)}
 
     def run(ts: OffPolicyState, n: int) -> tuple[OffPolicyState, dict]:
-        """n environment steps (each with its update) in one scan; metrics are [n]."""
-        return jax.lax.scan(env_step, ts, None, length=n)
+        """n environment steps (a multiple of num_envs) as n / num_envs collection steps in one scan; metrics
+        are [n / num_envs, ...]: per environment and per update where there are several."""
+        if n % n_envs:
+            raise ValueError(f"run: n={n} environment steps must be a multiple of num_envs={n_envs}")
+        return jax.lax.scan(env_step, ts, None, length=n // n_envs)
 
     return init, run, update
 

@@ -26,13 +26,15 @@ class Transition(NamedTuple):
     next_graph: GraphObs | None
 
 
-def make_replay(capacity: int, batch_size: int):
-    """A uniform replay of single transitions that can be sampled once it holds `batch_size` of them.
+def make_replay(capacity: int, batch_size: int, add_batches: bool = False):
+    """A uniform replay of single transitions that can be sampled once it holds `batch_size` of them;
+    with `add_batches`, `add` takes transitions stacked on a leading axis (stored in that order).
 
     Flashbax's item buffer, with its `sample` replaced by `sample_items`: the same batch for the
     same key, drawn without jax.random's rolled loops; and its write index strongly typed.
     """
-    buffer = fbx.make_item_buffer(max_length=capacity, min_length=batch_size, sample_batch_size=batch_size)
+    buffer = fbx.make_item_buffer(max_length=capacity, min_length=batch_size, sample_batch_size=batch_size,
+                                  add_batches=add_batches)  # fmt: skip
 
     def init(example):
         """An empty buffer for items shaped like `example`."""

@@ -45,7 +45,7 @@ def make_actor(config) -> TanhActor:
 def make_trainer(config: MADDPGConfig, spec) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
     actor_mod, critic_mod, shared = make_actor(config), MLPCritic(hidden=config.hidden), config.share_actor
-    updates = config.steps - config.batch_size + 1
+    updates = config.gradient_updates
     opt_actor, opt_critic = adam(config.lr_actor, config, updates), adam(config.lr_critic, config, updates)
 
     def mu(params, obs):

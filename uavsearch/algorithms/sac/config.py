@@ -19,7 +19,7 @@ VARIANTS: dict[str, tuple[bool, bool]] = {
 
 @dataclasses.dataclass(frozen=True)
 class SACConfig(OffPolicyConfig):
-    """NGASAC and its variants (one gradient update per environment step once a batch is stored)."""
+    """NGASAC and its variants (by default one gradient update per environment step once a batch is stored)."""
 
     POSITIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.POSITIVE, "heads", "gat_features", "lr_alpha", "init_alpha")
     NONNEGATIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.NONNEGATIVE, "flows")

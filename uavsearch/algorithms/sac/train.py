@@ -42,7 +42,7 @@ class SACLearner(NamedTuple):
 def make_trainer(config: SACConfig, spec) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
     nets = make_networks(config)
-    updates = config.steps - config.batch_size + 1
+    updates = config.gradient_updates
     opt_actor = adam(config.lr_actor, config, updates)
     opt_critic = adam(config.lr_critic, config, updates)
     opt_alpha = adam(config.lr_alpha, config, updates)
