@@ -146,8 +146,7 @@ class OffPolicyConfig(RunConfig):
     num_envs: int = 1
     """environments stepped together in each collection step (vmapped); steps and eval_every count transitions"""
     updates_per_step: int = 1
-    """gradient updates after each collection step once a batch is stored (updates per transition:
-    updates_per_step / num_envs)"""
+    """gradient updates after each collection step once a batch is stored (per transition: updates_per_step / num_envs)"""
 
     @property
     def gradient_updates(self) -> int:
