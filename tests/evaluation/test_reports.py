@@ -111,3 +111,17 @@ def test_report_train_command_names_every_changed_field():
               "actor_warmup": 50_000, "lr_actor": 3e-4, "value_norm": True, "env_set": ["c2=3"]}  # fmt: skip
     assert train_command(config, "runs/x") == ("uavsearch train --algo mappo --scenario S0 --evader evasive --steps 500000 "
                                                "--imitation dagger --actor-warmup 50000 --seed 2 --run-dir runs/x --env-set c2=3")  # fmt: skip
+
+
+def test_report_train_command_of_a_grouped_seed_is_the_num_seeds_command(tmp_path):
+    from uavsearch.experiments.report_run import train_command
+
+    for s in (3, 4):
+        (tmp_path / "r" / f"seed_{s}").mkdir(parents=True)
+    config = {"algo": "ngasac", "scenario": "S0", "evader": "random", "steps": 500_000, "seed": 4, "num_envs": 4}
+    grouped = [{"step": 0, "event": "trained with 2 runs in one vmapped program"}]
+    run = str(tmp_path / "r" / "seed_4")
+    assert train_command(config, run, grouped) == ("uavsearch train --algo ngasac --scenario S0 --evader random --steps "
+                                                   f"500000 --num-envs 4 --num-seeds 2 --seed 3 --run-dir {tmp_path / 'r'}")
+    assert train_command(config, run) == ("uavsearch train --algo ngasac --scenario S0 --evader random --steps 500000 "
+                                          f"--num-envs 4 --seed 4 --run-dir {run}")  # trained alone

@@ -69,10 +69,18 @@ def _paper_cell(p: dict, name: str) -> str:
     return f"{v}" + (f" ± {s}" if s is not None else "")
 
 
-def train_command(config: dict, run_dir: str) -> str:
+def train_command(config: dict, run_dir: str, history=()) -> str:
     """The `uavsearch train` command of a saved config: its scenario, steps and seed, and every other field
-    that differs from its default."""
+    that differs from its default; for one of `train --num-seeds K`'s runs (RUN_DIR/seed_S, trained in a group
+    of K as its `history` says), that command with its first seed and RUN_DIR."""
     from uavsearch.algorithms.registry import TRAINERS
+
+    run = pathlib.Path(run_dir)
+    group = next((int(e["event"].split()[2]) for e in history if e.get("event", "").startswith("trained with ")), 1)
+    siblings = sorted(int(d.name[5:]) for d in run.parent.glob("seed_*") if d.name[5:].isdigit())
+    if group > 1 and run.name == f"seed_{config['seed']}" and len(siblings) == group:
+        grouped = dict(config, seed=siblings[0])
+        return train_command(grouped, str(run.parent)).replace(" --seed ", f" --num-seeds {group} --seed ", 1)
 
     fields = {f.name: f.default for f in dataclasses.fields(TRAINERS[config["algo"]][0])}
     cmd = f"uavsearch train --algo {config['algo']}"
@@ -126,11 +134,11 @@ def main(argv=None) -> None:
                         {"paper": paper["success"][0] / 100} if "success" in paper else {}))  # fmt: skip
     render_policy(selection["chosen"], out / "episode.gif", scenario, evader, a.seed)
     copy_record(run, out)
-    train_cmd = train_command(config, a.run)
+    train_cmd = train_command(config, a.run, last.get("history", []))
     env_set = config.get("env_set") or []
     meta = {"train_command": train_cmd, "report_command": f"python -m uavsearch.experiments.report_run --run {a.run} "
             f"--out {a.out} --episodes {a.episodes} --seed {a.seed} --select-episodes {a.select_episodes}",
-            "selection": selection, "train_commits": last.get("commits"),
+            "selection": selection, "train_commits": last.get("commits"), "train_history": last.get("history", []),
             "report_commit": git_commit(), "train_wall_clock_s": last["wall_clock_s"], "train_steps": last["step"],
             "train_machine": last.get("machine"), "eval_episodes": a.episodes,
             "eval_seed": a.seed, "report_wall_clock_s": round(time.perf_counter() - t0, 1),
