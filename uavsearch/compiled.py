@@ -36,7 +36,7 @@ def cache_dir() -> pathlib.Path | None:
     return pathlib.Path(base) / "uavsearch" / "jax"
 
 
-def use_persistent_cache(min_compile_s: float = 1.0) -> pathlib.Path | None:
+def use_persistent_cache(min_compile_s: float = 0.0) -> pathlib.Path | None:
     """Turn on JAX's persistent compilation cache in `cache_dir()` for programs that took at least
     `min_compile_s` to compile (0: every one), in this process and the processes it starts (through the
     environment); returns the directory, or None when it is off. Call it before the first compilation.
