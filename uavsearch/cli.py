@@ -151,7 +151,7 @@ def cmd_train(argv: list[str]) -> dict | list[dict] | None:
 def _train_seeds(trainer, run) -> list[dict] | None:
     """`train --num-seeds K`: seeds seed..seed+K-1 in one vmapped program (`runner.train_missing`), each into
     RUN_DIR/seed_S; the finished ones are left as they are (None when every one is)."""
-    from uavsearch.algorithms.common.rundir import RunDir
+    from uavsearch.algorithms.common.rundir import RunDir, seed_dir
     from uavsearch.algorithms.common.runner import train_missing
 
     if run.num_seeds < 1:
@@ -160,7 +160,7 @@ def _train_seeds(trainer, run) -> list[dict] | None:
         raise ValueError(f"--from={run.start_from!r} goes on from one run's checkpoint: with --num-seeds="
                          f"{run.num_seeds}, rerun the damaged seed's run dir alone")  # fmt: skip
     seeds = [run.seed + i for i in range(run.num_seeds)]
-    dirs = [pathlib.Path(run.run_dir) / f"seed_{s}" for s in seeds]
+    dirs = [seed_dir(run.run_dir, s) for s in seeds]
     if not train_missing([(trainer, s, d) for s, d in zip(seeds, dirs)], run.progress, run.tensorboard):
         print(f"{run.run_dir}: every seed's run ({', '.join(map(str, seeds))}) is finished; nothing to do")
         return None

@@ -28,7 +28,8 @@ from uavsearch.episodes import evaluate_both_readings, render_policy, select_che
 from uavsearch.experiments.paper import reported
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit
-from uavsearch.algorithms.common.rundir import RunDir
+from uavsearch.algorithms.common.rundir import RunDir, seed_dir, seeds_under
+from uavsearch.algorithms.common.runner import group_size
 
 ROWS = [("reward", "reward_mean", "reward_std", 1.0), ("paper_reward", "paper_reward_mean", "paper_reward_std", 1.0),
         ("success", "success_rate", None, 100.0),
@@ -75,10 +76,9 @@ def train_command(config: dict, run_dir: str, history=()) -> str:
     of K as its `history` says), that command with its first seed and RUN_DIR."""
     from uavsearch.algorithms.registry import TRAINERS
 
-    run = pathlib.Path(run_dir)
-    group = next((int(e["event"].split()[2]) for e in history if e.get("event", "").startswith("trained with ")), 1)
-    siblings = sorted(int(d.name[5:]) for d in run.parent.glob("seed_*") if d.name[5:].isdigit())
-    if group > 1 and run.name == f"seed_{config['seed']}" and len(siblings) == group:
+    run, group = pathlib.Path(run_dir), group_size(history)
+    siblings = seeds_under(run.parent)
+    if group > 1 and run == seed_dir(run.parent, config["seed"]) and len(siblings) == group:
         grouped = dict(config, seed=siblings[0])
         return train_command(grouped, str(run.parent)).replace(" --seed ", f" --num-seeds {group} --seed ", 1)
 

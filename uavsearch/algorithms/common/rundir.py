@@ -25,6 +25,16 @@ def step_of(name: str) -> int:
     return int(name[len("step_"):])
 
 
+def seed_dir(root, seed: int) -> pathlib.Path:
+    """ROOT/seed_S: seed S's run directory among those `train --num-seeds` writes under ROOT."""
+    return pathlib.Path(root) / f"seed_{seed}"
+
+
+def seeds_under(root) -> list[int]:
+    """The seeds of ROOT's seed_S run directories, in order."""
+    return sorted(int(d.name[len("seed_"):]) for d in pathlib.Path(root).glob("seed_*") if d.name[len("seed_"):].isdigit())
+
+
 @dataclasses.dataclass(frozen=True)
 class RunDir:
     """The paths of one run directory."""

@@ -245,8 +245,19 @@ def train_runs(trainers, run_dirs, seeds, progress: bool = True, tensorboard: bo
     runs = [_Run(t, d, s, tensorboard, None) for t, d, s in zip(trainers, run_dirs, seeds)]
     if len(runs) > 1:  # the numbers are this program's: say so where the run's history is kept
         for r in runs:
-            r.history.append({"step": r.step, "event": f"trained with {len(runs)} runs in one vmapped program"})
+            r.history.append(group_event(r.step, len(runs)))
     return _loop(runs, jit_many(trainers[0]), progress, stop_after)
+
+
+def group_event(step: int, runs: int) -> dict:
+    """The history entry of a run trained with `runs` runs in one vmapped program (`train_runs`)."""
+    return {"step": step, "event": f"trained with {runs} runs in one vmapped program"}
+
+
+def group_size(history) -> int:
+    """How many runs a run's history says it trained with in one program (1 when it trained alone)."""
+    sizes = [int(e["event"].split()[2]) for e in history if e.get("event", "").startswith("trained with ")]
+    return sizes[0] if sizes else 1
 
 
 def train_missing(runs, progress: bool = True, tensorboard: bool = True) -> list[list[pathlib.Path]]:
