@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import jax
 import jax.numpy as jnp
@@ -31,8 +32,22 @@ def test_a_shipped_policy_gives_its_reported_success_exactly(name):
     here = bitwise.recorded()["pretrained_success"]  # another CPU rounds the actors' dots otherwise (tests/bitwise.py)
     if here is not None:  # exactly what this machine recorded at this code
         assert metrics["success_rate"] == here[name]
-    n = r["episodes"]  # on any machine, within a point of the report (counted in episodes: no float edge)
-    assert abs(round(metrics["success_rate"] * n) - round(r["success_rate"] * n)) <= n // 100
+    n = r["episodes"]  # on any machine, within the bound below of the report (counted in episodes: no float edge)
+    found, reported = round(metrics["success_rate"] * n), round(r["success_rate"] * n)
+    assert abs(found - reported) <= foreign_bound(n, r["success_rate"]), (found, reported)
+
+
+def foreign_bound(n: int, p: float) -> int:
+    """Successes by which n episodes of a policy with success rate p may differ on a machine that rounds
+    otherwise: the rounding moves the trajectories apart, so its n episodes are another sample of the policy,
+    and two independent binomial counts differ by more than 4 standard deviations of their difference,
+    4 sqrt(2 n p (1 - p)), about once in 16,000 (a policy that broke falls far further)."""
+    return math.ceil(4 * math.sqrt(2 * n * p * (1 - p)))
+
+
+def test_the_foreign_machine_bound_by_hand():
+    assert foreign_bound(1000, 0.921) == 49  # 4 sqrt(2000 * 0.921 * 0.079) = 4 * 12.063 = 48.25
+    assert foreign_bound(1000, 0.5) == 90 and foreign_bound(1000, 1.0) == 0  # 4 sqrt(500) = 89.44
 
 
 def test_an_unknown_pretrained_name_is_a_clear_error():
