@@ -125,3 +125,16 @@ def test_imitation_fields_are_checked_by_name():
         make_config("ngasac", imitation_rounds=0, actor_warmup=-1, imitation_std=0.0)
     for text in ("imitation_rounds=0 must be > 0", "actor_warmup=-1 must be >= 0", "imitation_std=0.0 must be > 0"):
         assert text in str(e.value)
+
+
+@pytest.mark.parametrize("algo", sorted(TRAINERS))
+def test_a_policy_loads_with_the_imitated_actors_shapes_without_tracing_the_imitation(algo):
+    """`registry.weights_shape` reads the acting weights' shapes from the trainer without its imitation start
+    (what `evaluate` of an imitation-started policy no longer traces): they are the imitating trainer's."""
+    from uavsearch.algorithms.registry import weights_shape
+
+    imitating = _trainer(algo, **SMALL)
+    full = imitating.weights(jax.eval_shape(imitating.init, jax.random.PRNGKey(3)))
+    bare = weights_shape(imitating.config, 3)
+    assert jax.tree.structure(bare) == jax.tree.structure(full)
+    assert [(x.shape, x.dtype) for x in jax.tree.leaves(bare)] == [(x.shape, x.dtype) for x in jax.tree.leaves(full)]

@@ -54,6 +54,14 @@ def make_config(algo: str, **fields):
     return TRAINERS[algo][0](algo=algo, **fields).validate()
 
 
+def weights_shape(config, seed: int):
+    """The shapes of the acting weights a config's trainer makes, traced without its imitation start: the
+    imitated actors have the fresh ones' shapes, and tracing every DAgger round to read them cost each
+    `evaluate` of an imitation-started policy seconds."""
+    bare = TRAINERS[config.algo][1](dataclasses.replace(config, imitation="none"))
+    return bare.weights(jax.eval_shape(bare.init, jax.random.PRNGKey(seed)))
+
+
 def load_run(spec: str, check: Callable | None = None):
     """(trainer, weights) of a run directory's best checkpoint, its last with 'runs/x:last', one of its
     top candidates with 'runs/x:step_N', the imitated actors it started from with 'runs/x:start', or a
@@ -77,12 +85,11 @@ def load_run(spec: str, check: Callable | None = None):
         raise ValueError(f"policy={spec!r}: no {which} checkpoint in {run_dir} yet")
     if check is not None:
         check(trainer)
-    state = jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))
     try:
         if which != "last":
-            weights, _, _ = checkpoint.load(ckpt, trainer.weights(state))
+            weights, _, _ = checkpoint.load(ckpt, weights_shape(config, seed))
         else:
-            tree, _, _ = checkpoint.load(ckpt, saved_tree(state))
+            tree, _, _ = checkpoint.load(ckpt, saved_tree(jax.eval_shape(trainer.init, jax.random.PRNGKey(seed))))
             weights = trainer.weights(tree)
     except checkpoint.DamagedCheckpoint as e:
         raise ValueError(f"policy={spec!r}: {e}; {checkpoint.intact_note(run_dir, 'evaluate')}") from None
