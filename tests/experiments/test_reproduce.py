@@ -161,6 +161,44 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     assert recorded(Cell("mappo", "random", 1), out / "raw", budget, table4=True) is None  # no Table 4 record
 
 
+def test_seed_groups_join_the_cells_that_differ_only_by_seed():
+    from uavsearch.experiments.reproduce.plan import seed_groups
+
+    groups = seed_groups(cells("table3", 2, algos=("ngasac",)))
+    assert [g.name for g in groups] == ["ngasac_evasive_s0-1", "ngasac_evasive_s0_paper", "ngasac_random_s0-1",
+                                        "ngasac_random_s0_paper"]  # fmt: skip
+    assert [[c.name for c in g.cells] for g in groups][:2] == [["ngasac_evasive_s0", "ngasac_evasive_s1"],
+                                                               ["ngasac_evasive_s0_paper"]]  # fmt: skip
+    assert sorted(c for g in seed_groups(cells("all", 3)) for c in g.cells) == cells("all", 3)  # each cell once
+
+
+def test_seeds_together_train_each_group_in_one_program_then_evaluate_every_cell(tmp_path):
+    from uavsearch.algorithms.common.runner import group_size
+    from uavsearch.experiments.reproduce.cells import Budget
+    from uavsearch.experiments.reproduce.run import main, reproduce
+
+    out, runs = tmp_path / "out", tmp_path / "runs"
+    args = ["table3", "--quick", "--algos", "mappo", "--seeds", "2", "--seeds-together", "--out", str(out),
+            "--runs", str(runs), "--no-progress"]  # fmt: skip
+    result = main(args)
+    assert [(g["cell"], g["status"], g["trained_together"]) for g in result["groups"]] == [
+        ("mappo_evasive_s0-1", "done", [["mappo_evasive_s0", "mappo_evasive_s1"]]),
+        ("mappo_random_s0-1", "done", [["mappo_random_s0", "mappo_random_s1"]])]
+    assert [c["status"] for c in result["cells"]] == ["done"] * 4 and "(ours, 2 seeds)" in (out / "table3.md").read_text()
+    metas = {d.name: json.loads((d / "checkpoints" / "last" / "meta.json").read_text()) for d in runs.iterdir()}
+    assert {n: (m["step"], m["finished"], group_size(m["history"])) for n, m in metas.items()} == {
+        n: (800, True, 2) for n in ("mappo_evasive_s0", "mappo_evasive_s1", "mappo_random_s0", "mappo_random_s1")}
+    logs = [(runs / f"mappo_evasive_s{s}" / "metrics.jsonl").read_text() for s in (0, 1)]
+    assert logs[0] != logs[1]  # two seeds, not one run twice
+    stamps = {p: p.stat().st_mtime_ns for p in [*runs.glob("*/checkpoints/last/meta.json"), *out.glob("raw/*.json")]}
+    again = main(args)
+    assert [g["trained_together"] for g in again["groups"]] == [[], []]  # finished: nothing trains again
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    assert json.loads((out / "plan.json").read_text())["seeds_together"] is True
+    with pytest.raises(ValueError, match="seeds_together applies to the local backend only"):
+        reproduce("table3", out, runs, 2, Budget(quick=True), backend="ray", seeds_together=True)
+
+
 def test_table4_gives_each_scenario_beside_the_paper_and_the_heuristic(tmp_path):
     from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS
     from uavsearch.experiments.reproduce.tables import table4

@@ -1,6 +1,10 @@
 """Where the plan's cells run: one after another in this process (`local`), several at once in
 worker processes pinned to their own cores (`local` with jobs > 1), or as Ray tasks (`ray`).
 
+With `seeds_together` (local backend), the cells that differ only by seed first train in one vmapped
+program per group (`cells.train_together`, as `train --num-seeds`), the groups dealt out to the workers
+like cells; each cell then finds its run finished and is evaluated as any other.
+
 All run the same function per cell (`run_cell`: train or reuse, then evaluate) with the same retry
 (`with_retry`: a failed cell is tried once more, then reported with its error), and write the same
 run directories and raw records. With jobs > 1 the cores this process may use are dealt out to the
@@ -26,7 +30,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from uavsearch.experiments.reproduce import plan
 from uavsearch.compiled import release_if_crowded
-from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_table4, recorded, train_cell
+from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_table4, recorded, train_cell, train_together
 from uavsearch.algorithms.common.rundir import RunDir
 
 BACKENDS = ("local", "ray")
@@ -78,6 +82,19 @@ def _task(*args) -> dict:
         return with_retry(run_cell, *args)
     finally:
         release_if_crowded()
+
+
+def _group_task(*args) -> dict:
+    """One seed group's training (`cells.train_together`) with the cells' retry and memory release."""
+    try:
+        return with_retry(train_together, *args)
+    finally:
+        release_if_crowded()
+
+
+def run_groups(tasks: list[tuple], jobs: int = 1) -> list[dict]:
+    """Each (group, runs, budget, progress) task's training in turn here, or in `jobs` pinned workers."""
+    return [_group_task(*t) for t in tasks] if jobs == 1 else run_pinned(_group_task, tasks, jobs, announce=True)
 
 
 def run_local(tasks: list[tuple], jobs: int = 1) -> list[dict]:

@@ -15,7 +15,7 @@ import pathlib
 import platform
 import time
 
-from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS, Cell
+from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS, Cell, SeedGroup
 from uavsearch.algorithms.common.rundir import RunDir
 
 EVAL_SEED = 0
@@ -88,6 +88,20 @@ def train_cell(cell: Cell, runs: pathlib.Path, budget: Budget, progress: bool = 
     run_dir = runs / cell.name
     train_unless_finished(TRAINERS[config.algo][1](config), run_dir, cell.seed, progress=progress)  # TensorBoard as `train`
     return RunDir(run_dir).last_meta()
+
+
+def train_together(group: SeedGroup, runs: pathlib.Path, budget: Budget, progress: bool = False) -> dict:
+    """Train the group's unfinished cells in one vmapped program (`runner.train_missing`, as `train
+    --num-seeds`), each into its own run directory; finished ones are left as they are. Returns its status."""
+    from uavsearch.algorithms.common.runner import train_missing
+    from uavsearch.algorithms.registry import TRAINERS
+
+    t0 = time.perf_counter()
+    config = group.cells[0].config(budget.steps, budget.quick)
+    trainer = TRAINERS[config.algo][1](config)  # one trainer: the cells differ only by seed
+    trained = train_missing([(trainer, c.seed, runs / c.name) for c in group.cells], progress=progress)
+    return {"cell": group.name, "status": "done", "trained_together": [[d.name for d in g] for g in trained],
+            "wall_clock_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
 
 
 def _meta(t0: float, commit: str, **fields) -> dict:

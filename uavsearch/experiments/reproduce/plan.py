@@ -49,6 +49,27 @@ class Cell:
         return make_config(self.algo, **fields)
 
 
+@dataclasses.dataclass(frozen=True)
+class SeedGroup:
+    """Cells that differ only by seed: what `--seeds-together` trains in one vmapped program."""
+
+    cells: tuple[Cell, ...]
+
+    @property
+    def name(self) -> str:
+        """e.g. mappo_evasive_s0-2 (its first cell's name, the seeds as a range; a group of one: the cell's name)."""
+        first, last = self.cells[0], self.cells[-1]
+        return first.name if first is last else first.name.replace(f"_s{first.seed}", f"_s{first.seed}-{last.seed}", 1)
+
+
+def seed_groups(chosen: list[Cell]) -> list[SeedGroup]:
+    """`chosen` grouped by everything but the seed, each group's seeds in order, groups in plan order."""
+    groups: dict[tuple, list[Cell]] = {}
+    for c in sorted(chosen):
+        groups.setdefault((c.algo, c.evader, c.reading), []).append(c)
+    return [SeedGroup(tuple(g)) for g in groups.values()]
+
+
 def cells(which: str, seeds: int, algos: tuple[str, ...] = (), names: tuple[str, ...] = ()) -> list[Cell]:
     """The cells `which` (a table or all) needs, seeds 0..seeds-1, sorted and without repeats;
     only those of `algos` if any are named, and only those called `names` if any are named."""

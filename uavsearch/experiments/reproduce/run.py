@@ -2,6 +2,7 @@
 
     uavsearch reproduce all --out results/paper --runs runs/paper --seeds 3
     uavsearch reproduce table3 --quick --out /tmp/paper --runs /tmp/paper_runs   # the pipeline on a tiny budget
+    uavsearch reproduce table5 --seeds-together   # each algorithm's seeds in one vmapped program
 
 Each cell of the plan (`plan.py`) trains in its run directory, which is reused when finished and
 resumed when not, then is evaluated into `<out>/raw/<cell>.json` (`cells.py`), reused while it
@@ -23,8 +24,8 @@ from typing import Literal
 import tyro
 
 from uavsearch.experiments.reproduce import plan
-from uavsearch.experiments.reproduce.backends import BACKENDS, core_groups, run_local, run_ray
-from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic
+from uavsearch.experiments.reproduce.backends import BACKENDS, core_groups, run_groups, run_local, run_ray
+from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic, recorded
 from uavsearch.experiments.reproduce.figures import write_figures
 from uavsearch.experiments.reproduce.report import write_report
 from uavsearch.experiments.reproduce.tables import write_tables
@@ -71,14 +72,17 @@ class Args:
     """the CPUs each cell's Ray task holds"""
     train: bool = True
     """train the missing cells; --no-train evaluates and tabulates only the finished ones (the rest: "missing")"""
+    seeds_together: bool = False
+    """local backend: train the cells that differ only by seed in one vmapped program per group (as `train --num-seeds`; a seed's numbers then differ from its solo run's by rounding)"""
 
 
 def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, budget: Budget, progress: bool = True,
               algos: tuple[str, ...] = (), backend: str = "local", address: str | None = None,
               cpus_per_cell: float = 1.0, train: bool = True, command: str = "", jobs: int = 1,
-              names: tuple[str, ...] = ()) -> dict:  # fmt: skip
+              names: tuple[str, ...] = (), seeds_together: bool = False) -> dict:  # fmt: skip
     """Run the plan of `which` (only `algos`' cells if any are named, only the cells called `names` if
-    any are); returns {"cells": statuses, "tables": {name: markdown}, "figures": {file: source}}."""
+    any are; with `seeds_together`, cells that differ only by seed train together first); returns
+    {"cells": statuses, "groups": the seed groups' statuses, "tables": {name: markdown}, "figures": {file: source}}."""
     commit = git_commit()  # before this plan writes anything: its outputs may be tracked files of the checkout
     cells = plan.cells("all" if which == "figures" else which, seeds, algos, names)
     wanted = plan.TABLES if which in ("all", "figures") else (which,)
@@ -86,12 +90,18 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
         raise ValueError(f"backend={backend!r} is unknown; valid: {', '.join(BACKENDS)}")
     if jobs != 1 and backend != "local":
         raise ValueError(f"jobs={jobs!r} applies to the local backend only (backend={backend!r}: use cpus_per_cell)")
+    if seeds_together and backend != "local":
+        raise ValueError(f"seeds_together applies to the local backend only (backend={backend!r})")
     core_groups(jobs)  # a bad jobs fails before anything runs
     if backend == "ray":
         out, runs = out.resolve(), runs.resolve()  # a Ray worker's working directory need not be ours
     raw = out / "raw"
     raw.mkdir(parents=True, exist_ok=True)
     in_table4 = {c for c in cells if "table4" in wanted and (c.algo, c.evader, c.reading) == ("ngasac", "evasive", "default")}
+    groups = []
+    if seeds_together and train:  # not a cell whose raw records stand for a run on another machine (see run_cell)
+        todo = [c for c in cells if (runs / c.name).exists() or recorded(c, raw, budget, c in in_table4) is None]
+        groups = run_groups([(g, runs, budget, progress and jobs == 1) for g in plan.seed_groups(todo) if len(g.cells) > 1], jobs)
     tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local" and jobs == 1, train, commit) for c in cells]
     statuses = run_local(tasks, jobs) if backend == "local" else run_ray(tasks, address, cpus_per_cell)
     for evader in sorted({c.evader for c in cells}):
@@ -101,9 +111,9 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
     texts = {} if which == "figures" else write_tables(raw, out, list(wanted))
     figures = write_figures(raw, out, list(wanted))
     summary = {"command": command, "commit": commit, "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "jobs": jobs, "train": train,
-               "budget": dataclasses.asdict(budget), "cells": statuses}  # fmt: skip
+               "seeds_together": seeds_together, "budget": dataclasses.asdict(budget), "groups": groups, "cells": statuses}  # fmt: skip
     (out / "plan.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return {"cells": statuses, "tables": texts, "figures": figures}
+    return {"cells": statuses, "groups": groups, "tables": texts, "figures": figures}
 
 
 def main(argv=None) -> dict:
@@ -117,12 +127,15 @@ def main(argv=None) -> dict:
     budget = Budget(steps=a.steps, quick=a.quick, **sizes)
     try:
         result = reproduce(a.which, pathlib.Path(a.out), pathlib.Path(a.runs), a.seeds, budget, a.progress, a.algos,
-                           a.backend, a.address, a.cpus_per_cell, a.train, command, a.jobs, a.cells)  # fmt: skip
+                           a.backend, a.address, a.cpus_per_cell, a.train, command, a.jobs, a.cells, a.seeds_together)  # fmt: skip
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
     write_report(pathlib.Path(a.out))
     for text in result["tables"].values():
         print(text + "\n")
+    for s in result["groups"]:
+        if s["status"] == "failed":
+            print(f"seed group {s['cell']} failed after {s['attempts']} attempts ({s['error']}): its cells trained one by one")
     failed = [s for s in result["cells"] if s["status"] == "failed"]
     for s in failed:
         print(f"failed: {s['cell']} after {s['attempts']} attempts: {s['error']}")
