@@ -174,7 +174,8 @@ def main() -> None:
             }  # fmt: skip
     out = {"summary": summary, "heuristic_success": heuristic, "threshold": a.threshold, "eval_episodes": a.eval_episodes,
            "train_args": extra, "jobs": a.jobs, "cache": a.cache, "runs": results,
-           "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"}  # fmt: skip
+           "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+           "cores_usable": sorted(os.sched_getaffinity(0))}  # fmt: skip  # e.g. under taskset
     emit(out, "benchmarks/time_to_policy.py", None, t0, False, a.out)
 
 

@@ -127,7 +127,7 @@ def test_imitation_fields_are_checked_by_name():
         assert text in str(e.value)
 
 
-@pytest.mark.parametrize("algo", sorted(TRAINERS))
+@pytest.mark.parametrize("algo", ["mappo", "ngasac", "maddpg"])  # the three trainers (the SAC variants share one)
 def test_a_policy_loads_with_the_imitated_actors_shapes_without_tracing_the_imitation(algo):
     """`registry.weights_shape` reads the acting weights' shapes from the trainer without its imitation start
     (what `evaluate` of an imitation-started policy no longer traces): they are the imitating trainer's."""
