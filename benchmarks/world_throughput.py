@@ -211,14 +211,12 @@ class Worker:
 
 
 def _base_checkout(rev: str, given: str | None) -> pathlib.Path:
-    """A worktree of `rev` (made under /tmp when not given)."""
-    if given:
-        return pathlib.Path(given)
-    path = pathlib.Path(f"/tmp/uavsearch-base-{rev}")
-    if not path.exists():
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), rev], check=True,
-                       capture_output=True)  # fmt: skip
-    return path
+    """`bench.checkout.base_checkout` of this checkout, imported here: a worker imports the package of the
+    checkout it times (or none, under JaxMARL's interpreter), so the module itself imports none."""
+    sys.path.insert(0, str(ROOT))
+    from uavsearch.bench.checkout import base_checkout
+
+    return base_checkout(ROOT, rev, given)
 
 
 def main() -> None:
