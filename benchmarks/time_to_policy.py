@@ -116,19 +116,27 @@ def main() -> None:
     groups = queue.Queue()
     for g in core_groups(a.jobs) if a.jobs > 1 else [None]:
         groups.put(g)
-    heuristic = {e: evaluate_policy("heuristic", "S0", e, a.heuristic_episodes, seed=0)[0]["success_rate"] for e in a.evaders}
     exe = str(pathlib.Path(sys.executable).with_name("uavsearch"))
     work = pathlib.Path(a.work or tempfile.mkdtemp(prefix="time-to-policy-"))
     tasks = [(t, e, s) for t in a.trainings for e in a.evaders for s in a.seeds]
     results: dict = {}
 
+    def name_of(task) -> str:
+        training, evader, seed = task
+        algo, _, imitation = training.partition(":")
+        return f"{algo}_{imitation or 'none'}_{evader}_s{seed}"
+
+    taken = [str(work / name_of(t)) for t in tasks if (work / name_of(t)).exists()]
+    if taken:
+        raise SystemExit(f"error: run directories already there: {', '.join(taken)}; give an empty --work")
+    heuristic = {e: evaluate_policy("heuristic", "S0", e, a.heuristic_episodes, seed=0)[0]["success_rate"]
+                 for e in a.evaders}  # fmt: skip
+
     def one(task):
         training, evader, seed = task
         algo, _, imitation = training.partition(":")
-        name = f"{algo}_{imitation or 'none'}_{evader}_s{seed}"
+        name = name_of(task)
         run_dir = work / name
-        if run_dir.exists():
-            raise SystemExit(f"error: {run_dir} exists; give an empty --work")
         command = [exe, "train", "--algo", algo, "--scenario", "S0", "--evader", evader, "--seed", str(seed),
                    "--imitation", imitation or "none", "--eval-episodes", str(a.eval_episodes), "--run-dir",
                    str(run_dir), "--no-progress", "--no-tensorboard", *extra]  # fmt: skip

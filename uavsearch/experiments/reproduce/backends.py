@@ -30,7 +30,8 @@ from concurrent.futures.process import BrokenProcessPool
 
 from uavsearch.experiments.reproduce import plan
 from uavsearch.compiled import release_if_crowded
-from uavsearch.experiments.reproduce.cells import Budget, evaluate_cell, evaluate_table4, recorded, train_cell, train_together
+from uavsearch.experiments.reproduce.cells import (Budget, evaluate_cell, evaluate_table4, recorded, train_cell,
+                                                   train_together)
 from uavsearch.algorithms.common.rundir import RunDir
 
 BACKENDS = ("local", "ray")

@@ -101,7 +101,8 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
     groups = []
     if seeds_together and train:  # not a cell whose raw records stand for a run on another machine (see run_cell)
         todo = [c for c in cells if (runs / c.name).exists() or recorded(c, raw, budget, c in in_table4) is None]
-        groups = run_groups([(g, runs, budget, progress and jobs == 1) for g in plan.seed_groups(todo) if len(g.cells) > 1], jobs)
+        together = [g for g in plan.seed_groups(todo) if len(g.cells) > 1]
+        groups = run_groups([(g, runs, budget, progress and jobs == 1) for g in together], jobs)
     tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local" and jobs == 1, train, commit) for c in cells]
     statuses = run_local(tasks, jobs) if backend == "local" else run_ray(tasks, address, cpus_per_cell)
     for evader in sorted({c.evader for c in cells}):
@@ -135,7 +136,8 @@ def main(argv=None) -> dict:
         print(text + "\n")
     for s in result["groups"]:
         if s["status"] == "failed":
-            print(f"seed group {s['cell']} failed after {s['attempts']} attempts ({s['error']}): its cells trained one by one")
+            print(f"seed group {s['cell']} failed after {s['attempts']} attempts ({s['error']}): "
+                  "its cells trained one by one")  # fmt: skip
     failed = [s for s in result["cells"] if s["status"] == "failed"]
     for s in failed:
         print(f"failed: {s['cell']} after {s['attempts']} attempts: {s['error']}")
