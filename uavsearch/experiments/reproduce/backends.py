@@ -30,8 +30,8 @@ from concurrent.futures.process import BrokenProcessPool
 
 from uavsearch.experiments.reproduce import plan
 from uavsearch.compiled import release_if_crowded
-from uavsearch.experiments.reproduce.cells import (Budget, evaluate_cell, evaluate_table4, recorded, train_cell,
-                                                   train_together)
+from uavsearch.experiments.reproduce.cells import (Budget, evaluate_cell, evaluate_table4, kept_elsewhere,
+                                                   train_cell, train_together)
 from uavsearch.algorithms.common.rundir import RunDir
 
 BACKENDS = ("local", "ray")
@@ -49,7 +49,7 @@ def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
     whose raw records were made on this budget is done: its records are kept as they are (a committed
     reproduction on a fresh clone). `commit` (the plan's) goes in the raw records."""
     t0 = time.perf_counter()
-    if not (runs / cell.name).exists() and (record := recorded(cell, raw, budget, table4)) is not None:
+    if (record := kept_elsewhere(cell, runs, raw, budget, table4)) is not None:
         return {"cell": cell.name, "status": "done", "train_steps": record["identity"]["train_steps"],
                 "wall_clock_s": 0.0, "run": "not on this machine: its raw records are reused"}  # fmt: skip
     if not train and not finished(runs / cell.name):

@@ -72,6 +72,12 @@ def recorded(cell: Cell, raw: pathlib.Path, budget: Budget, table4: bool = False
     return record
 
 
+def kept_elsewhere(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, table4: bool = False) -> dict | None:
+    """The cell's raw record when its run is not on this machine and `recorded` keeps it (the cell is then
+    done without training), else None."""
+    return None if (runs / cell.name).exists() else recorded(cell, raw, budget, table4)
+
+
 def _both_readings(policy: str, scenario: str, evader: str, episodes: int) -> dict:
     """The metrics of `episodes` episodes (evaluation seed EVAL_SEED), the paper's reading beside."""
     from uavsearch.episodes import evaluate_both_readings

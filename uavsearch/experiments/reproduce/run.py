@@ -25,7 +25,7 @@ import tyro
 
 from uavsearch.experiments.reproduce import plan
 from uavsearch.experiments.reproduce.backends import BACKENDS, core_groups, run_groups, run_local, run_ray
-from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic, recorded
+from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic, kept_elsewhere
 from uavsearch.experiments.reproduce.figures import write_figures
 from uavsearch.experiments.reproduce.report import write_report
 from uavsearch.experiments.reproduce.tables import write_tables
@@ -100,7 +100,7 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
     in_table4 = {c for c in cells if "table4" in wanted and (c.algo, c.evader, c.reading) == ("ngasac", "evasive", "default")}
     groups = []
     if seeds_together and train:  # not a cell whose raw records stand for a run on another machine (see run_cell)
-        todo = [c for c in cells if (runs / c.name).exists() or recorded(c, raw, budget, c in in_table4) is None]
+        todo = [c for c in cells if kept_elsewhere(c, runs, raw, budget, c in in_table4) is None]
         together = [g for g in plan.seed_groups(todo) if len(g.cells) > 1]
         groups = run_groups([(g, runs, budget, progress and jobs == 1) for g in together], jobs)
     tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local" and jobs == 1, train, commit) for c in cells]
