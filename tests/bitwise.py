@@ -27,31 +27,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from uavsearch.compiled import host_key
+
 PATH = pathlib.Path(__file__).parent / "data" / "bitwise.json"
 # the preset, random obstacles with the random evader, a fourth searcher, the static-targets task
 ENV_CASES = (("S0", "evasive"), ("S3", "random"), ("S4", "random"), ("S5", "evasive"))
 HEURISTIC_CASES = (("S0", "evasive"), ("S4", "random"))
 ENV_STEPS, ENV_COUNT, EPISODES = 300, 4, 32
-
-
-def host_key() -> str:
-    """What XLA's CPU code depends on here: the architecture, jaxlib's version and a hash of the CPU's
-    instruction-set extensions (vector, matrix and fused-multiply units)."""
-    import platform
-
-    import jaxlib
-
-    flags = set()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith(("flags", "Features")):
-                    flags = set(line.split(":", 1)[1].split())
-                    break
-    except OSError:
-        pass
-    isa = sorted(x for x in flags if x.startswith(("sse", "ssse", "avx", "amx", "fma", "f16c", "asimd", "sve", "neon")))
-    return f"{platform.machine()}-jaxlib{jaxlib.__version__}-{hashlib.sha256(' '.join(isa).encode()).hexdigest()[:12]}"
 
 
 # digests that every machine recorded so far computes alike (no dots, no reassociated reductions)

@@ -16,6 +16,7 @@ abort, at whichever test comes next; this was the crash of earlier full runs).
 
 from __future__ import annotations
 
+from uavsearch import stored
 from uavsearch.compiled import release_if_crowded, use_persistent_cache
 
 use_persistent_cache(min_compile_s=0)  # the many small programs add up too
@@ -40,6 +41,8 @@ def open_params():
 
 @pytest.fixture(autouse=True)
 def _release_compiled():
-    """After each test, drop the compiled programs if the worker holds too many (see the module's docstring)."""
+    """After each test, drop the compiled programs if the worker holds too many (see the module's docstring),
+    and stop keeping results (`uavsearch.stored`) that a command run in the test kept."""
     yield
     release_if_crowded()
+    stored.disable()  # a command run in this process (`cli.main`) turned it on for the commands alone

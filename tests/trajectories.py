@@ -62,7 +62,7 @@ def load() -> dict:
 if __name__ == "__main__":
     if sys.argv[1:] != ["--record"]:
         raise SystemExit("usage: python -m tests.trajectories --record")
-    from tests.bitwise import host_key
+    from uavsearch.compiled import host_key
     from uavsearch.provenance import git_commit
 
     arrays = {}

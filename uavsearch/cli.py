@@ -259,10 +259,13 @@ COMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the `uavsearch` command (compiled programs persist between calls: `compiled.use_persistent_cache`)."""
+    """Entry point of the `uavsearch` command (compiled programs persist between calls: `compiled.use_persistent_cache`,
+    and so do the executables and start layouts a repeated command would make again: `stored`)."""
+    from uavsearch import stored
     from uavsearch.compiled import use_persistent_cache
 
     use_persistent_cache()
+    stored.enable()
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["train"]:
         cmd_train(argv[1:])

@@ -17,6 +17,7 @@ calls recompile what they need, with results bitwise those of the first compilat
 from __future__ import annotations
 
 import gc
+import hashlib
 import os
 import pathlib
 
@@ -88,3 +89,23 @@ def release_if_crowded(share: float = SHARE) -> bool:
     jax.clear_caches()
     gc.collect()
     return True
+
+
+def host_key() -> str:
+    """What XLA's CPU code depends on here: the architecture, jaxlib's version and a hash of the CPU's
+    instruction-set extensions (vector, matrix and fused-multiply units)."""
+    import platform
+
+    import jaxlib
+
+    flags = set()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith(("flags", "Features")):
+                    flags = set(line.split(":", 1)[1].split())
+                    break
+    except OSError:
+        pass
+    isa = sorted(x for x in flags if x.startswith(("sse", "ssse", "avx", "amx", "fma", "f16c", "asimd", "sve", "neon")))
+    return f"{platform.machine()}-jaxlib{jaxlib.__version__}-{hashlib.sha256(' '.join(isa).encode()).hexdigest()[:12]}"

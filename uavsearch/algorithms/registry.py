@@ -9,6 +9,7 @@ from typing import Callable
 
 import jax
 
+from uavsearch import stored
 from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.common.checkpoint import saved_tree
 from uavsearch.algorithms.common.rundir import PolicySpec
@@ -58,8 +59,11 @@ def weights_shape(config, seed: int):
     """The shapes of the acting weights a config's trainer makes, traced without its imitation start: the
     imitated actors have the fresh ones' shapes, and tracing every DAgger round to read them cost each
     `evaluate` of an imitation-started policy seconds."""
-    bare = TRAINERS[config.algo][1](dataclasses.replace(config, imitation="none"))
-    return bare.weights(jax.eval_shape(bare.init, jax.random.PRNGKey(seed)))
+    def shapes():
+        bare = TRAINERS[config.algo][1](dataclasses.replace(config, imitation="none"))
+        return bare.weights(jax.eval_shape(bare.init, jax.random.PRNGKey(seed)))
+
+    return stored.value("weights_shape", (config, seed), shapes)
 
 
 def load_run(spec: str, check: Callable | None = None):

@@ -279,9 +279,13 @@ def _bind(params: EnvParams, spec: Spec) -> Env:
         start_covered=jnp.zeros((n_words, n_cells), jnp.uint32), **floats, **shaping,
     )  # fmt: skip
     env = Env(spec, world)
+    from uavsearch import stored
     from uavsearch.env.core import fixed_layout_start  # the stages live there; core imports this module
 
-    free, radar0, covered = fixed_layout_start(env)
+    def layout():
+        return tuple(np.asarray(x) for x in fixed_layout_start(env))
+
+    free, radar0, covered = map(jnp.asarray, stored.value("layout", (params, spec), layout))
     return Env(spec, world._replace(free=free, start_radar=radar0, start_covered=covered))
 
 

@@ -12,6 +12,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from uavsearch import stored
 from uavsearch.policy import Policy
 from uavsearch.env.core import reset, step_env
 from uavsearch.env.state import FOCUSED, EnvState
@@ -94,8 +95,9 @@ def evaluate_in(key: jax.Array, build, weights, params, n_episodes: int) -> Epis
     """Like `evaluate` for the policy build(weights, env), built inside the program.
 
     `build` is static (hashable) and both weights and the world traced: one compiled program per
-    spec evaluates every world and every checkpoint of a config (`registry.resolve_builder` makes one)."""
-    return _evaluate_in(key, build, weights, as_env(params), n_episodes)
+    spec evaluates every world and every checkpoint of a config (`registry.resolve_builder` makes one); where a
+    command keeps programs (`stored`), a later call runs the compiled one it kept."""
+    return stored.call(_evaluate_in, (key, build, weights, as_env(params), n_episodes), static_argnums=(1, 4))
 
 
 @partial(jax.jit, static_argnums=(1, 4))
@@ -110,7 +112,7 @@ def _evaluate_many(key, build, weights, envs, n_episodes):
 
 def evaluate_many(key: jax.Array, build, weights, envs, n_episodes: int) -> EpisodeRecord:
     """Like `evaluate_in` with one world per episode: `envs` an Env whose world leaves have a leading [E] axis."""
-    return _evaluate_many(key, build, weights, envs, n_episodes)
+    return stored.call(_evaluate_many, (key, build, weights, envs, n_episodes), static_argnums=(1, 4))
 
 
 @dataclasses.dataclass(frozen=True)
