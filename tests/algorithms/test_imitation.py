@@ -19,7 +19,7 @@ import pytest
 from tests.helpers import RESET, STEP, leaves_equal, tiny_config
 from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.common.runner import train_run
-from uavsearch.algorithms.common.team import apply_actors
+from uavsearch.algorithms.common.team import apply_actors, normalises_actor_inputs, shares_actor
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.algorithms.registry import TRAINERS, load_run, make_config
 from uavsearch.env.dynamics import unscale_actions
@@ -52,8 +52,9 @@ def heuristic_samples(params, steps: int = 150):
 
 
 def _action_error(trainer, weights, obs, target) -> float:
-    x = weights.norm(obs) if trainer.config.normalize_obs else obs
-    dist = apply_actors(trainer.policy.make_actor(trainer.config), weights.actor, x, trainer.config.share_actor)
+    x = weights.norm(obs) if normalises_actor_inputs(trainer.config) else obs
+    module = trainer.policy.make_actor(trainer.config, trainer.env_params)
+    dist = apply_actors(module, weights.actor, x, shares_actor(trainer.config))
     return float(jnp.mean((dist.mode() - target) ** 2)), dist
 
 

@@ -71,11 +71,12 @@ class Actor(nn.Module):
     layers: int = 2
     flows: int = 4
     action_dim: int = 2
+    torso: nn.Module | None = None  # features of the observation in place of MLP_i (`networks/entity.py`)
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> ActionDist:
         """obs [..., O] -> ActionDist."""
-        h = MLP((self.hidden,) * self.layers)(obs)
+        h = MLP((self.hidden,) * self.layers)(obs) if self.torso is None else self.torso(obs)
         d, f = self.action_dim, self.flows
         widths = {"fc_u": d, "fc_sigma": d} | ({"fc_z": f * d, "fc_w": f * d, "fc_b": f} if f else {})
         mean, log_std, *flow = dense_heads(h, widths)

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from uavsearch.algorithms.common.team import ActorWeights, apply_actors
+from uavsearch.algorithms.common.team import ActorWeights, apply_actors, normalises_actor_inputs, shares_actor
 from uavsearch.algorithms.common.trainer import Trainer
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.env.core import reset, step
@@ -58,11 +58,11 @@ def make_pretrain(trainer: Trainer):
     """pretrain(weights, key, env) -> (weights, final loss per round [R]): DAgger of the heuristic in the Env `env`
     (`trainer.env` for a bound trainer's own world)."""
     cfg = trainer.config
-    module, shared = trainer.policy.make_actor(cfg), cfg.share_actor
+    shared = shares_actor(cfg)
     team = trainer.policy.world_builder()
     rounds, t_len = cfg.imitation_rounds, max(cfg.imitation_steps // ENVS, 1)
     opt, log_std = optax.adam(LR), float(jnp.log(cfg.imitation_std))
-    normalize = (lambda n, x: n(x)) if cfg.normalize_obs else (lambda n, x: x)
+    normalize = (lambda n, x: n(x)) if normalises_actor_inputs(cfg) else (lambda n, x: x)
     env_reset = jax.vmap(reset, in_axes=(0, None))
     env_step = jax.vmap(step, in_axes=(0, 0, 0, None))
 
@@ -85,7 +85,7 @@ def make_pretrain(trainer: Trainer):
 
         return jax.lax.scan(one, carry, jax.random.split(key, t_len))
 
-    def fit(actor, opt_state, norm, data, filled, key):
+    def fit(module, actor, opt_state, norm, data, filled, key):
         """imitation_updates minibatch steps on samples drawn uniformly from the filled rounds."""
         obs_all, target_all = data  # [R, M, N, O], [R, M, N, 2]
 
@@ -105,6 +105,7 @@ def make_pretrain(trainer: Trainer):
     def pretrain(weights: ActorWeights, key: jax.Array, params):
         k_env, k_memory, k_rounds = jax.random.split(key, 3)
         heuristic = make_heuristic(params)
+        module = trainer.policy.make_actor(cfg, params)
         obs, env = env_reset(jax.random.split(k_env, ENVS), params)
         carry = (env, obs, jax.vmap(heuristic.init)(jax.random.split(k_memory, ENVS)))
         m, n, o = t_len * ENVS, obs.shape[1], obs.shape[2]
@@ -117,7 +118,7 @@ def make_pretrain(trainer: Trainer):
             carry, (obs_r, target_r) = collect(weights, carry, k_collect, r == 0, params, heuristic)
             data = tuple(d.at[r].set(x.reshape((m,) + x.shape[2:])) for d, x in zip(data, (obs_r, target_r)))
             norm = weights.norm.update(obs_r) if cfg.normalize_obs else weights.norm
-            actor, opt_state, loss = fit(weights.actor, opt_state, norm, data, r + 1, k_fit)
+            actor, opt_state, loss = fit(module, weights.actor, opt_state, norm, data, r + 1, k_fit)
             return (ActorWeights(actor, norm), opt_state, carry, data), loss
 
         c0 = (weights, opt.init(weights.actor), carry, data)

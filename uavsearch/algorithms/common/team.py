@@ -42,11 +42,23 @@ def apply_actors(module, params, obs: jax.Array, shared: bool, agent_major: bool
     return jax.vmap(module.apply, in_axes=(None if shared else 0, axis), out_axes=out_axis)(params, obs)
 
 
+def shares_actor(config) -> bool:
+    """Whether one set of actor weights flies every searcher: `share_actor`, or an entity actor (always shared)."""
+    return config.share_actor or getattr(config, "actor", "mlp") == "entity"
+
+
+def normalises_actor_inputs(config) -> bool:
+    """Whether the actors read running-normalised observations: an entity actor reads them as they are (its
+    teammate blocks of zeros mark absent teammates, `networks/entity.py`)."""
+    return config.normalize_obs and getattr(config, "actor", "mlp") != "entity"
+
+
 @dataclasses.dataclass(frozen=True)
 class TeamPolicy:
     """Hashable builder weights -> Policy: normalised inputs, the actors' mode, physical outputs.
 
-    `make_actor(config)` builds the actor module; config needs `share_actor` and `normalize_obs`.
+    `make_actor(config, params)` builds the actor module for the observations of `params` (an Env, EnvParams or
+    spec); config needs `share_actor` and `normalize_obs`.
     """
 
     make_actor: Callable
@@ -56,7 +68,7 @@ class TeamPolicy:
 
     def __call__(self, weights: ActorWeights) -> Policy:
         """The team policy of these weights."""
-        module, shared = self.make_actor(self.config), self.config.share_actor
+        module, shared = self.make_actor(self.config, self.env_params), shares_actor(self.config)
         n = self.env_params.n_agents
         actor = weights.actor
         if not shared and n != self.trained_agents:
@@ -64,7 +76,7 @@ class TeamPolicy:
             actor = jax.tree.map(lambda p: p[idx], actor)
 
         def act(key, obs):
-            x = weights.norm(obs) if self.config.normalize_obs else obs
+            x = weights.norm(obs) if normalises_actor_inputs(self.config) else obs
             return scale_actions(apply_actors(module, actor, x, shared).mode(), self.env_params)
 
         return stateless(act)

@@ -36,8 +36,8 @@ class MADDPGLearner(NamedTuple):
     opt_critic: Any
 
 
-def make_actor(config) -> TanhActor:
-    """One searcher's deterministic actor."""
+def make_actor(config, params=None) -> TanhActor:
+    """One searcher's deterministic actor (whatever the observations)."""
     return TanhActor(hidden=config.hidden)
 
 

@@ -43,6 +43,9 @@ class MAPPOConfig(RunConfig):
     """critic learning rate"""
     max_grad_norm: float = 0.5
     """clip of each gradient's global norm"""
+    actor: Literal["mlp", "entity"] = "mlp"
+    """mlp | entity: the actor's torso; entity reads its own and each teammate's features as tokens, with one set of
+    weights for every searcher and any team size (networks/entity.py; it reads the observation unnormalised)"""
 
     @property
     def batch_steps(self) -> int:

@@ -17,7 +17,8 @@ import optax
 
 from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm, standardize, unstandardize
-from uavsearch.algorithms.common.team import ActorWeights, TeamPolicy, apply_actors, init_actors
+from uavsearch.algorithms.common.team import (ActorWeights, TeamPolicy, apply_actors, init_actors,
+                                               normalises_actor_inputs, shares_actor)
 from uavsearch.algorithms.common.imitation import with_imitation
 from uavsearch.algorithms.common.trainer import (Trainer, actor_live, adam, episode_metrics, gated, over_spec, own_world,
                                                  pure_train)
@@ -25,7 +26,9 @@ from uavsearch.algorithms.mappo import losses
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.env.core import critic_inputs, reset, step
 from uavsearch.env.dynamics import scale_actions
+from uavsearch.env.observation import TARGET, extras_layout
 from uavsearch.networks.actors import Actor
+from uavsearch.networks.entity import EntityTorso
 from uavsearch.networks.mlp import MLP
 
 
@@ -59,21 +62,27 @@ class Rollout(NamedTuple):
     returns: jax.Array  # [T, E]
 
 
-def make_actor(config) -> Actor:
-    """One searcher's Gaussian (tanh-squashed) actor."""
-    return Actor(hidden=config.hidden, flows=0)
+def make_actor(config, params) -> Actor:
+    """One searcher's Gaussian (tanh-squashed) actor for the observations of `params`: an MLP torso, or with
+    `actor="entity"` the entity torso (`networks/entity.py`)."""
+    torso = None
+    if config.actor == "entity":
+        torso = EntityTorso(params.radar_rays, TARGET.size + extras_layout(params).size, hidden=config.hidden)
+    return Actor(hidden=config.hidden, flows=0, torso=torso)
 
 
 @over_spec
 def make_trainer(config: MAPPOConfig, spec) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
-    actor_mod, critic_mod, shared = make_actor(config), MLP((config.hidden, config.hidden), out=1), config.share_actor
+    actor_mod, critic_mod = make_actor(config, spec), MLP((config.hidden, config.hidden), out=1)
+    shared = shares_actor(config)
     e, t_len = config.num_envs, config.rollout_steps
     n_updates = config.steps // config.batch_steps * config.epochs * config.minibatches
 
     opt_actor = adam(config.lr_actor, config, n_updates, config.max_grad_norm)
     opt_critic = adam(config.lr_critic, config, n_updates, config.max_grad_norm)
     norm_obs = (lambda n, x: n(x)) if config.normalize_obs else (lambda n, x: x)
+    norm_actor = norm_obs if normalises_actor_inputs(config) else (lambda n, x: x)
     env_reset = jax.vmap(reset, in_axes=(0, None))
     env_step = jax.vmap(step, in_axes=(0, 0, 0, None))
 
@@ -97,7 +106,7 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
     def collect(ts: MAPPOState, _):
         """One step of the E environments."""
         key, k_act, k_env = rng.split(ts.key, 3)
-        obs_n, g_n = norm_obs(ts.norm, ts.obs), norm_obs(ts.gnorm, ts.gstate)
+        obs_n, g_n = norm_actor(ts.norm, ts.obs), norm_obs(ts.gnorm, ts.gstate)
         dist = apply_actors(actor_mod, ts.actor, obs_n, shared)
         u, logp = dist.pre_squash(rng.normal(k_act, dist.mean.shape))
         v = value(ts.critic, g_n)

@@ -18,8 +18,8 @@ from uavsearch.networks.critics import GraphCritic, MLPCritic, Twin
 from uavsearch.networks.flows import squashed_sample
 
 
-def make_actor(config) -> Actor:
-    """The planar-flow actor, or the Gaussian one for the variants without flows."""
+def make_actor(config, params=None) -> Actor:
+    """The planar-flow actor, or the Gaussian one for the variants without flows (whatever the observations)."""
     return Actor(hidden=config.hidden, flows=config.flows if config.use_flows else 0)
 
 

@@ -1,0 +1,84 @@
+"""The entity torso (`networks/entity.py`) and MAPPO's entity actor: teammate order, absent teammates, any team."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from uavsearch.algorithms.registry import TRAINERS, make_config
+from uavsearch.env import make
+from uavsearch.env.core import reset
+from uavsearch.env.observation import TARGET, TEAMMATE, ObsLayout, extras_layout
+from uavsearch.networks.entity import EntityTorso
+
+R, TAIL = 16, TARGET.size + 3  # S0's radar rays; the target block and its three extras
+
+
+def _obs(key, j: int, absent=()) -> jnp.ndarray:
+    """A batch [4, O] of observations with j teammate blocks, the blocks in `absent` zero."""
+    k_own, k_mates, k_tail = jax.random.split(key, 3)
+    own = jax.random.uniform(k_own, (4, 5 + R), minval=-1.0, maxval=1.0)
+    mates = jax.random.uniform(k_mates, (4, j, TEAMMATE.size), minval=-1.0, maxval=1.0)
+    mates = mates.at[:, list(absent)].set(0.0) if absent else mates
+    tail = jax.random.uniform(k_tail, (4, TAIL), minval=-1.0, maxval=1.0)
+    return jnp.concatenate([own, mates.reshape(4, -1), tail], -1)
+
+
+def _blocks(obs, j):
+    """(own, [4, j, 7] teammate blocks, tail) of _obs's observations."""
+    return obs[:, : 5 + R], obs[:, 5 + R : 5 + R + j * TEAMMATE.size].reshape(4, j, -1), obs[:, 5 + R + j * TEAMMATE.size :]
+
+
+def _join(own, mates, tail):
+    return jnp.concatenate([own, mates.reshape(mates.shape[0], -1), tail], -1)
+
+
+TORSO = EntityTorso(radar_rays=R, tail=TAIL, hidden=32, heads=4)
+PARAMS = jax.jit(TORSO.init)(jax.random.PRNGKey(0), _obs(jax.random.PRNGKey(1), 3))
+APPLY = jax.jit(TORSO.apply)  # one program per teammate count (eagerly, every op would compile on its own)
+
+
+def test_the_output_does_not_depend_on_the_teammates_order():
+    obs = _obs(jax.random.PRNGKey(2), 5)
+    own, mates, tail = _blocks(obs, 5)
+    base = APPLY(PARAMS, obs)
+    for perm in ([4, 3, 2, 1, 0], [1, 0, 2, 4, 3], [2, 4, 0, 3, 1]):
+        np.testing.assert_allclose(APPLY(PARAMS, _join(own, mates[:, perm], tail)), base, rtol=1e-5, atol=1e-6)
+    moved = _join(own, mates[:, [1, 0, 2, 3, 4]].at[:, 0].set(mates[:, 2]), tail)  # a teammate replaced: it reads it
+    assert not np.allclose(APPLY(PARAMS, moved), base, atol=1e-4)
+
+
+def test_an_absent_teammate_is_one_not_there_and_one_set_of_weights_reads_any_count():
+    obs = _obs(jax.random.PRNGKey(3), 4, absent=(1, 3))
+    own, mates, tail = _blocks(obs, 4)
+    two = _join(own, mates[:, [0, 2]], tail)  # the same two teammates, no empty blocks
+    np.testing.assert_allclose(APPLY(PARAMS, obs), APPLY(PARAMS, two), rtol=1e-5, atol=1e-6)
+    for j in range(0, 6):
+        out = APPLY(PARAMS, _obs(jax.random.PRNGKey(4), j))
+        assert out.shape == (4, 32) and np.isfinite(np.asarray(out)).all()
+
+
+def test_no_teammate_at_all_gives_finite_outputs_and_gradients():
+    obs = _obs(jax.random.PRNGKey(5), 3, absent=(0, 1, 2))
+    out = APPLY(PARAMS, obs)
+    grads = jax.jit(jax.grad(lambda p: jnp.sum(TORSO.apply(p, obs) ** 2)))(PARAMS)
+    assert np.isfinite(np.asarray(out)).all()
+    assert all(np.isfinite(np.asarray(g)).all() for g in jax.tree.leaves(grads))
+    own, _, tail = _blocks(obs, 3)
+    np.testing.assert_allclose(out, APPLY(PARAMS, jnp.concatenate([own, tail], -1)), rtol=1e-5, atol=1e-6)
+
+
+def test_mappos_entity_actor_flies_every_team_size_with_one_set_of_weights():
+    config = make_config("mappo", actor="entity", steps=1000, num_envs=2, rollout_steps=50, eval_every=1000)
+    trainer = TRAINERS["mappo"][1](config)
+    weights = trainer.weights(jax.jit(trainer.init)(jax.random.PRNGKey(0)))
+    assert all(x.shape[0] != 3 or x.ndim == 1 for x in jax.tree.leaves(weights.actor))  # no per-searcher axis
+    for n in (2, 4, 6):
+        params = make("S0", "evasive").replace(starts=tuple((100.0 + 40.0 * i, 100.0) for i in range(n)),
+                                               observed_teammates=n - 1)  # fmt: skip
+        assert ObsLayout.of(params).size == 5 + 16 + 7 * (n - 1) + TARGET.size + extras_layout(params).size
+        policy = trainer.policy.for_params(params)
+        act = jax.jit(lambda w, k: policy(w).act(None, reset(k, params)[0], ())[0])
+        actions = act(weights, jax.random.PRNGKey(n))
+        assert actions.shape == (n, 2) and np.isfinite(np.asarray(actions)).all()

@@ -1,0 +1,53 @@
+"""The entity torso: one searcher's observation as tokens, its own token attending to its teammates'.
+
+The observation (`env/observation.py`, `ObsLayout`) is split by name: the searcher's own features (its self
+block, the target block and the team-wide extras: everything not about a teammate) make one token, and each
+of the J teammate blocks makes one. The own token queries the teammate tokens with multi-head attention; a
+teammate block of zeros (no teammate there) is masked out, so the output is the same for any order of the
+teammate blocks and for any J, and one set of weights flies any team size. The output is the torso's
+features, on which the actor's heads sit (`networks/actors.py`). It reads the observation as the
+environment gives it (features about [-1, 1], absent teammates as zero blocks); each token is layer-normed.
+Hand-written: one attention query per searcher is a few lines (flax's MultiHeadDotProductAttention
+would add a length-1 query axis and its own masks' broadcasting for the same product).
+
+Shape legend: J teammate blocks, W token width, H heads.
+"""
+
+from __future__ import annotations
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+
+from uavsearch.env.observation import TEAMMATE, self_layout
+from uavsearch.networks.mlp import MLP
+
+
+class EntityTorso(nn.Module):
+    """Own token attending to teammate tokens, then an MLP on both: obs [..., O] -> features [..., hidden]."""
+
+    radar_rays: int  # R: the self block is 5 + R wide
+    tail: int  # the width after the teammate blocks: the target block and the extras
+    hidden: int = 64
+    layers: int = 2
+    heads: int = 4
+
+    @nn.compact
+    def __call__(self, obs: jax.Array) -> jax.Array:
+        own_width = self_layout(self.radar_rays).size
+        j = (obs.shape[-1] - own_width - self.tail) // TEAMMATE.size
+        mates = obs[..., own_width : own_width + j * TEAMMATE.size].reshape(obs.shape[:-1] + (j, TEAMMATE.size))
+        own = jnp.concatenate([obs[..., :own_width], obs[..., own_width + j * TEAMMATE.size :]], -1)
+        present = jnp.any(mates != 0.0, -1)  # [..., J]
+        w, h = self.hidden, self.heads
+        me = nn.LayerNorm(name="own_norm")(nn.relu(nn.Dense(w, name="own_embed")(own)))  # [..., W]
+        them = nn.LayerNorm(name="mate_norm")(nn.relu(nn.Dense(w, name="mate_embed")(mates)))  # [..., J, W]
+        q = nn.Dense(w, name="query")(me).reshape(me.shape[:-1] + (h, w // h))
+        k = nn.Dense(w, name="key")(them).reshape(them.shape[:-1] + (h, w // h))
+        v = nn.Dense(w, name="value")(them).reshape(them.shape[:-1] + (h, w // h))
+        logits = jnp.einsum("...hd,...jhd->...hj", q, k) / jnp.sqrt(w // h)
+        logits = jnp.where(present[..., None, :], logits, -jnp.inf)
+        weights = jnp.exp(logits - jnp.max(jnp.where(present[..., None, :], logits, 0.0), -1, keepdims=True, initial=0.0))
+        weights = weights / jnp.maximum(jnp.sum(weights, -1, keepdims=True), 1e-30)  # no teammate: all zero
+        pooled = jnp.einsum("...hj,...jhd->...hd", weights, v).reshape(me.shape)
+        return MLP((self.hidden,) * self.layers)((me, pooled))
