@@ -6,7 +6,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from uavsearch.algorithms.registry import TRAINERS, make_config
+import types
+
+import pytest
+
+from uavsearch.algorithms.common.team import for_scenario
+from uavsearch.algorithms.registry import TRAINERS, check_team, make_config
 from uavsearch.env import make
 from uavsearch.env.core import reset
 from uavsearch.env.observation import TARGET, TEAMMATE, ObsLayout, extras_layout
@@ -82,3 +87,15 @@ def test_mappos_entity_actor_flies_every_team_size_with_one_set_of_weights():
         act = jax.jit(lambda w, k: policy(w).act(None, reset(k, params)[0], ())[0])
         actions = act(weights, jax.random.PRNGKey(n))
         assert actions.shape == (n, 2) and np.isfinite(np.asarray(actions)).all()
+
+
+def test_an_entity_policy_observes_every_teammate_of_any_team_where_a_fixed_slot_one_cannot():
+    s0 = make("S0", "evasive")
+    two, five = (s0.replace(starts=tuple((100.0 + 40.0 * i, 100.0) for i in range(n))) for n in (2, 5))
+    assert for_scenario(five, 3, any_team=True).observed_teammates == 4
+    assert for_scenario(two, 3, any_team=True).observed_teammates == 1
+    assert for_scenario(five, 3).observed_teammates == 2  # as trained: the three-searcher MLP's blocks
+    trained = types.SimpleNamespace(env_params=s0, config=make_config("mappo", actor="entity"))
+    check_team("e", trained, two)  # flies: it reads the one teammate there
+    with pytest.raises(ValueError, match="needs at least 3"):
+        check_team("m", types.SimpleNamespace(env_params=s0, config=make_config("mappo")), two)

@@ -21,7 +21,7 @@ from uavsearch.algorithms.maddpg.train import make_trainer as make_maddpg_traine
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.algorithms.mappo.train import make_trainer as make_mappo_trainer
 from uavsearch.algorithms.sac.config import VARIANTS, SACConfig
-from uavsearch.algorithms.common.team import for_scenario
+from uavsearch.algorithms.common.team import flies_any_team, for_scenario
 from uavsearch.algorithms import pretrained
 from uavsearch.algorithms.sac.train import make_trainer as make_sac_trainer
 from uavsearch.env.params import policy_interface
@@ -128,13 +128,15 @@ def check_team(name: str, trainer, params) -> None:
     team sizes where it cannot (too few searchers to fill the teammates it observes), a one-line warning
     where it runs outside what it was trained on (more searchers)."""
     n, m, seen = trainer.env_params.n_agents, params.n_agents, trainer.env_params.n_teammates
-    if m - 1 < seen:
+    any_team = flies_any_team(trainer.config)
+    if m - 1 < seen and not any_team:
         raise ValueError(f"policy={name!r} was trained with {n} searchers and observes {seen} teammates; this world "
                          f"has {m} searcher{'s' * (m != 1)}, so it needs at least {seen + 1}")  # fmt: skip
     if m != n:
         from uavsearch.notices import warn
 
-        how = "one shared actor" if trainer.config.share_actor else f"searcher i uses actor i mod {n}"
+        how = ("one entity actor, every teammate observed" if any_team else
+               "one shared actor" if trainer.config.share_actor else f"searcher i uses actor i mod {n}")  # fmt: skip
         warn(f"policy {name!r} was trained with {n} searchers and flies {m} here ({how}): outside what it was trained on")
 
 
@@ -152,5 +154,6 @@ def resolve_weights(name: str, params) -> tuple[object, object, object]:
         raise ValueError(f"policy={name!r} is unknown; valid: {', '.join(valid)} or a run directory")
     trainer, weights = load_run(name, check=lambda t: check_team(name, t, params))
     trained = trainer.env_params.n_agents
-    params = for_scenario(params, trained).replace(**policy_interface(trainer.env_params))
+    params = for_scenario(params, trained, flies_any_team(trainer.config))
+    params = params.replace(**policy_interface(trainer.env_params))
     return params, trainer.policy.for_params(params), weights

@@ -104,8 +104,16 @@ class InWorld:
         return self.team.for_params(env)(weights)
 
 
-def for_scenario(env_params, trained_agents: int):
-    """Env parameters adjusted so a policy trained with `trained_agents` searchers can observe them."""
+def for_scenario(env_params, trained_agents: int, any_team: bool = False):
+    """Env parameters adjusted so a policy trained with `trained_agents` searchers can observe them: each searcher
+    sees as many teammates as in training, or with `any_team` (an entity actor: `flies_any_team`) all of them."""
+    if any_team:
+        return env_params.replace(observed_teammates=env_params.n_agents - 1)
     if env_params.n_agents == trained_agents:
         return env_params
     return env_params.replace(observed_teammates=trained_agents - 1)
+
+
+def flies_any_team(config) -> bool:
+    """Whether the actor reads any number of teammates with the same weights (the entity actor)."""
+    return getattr(config, "actor", "mlp") == "entity"
