@@ -67,9 +67,6 @@ def _write(out, data: dict) -> None:
         path.write_text(json.dumps(data, indent=2) + "\n")
 
 
-WORLD_STREAM = 0x3F1D  # folded into the seed's key: a family's world draws apart from the episodes' own keys
-
-
 def worlds_of(policy: str, scenarios, evader: str | None):
     """[(scenario, env params, build, weights)] of a policy in each scenario, as `resolve_builder` gives them
     (a family's: its base parameters, which every world of it shares)."""
@@ -91,13 +88,10 @@ def worlds_of(policy: str, scenarios, evader: str | None):
 def _family_records(name: str, params, build, weights, episodes: int, seed: int):
     """The records of `episodes` episodes in a family's split, one world each (see env/worlds.py)."""
     from uavsearch.env import worlds
-    from uavsearch.evaluation.rollout import evaluate_many
+    from uavsearch.evaluation.rollout import evaluate_family
 
     family, split = worlds.parse(name)
-    key = jax.random.PRNGKey(seed)
-    seeds = worlds.split_seeds(split, jax.random.fold_in(key, WORLD_STREAM), episodes)
-    envs = worlds.draw_many(seeds, family, family.env(params))
-    return evaluate_many(key, build, weights, envs, episodes)
+    return evaluate_family(jax.random.PRNGKey(seed), build, weights, family, split, params, episodes)
 
 
 def evaluate_worlds(policy: str, scenarios, evader: str | None = None, episodes: int = 1000, seed: int = 0,
@@ -182,7 +176,7 @@ def _recorder(policy: str, scenario: str, evader: str | None):
     """(env params, seed -> (record, initial state, trajectory) of one episode) of a policy in a scenario; in a
     family's split, episode seed s flies the world that split gives its first episode under seed s."""
     from uavsearch.env import worlds
-    from uavsearch.evaluation.rollout import record_episode, record_in
+    from uavsearch.evaluation.rollout import WORLD_STREAM, record_episode, record_in
 
     family = worlds.parse(scenario)
     if family is None:

@@ -132,7 +132,9 @@ def check_team(name: str, trainer, params) -> None:
     if m - 1 < seen and not any_team:
         raise ValueError(f"policy={name!r} was trained with {n} searchers and observes {seen} teammates; this world "
                          f"has {m} searcher{'s' * (m != 1)}, so it needs at least {seen + 1}")  # fmt: skip
-    if m != n:
+    family = trainer.config.family()
+    trained = range(family[0].team[0], family[0].team[1] + 1) if family else (n,)  # a family's worlds: 2-6
+    if m not in trained:
         from uavsearch.notices import warn
 
         how = ("one entity actor, every teammate observed" if any_team else

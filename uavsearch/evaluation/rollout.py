@@ -110,6 +110,18 @@ def _evaluate_many(key, build, weights, envs, n_episodes):
     return jax.vmap(one)(jax.random.split(key, n_episodes), envs)
 
 
+WORLD_STREAM = 0x3F1D  # folded into the key: a family's world draws apart from the episodes' own keys
+
+
+def evaluate_family(key: jax.Array, build, weights, family, split: str, params, n_episodes: int) -> EpisodeRecord:
+    """Like `evaluate_in` with each episode in a world of a family's split (`env/worlds.py`): fresh training
+    draws, or the held-out worlds in turn; `params` the rules every world shares (`Family.base`, or adjusted)."""
+    from uavsearch.env import worlds
+
+    seeds = worlds.split_seeds(split, jax.random.fold_in(key, WORLD_STREAM), n_episodes)
+    return evaluate_many(key, build, weights, worlds.draw_many(seeds, family, family.env(params)), n_episodes)
+
+
 def evaluate_many(key: jax.Array, build, weights, envs, n_episodes: int) -> EpisodeRecord:
     """Like `evaluate_in` with one world per episode: `envs` an Env whose world leaves have a leading [E] axis."""
     return stored.call(_evaluate_many, (key, build, weights, envs, n_episodes), static_argnums=(1, 4))

@@ -39,10 +39,12 @@ class RunConfig:
                                            "imitation_steps", "imitation_updates", "imitation_std")  # fmt: skip
     NONNEGATIVE: ClassVar[tuple[str, ...]] = ("actor_warmup",)
     UNIT: ClassVar[tuple[str, ...]] = ("gamma", "lr_final_fraction")  # in [0, 1]
+    TRAINS_ON_FAMILY: ClassVar[bool] = False  # whether the trainer draws a family's worlds (scenario family:train)
 
     algo: str = ""
     scenario: str = "S0"
-    """scenario name S0-S5 or a .yaml/.json map file"""
+    """scenario name S0-S5, a .yaml/.json map file, or family:train (mappo: each episode in a world drawn from the
+    family's training split)"""
     evader: str | None = None
     """evader strategy: random or evasive; None keeps the scenario's own (evasive for S0-S5)"""
     env_set: tuple[str, ...] = ()
@@ -88,16 +90,46 @@ class RunConfig:
         """env_set as EnvParams keyword arguments."""
         return parse_env_set(self.env_set)
 
+    def family(self):
+        """(Family, split) of a family scenario (family:train), None for one world (`env.worlds.parse`)."""
+        from uavsearch.env.worlds import parse
+
+        return parse(self.scenario)
+
     def make_env_params(self):
-        """The environment this config trains in: its scenario and evader with the env_set changes."""
+        """The environment this config trains in: its scenario and evader with the env_set changes (for a family,
+        the rules every world of it shares, `Family.base`)."""
         from uavsearch.env.make import make
 
+        family = self.family()
+        if family is not None:
+            base = family[0].base()
+            return base.replace(**self.env_overrides()) if self.env_set else base
         return make(self.scenario, self.evader, **self.env_overrides())
 
     def without_world(self):
         """The config with its world (scenario, evader, env_set) at the defaults: what a trainer's programs
-        are built from, beside the spec of the world (`trainer.over_spec`)."""
-        return dataclasses.replace(self, scenario="S0", evader=None, env_set=())
+        are built from, beside the spec of the world (`trainer.over_spec`). A family scenario stays: drawing
+        its worlds is part of the programs."""
+        return dataclasses.replace(self, scenario=self.scenario if self.family() else "S0", evader=None, env_set=())
+
+    def family_errors(self) -> list[str]:
+        """What keeps this config from training on its family scenario ([] for one world)."""
+        try:
+            family = self.family()
+        except ValueError as e:
+            return [str(e)]
+        if family is None:
+            return []
+        if family[1] != "train":
+            return [f"scenario={self.scenario!r} is the family's held-out split: training draws family:train only"]
+        out = [] if self.TRAINS_ON_FAMILY else [f"scenario={self.scenario!r}: algo={self.algo!r} does not train on a "
+                                                f"family yet (mappo does)"]  # fmt: skip
+        if self.evader is not None:
+            out.append(f"evader={self.evader!r}: a family draws the evader of each world; leave --evader out")
+        if self.imitation != "none":
+            out.append(f"imitation={self.imitation!r} on a family is not available yet; use imitation='none'")
+        return out
 
     def errors(self) -> list[str]:
         """Every bad field with its value ([] when the config is valid)."""
@@ -111,8 +143,11 @@ class RunConfig:
         out += _rule_errors(self, self.POSITIVE, lambda v: v > 0, "be > 0")
         out += _rule_errors(self, self.NONNEGATIVE, lambda v: v >= 0, "be >= 0")
         out += _rule_errors(self, self.UNIT, lambda v: 0.0 <= v <= 1.0, "lie in [0, 1]")
+        family = self.family_errors()
+        out += family
         try:  # the scenario with the env_set changes, each value in its field's range
-            self.make_env_params()
+            if not family:
+                self.make_env_params()
         except ValueError as e:
             out.append(str(e))
         return out

@@ -33,7 +33,7 @@ class Trainer(NamedTuple):
     env_params: Any
     compiler_options: dict | None = None
     set_weights: Any = None
-    env: Any = None  # the Env of env_params that init puts in the state
+    env: Any = None  # the Env of env_params that init puts in the state (on a family, its pool of worlds [P])
 
 
 def over_spec(build):
@@ -46,15 +46,13 @@ def over_spec(build):
     evaluations use it. The Trainer returned binds `init` to this config's world and holds the config
     and parameters themselves (what a run directory records), cached on its arguments too.
     """
-    from uavsearch.env.world import bind
-
     core = functools.cache(build)
 
     @functools.cache
     def make_trainer(config, env_params=None) -> Trainer:
         config = config.validate()
         env_params = env_params or config.make_env_params()
-        env = bind(env_params)
+        env = training_env(config, env_params)
         t = core(config.without_world(), env.spec)
         policy = dataclasses.replace(t.policy, config=config, env_params=env_params)
         return t._replace(init=functools.partial(t.init, env=env), policy=policy, config=config,
@@ -62,6 +60,23 @@ def over_spec(build):
 
     make_trainer.__doc__ = build.__doc__
     return make_trainer
+
+
+POOL_STREAM = 0xF0071  # the key of a family's training pool: every run of a config trains on the same worlds
+
+
+def training_env(config, env_params):
+    """The Env a config trains in: env_params bound, or on a family (scenario family:train) its pool of
+    `config.world_pool` training worlds, drawn once from a fixed key and stacked [P], in the family's spec."""
+    family = config.family()
+    if family is None:
+        from uavsearch.env.world import bind
+
+        return bind(env_params)
+    from uavsearch.env import worlds
+
+    seeds = worlds.train_seeds(jax.random.PRNGKey(POOL_STREAM), config.world_pool)
+    return worlds.draw_many(seeds, family[0], family[0].env(env_params))
 
 
 def own_world(env):

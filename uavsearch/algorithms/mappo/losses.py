@@ -30,11 +30,19 @@ def gae(reward, value, next_value, done, gamma: float, lam: float) -> tuple[jax.
     return adv, adv + value
 
 
-def surrogate_loss(logp_new, logp_old, advantage, clip: float) -> jax.Array:
-    """-E[min(rho A, clip(rho, 1 - eps, 1 + eps) A)], rho = exp(logp_new - logp_old): logp [B, N], advantage [B]."""
+def masked_mean(x: jax.Array, mask: jax.Array | None) -> jax.Array:
+    """The mean of x over the entries where mask holds (mask None: all of them)."""
+    if mask is None:
+        return jnp.mean(x)
+    return jnp.sum(jnp.where(mask, x, 0.0)) / jnp.maximum(jnp.sum(mask), 1)
+
+
+def surrogate_loss(logp_new, logp_old, advantage, clip: float, active=None) -> jax.Array:
+    """-E[min(rho A, clip(rho, 1 - eps, 1 + eps) A)], rho = exp(logp_new - logp_old): logp [B, N], advantage [B];
+    the mean over the searchers where `active` [B, N] holds, if given."""
     ratio = jnp.exp(logp_new - logp_old)
     adv = advantage[:, None]
-    return -jnp.mean(jnp.minimum(ratio * adv, jnp.clip(ratio, 1.0 - clip, 1.0 + clip) * adv))
+    return -masked_mean(jnp.minimum(ratio * adv, jnp.clip(ratio, 1.0 - clip, 1.0 + clip) * adv), active)
 
 
 def value_loss(value, value_old, returns, clip: float) -> jax.Array:

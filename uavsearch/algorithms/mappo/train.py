@@ -3,8 +3,10 @@
 The actor is NGASAC's Gaussian actor without flows (`networks/actors.py`, tanh-squashed): a stored
 pre-squash sample u keeps its exact log-density, and the squash's Jacobian cancels in the PPO ratio.
 The value V(s) reads the normalised global state (eq. 14). The world is the state's (`world`), so the
-programs are the spec's alone. Shape legend: E envs, T rollout steps,
-N searchers, O observation size, S global-state size.
+programs are the spec's alone. On a family (scenario family:train) the state holds a pool of P worlds
+drawn from its training split at the start, and each environment flies one of them, another drawn
+uniformly at each episode's end; the surrogate and entropy then count the searchers of each world only.
+Shape legend: E envs, T rollout steps, P pooled worlds, N searchers, O observation size, S global-state size.
 """
 
 from __future__ import annotations
@@ -47,7 +49,8 @@ class MAPPOState(NamedTuple):
     gstate: jax.Array  # [E, S]
     key: jax.Array
     step: jax.Array
-    world: Any  # the Env trained in (left out of checkpoints: the trainer's own)
+    world: Any  # the Env trained in, on a family its pool of worlds [P] (left out of checkpoints: the trainer's own)
+    world_index: Any = None  # on a family, the pooled world of each environment [E]
 
 
 class Rollout(NamedTuple):
@@ -60,6 +63,7 @@ class Rollout(NamedTuple):
     value: jax.Array  # [T, E] the value's output (standard units with value_norm)
     advantage: jax.Array  # [T, E]
     returns: jax.Array  # [T, E]
+    active: Any = None  # [T, E, N] on a family: the searchers of each step's world (None: every one)
 
 
 def make_actor(config, params) -> Actor:
@@ -85,6 +89,28 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
     norm_actor = norm_obs if normalises_actor_inputs(config) else (lambda n, x: x)
     env_reset = jax.vmap(reset, in_axes=(0, None))
     env_step = jax.vmap(step, in_axes=(0, 0, 0, None))
+    family = config.family()  # (Family, "train") on a family's worlds, else None: one world
+    n_pool = config.world_pool
+
+    def pick(pool, idx):
+        """The worlds idx [E] of the pool, stacked [E]."""
+        return jax.tree.map(lambda x: x[idx], pool)
+
+    def pooled_step(k_env, env_state, actions_unit, pool, idx):
+        """One step of the E environments in their pooled worlds; an ended episode goes on in a fresh pick."""
+        k_env, k_pick, k_reset = rng.split(k_env, 3)
+        envs = pick(pool, idx)
+        actions = jax.vmap(scale_actions)(actions_unit, envs)
+        obs, env_state, reward, term, trunc, info = jax.vmap(step)(rng.split(k_env, e), env_state, actions, envs)
+        done = term | trunc
+        idx2 = jnp.where(done, jax.random.randint(k_pick, (e,), 0, n_pool), idx)
+        fresh = pick(pool, idx2)
+        obs0, state0 = jax.vmap(reset)(rng.split(k_reset, e), fresh)
+        g0 = jax.vmap(lambda s, w: critic_inputs(s, w)[0])(state0, fresh)
+        at_end = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)  # noqa: E731
+        obs, env_state = at_end(obs0, obs), jax.tree.map(at_end, state0, env_state)
+        info = {**info, "global_state": at_end(g0, info["global_state"])}
+        return obs, env_state, reward, term, trunc, info, idx2, envs.world.active
 
     def value(params, gstate):
         return critic_mod.apply(params, gstate)[..., 0]
@@ -95,13 +121,21 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
 
     def init(key: jax.Array, env) -> MAPPOState:
         k_env, k_actor, k_critic, k_run = jax.random.split(key, 4)
-        obs, env_state = env_reset(jax.random.split(k_env, e), env)
-        gstate = jax.vmap(lambda s: critic_inputs(s, env)[0])(env_state)
+        if family is None:
+            idx = None
+            obs, env_state = env_reset(jax.random.split(k_env, e), env)
+            gstate = jax.vmap(lambda s: critic_inputs(s, env)[0])(env_state)
+        else:  # env: the pool of worlds (`trainer.training_env`)
+            k_pick, k_env = jax.random.split(k_env)
+            idx = jax.random.randint(k_pick, (e,), 0, n_pool)
+            envs = pick(env, idx)
+            obs, env_state = jax.vmap(reset)(jax.random.split(k_env, e), envs)
+            gstate = jax.vmap(lambda s, w: critic_inputs(s, w)[0])(env_state, envs)
         actor = init_actors(actor_mod, k_actor, obs[0], shared)
         critic = critic_mod.init(k_critic, gstate[0])
         return MAPPOState(actor, critic, opt_actor.init(actor), opt_critic.init(critic), RunningNorm.create(obs.shape[-1]),
                           RunningNorm.create(gstate.shape[-1]), RunningNorm.create(1), env_state, obs, gstate, k_run, jnp.zeros((), jnp.int32),
-                          own_world(env))  # fmt: skip
+                          own_world(env), idx)  # fmt: skip
 
     def collect(ts: MAPPOState, _):
         """One step of the E environments."""
@@ -110,14 +144,19 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
         dist = apply_actors(actor_mod, ts.actor, obs_n, shared)
         u, logp = dist.pre_squash(rng.normal(k_act, dist.mean.shape))
         v = value(ts.critic, g_n)
-        obs, env_state, reward, term, trunc, info = env_step(rng.split(k_env, e), ts.env,
-                                                             scale_actions(jnp.tanh(u), ts.world), ts.world)  # fmt: skip
+        if family is None:
+            idx, active = None, None
+            obs, env_state, reward, term, trunc, info = env_step(rng.split(k_env, e), ts.env,
+                                                                 scale_actions(jnp.tanh(u), ts.world), ts.world)  # fmt: skip
+        else:
+            obs, env_state, reward, term, trunc, info, idx, active = pooled_step(k_env, ts.env, jnp.tanh(u), ts.world,
+                                                                                 ts.world_index)  # fmt: skip
         final_v = in_returns(ts.vnorm, value(ts.critic, norm_obs(ts.gnorm, info["final_global_state"])))
         norm = ts.norm.update(ts.obs) if config.normalize_obs else ts.norm
         gnorm = ts.gnorm.update(ts.gstate) if config.normalize_obs else ts.gnorm
         ts = ts._replace(norm=norm, gnorm=gnorm, env=env_state, obs=obs, gstate=info["global_state"], key=key,
-                         step=ts.step + e)  # fmt: skip
-        sample = (obs_n, g_n, u, logp, v, reward, term, trunc, final_v)
+                         step=ts.step + e, world_index=idx)  # fmt: skip
+        sample = (obs_n, g_n, u, logp, v, reward, term, trunc, final_v, active)
         return ts, (sample, episode_metrics(reward, term | trunc, info))
 
     def learn(ts: MAPPOState, ro: Rollout, key) -> tuple[MAPPOState, dict]:
@@ -132,11 +171,11 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
             dist = apply_actors(actor_mod, actor, mb.obs, shared)
             logp = dist.pre_squash_log_prob(mb.u)
             adv = (mb.advantage - mb.advantage.mean()) / (mb.advantage.std() + 1e-8)
-            pi = losses.surrogate_loss(logp, mb.logp, adv, config.clip)
-            ent = jnp.mean(losses.squashed_entropy(key, dist))
+            pi = losses.surrogate_loss(logp, mb.logp, adv, config.clip, mb.active)
+            ent = losses.masked_mean(losses.squashed_entropy(key, dist), mb.active)
             target = standardize(vnorm, mb.returns) if config.value_norm else mb.returns
             v = losses.value_loss(value(critic, mb.gstate), mb.value, target, config.value_clip)
-            return pi - config.entropy_coef * ent + v, (pi, v, ent, jnp.mean(jnp.abs(logp - mb.logp)))
+            return pi - config.entropy_coef * ent + v, (pi, v, ent, losses.masked_mean(jnp.abs(logp - mb.logp), mb.active))
 
         def minibatch(carry, xs):
             actor, critic, oa, oc = carry
@@ -161,7 +200,7 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
     def iteration(ts: MAPPOState, _):
         """Collect T steps of E environments, compute GAE, learn."""
         ts, (samples, metrics) = jax.lax.scan(collect, ts, None, length=t_len)
-        obs_n, g_n, u, logp, v, reward, term, trunc, final_v = samples
+        obs_n, g_n, u, logp, v, reward, term, trunc, final_v, active = samples
         last_v = in_returns(ts.vnorm, value(ts.critic, norm_obs(ts.gnorm, ts.gstate)))
         v_ret = in_returns(ts.vnorm, v)
         next_v = jnp.concatenate([v_ret[1:], last_v[None]], 0)
@@ -170,7 +209,7 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
         if config.value_norm:  # the statistics take this iteration's returns before the value learns them
             ts = ts._replace(vnorm=ts.vnorm.update(ret[..., None]))
         key, k_learn = jax.random.split(ts.key)
-        ts, loss_metrics = learn(ts._replace(key=key), Rollout(obs_n, g_n, u, logp, v, adv, ret), k_learn)
+        ts, loss_metrics = learn(ts._replace(key=key), Rollout(obs_n, g_n, u, logp, v, adv, ret, active), k_learn)
         return ts, {**metrics, **loss_metrics, "updated": jnp.ones((), bool)}
 
     def run(ts: MAPPOState, n: int) -> tuple[MAPPOState, dict]:

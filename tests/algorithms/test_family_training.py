@@ -1,0 +1,101 @@
+"""MAPPO on a family of worlds (scenario family:train): the pool, the bookkeeping of worlds per episode, the
+masked surrogate, the run loop's evaluation on training worlds, exact extension, and what it refuses."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from uavsearch.algorithms.common.trainer import POOL_STREAM, training_env
+from uavsearch.algorithms.mappo import losses
+from uavsearch.algorithms.registry import TRAINERS, make_config
+from uavsearch.cli import main
+from uavsearch.env import worlds
+
+TINY = dict(scenario="family:train", actor="entity", steps=200, num_envs=4, rollout_steps=50, eval_every=200,
+            eval_episodes=4, world_pool=8, hidden=16)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "fields,message",
+    [(dict(scenario="family:test"), "held-out split: training draws family:train only"),
+     (dict(algo="ngasac", scenario="family:train"), "algo='ngasac' does not train on a family yet"),
+     (dict(scenario="family:train", imitation="dagger"), "imitation='dagger' on a family is not available yet"),
+     (dict(scenario="family:train", evader="random"), "a family draws the evader of each world"),
+     (dict(scenario="family:tran"), "split 'tran' is unknown")],
+)  # fmt: skip
+def test_what_cannot_train_on_a_family_is_named(fields, message):
+    fields = {"algo": "mappo", **fields}
+    with pytest.raises(ValueError, match=message):
+        make_config(**fields)
+
+
+def test_the_pool_is_fixed_valid_and_drawn_from_the_training_split_only():
+    config = make_config("mappo", **TINY)
+    pool = training_env(config, config.make_env_params())
+    assert jax.tree.leaves(pool)[0].shape[0] == 8 and pool.spec.n_agents == 6 and pool.spec.n_obstacles == 25
+    seeds = np.asarray(worlds.train_seeds(jax.random.PRNGKey(POOL_STREAM), 8))
+    assert np.all(seeds % 10 != 0)  # never a held-out world's seed
+    valid = jax.jit(jax.vmap(worlds.is_valid, in_axes=(0, None)), static_argnums=1)(pool, worlds.Family())
+    assert np.all(np.asarray(valid))
+    again = training_env(config, config.make_env_params())
+    jax.tree.map(np.testing.assert_array_equal, pool, again)
+
+
+def test_an_environment_changes_world_only_when_its_episode_ends_and_then_flies_the_new_one():
+    trainer = TRAINERS["mappo"][1](make_config("mappo", **TINY))
+    state = jax.jit(trainer.init)(jax.random.PRNGKey(0))
+    run = jax.jit(trainer.run, static_argnums=1)
+    moved = ended = 0
+    for _ in range(4):  # one iteration (50 steps per environment) each
+        after, _ = run(state, 200)
+        t0, t1 = np.asarray(state.env.t), np.asarray(after.env.t)
+        i0, i1 = np.asarray(state.world_index), np.asarray(after.world_index)
+        went_on = t1 == t0 + 50  # no episode ended in these 50 steps
+        assert np.all(i1[went_on] == i0[went_on])
+        moved, ended = moved + int(np.sum(i1 != i0)), ended + int(np.sum(~went_on))
+        # every environment's obstacles and searchers are its world's
+        np.testing.assert_array_equal(np.asarray(after.env.obstacles), np.asarray(after.world.world.obstacles)[i1])
+        active = np.asarray(after.world.world.active)[i1]
+        assert np.all(np.asarray(after.obs)[~active] == 0.0)  # an absent searcher observes nothing
+        state = after
+    assert ended > 0 and moved > 0  # episodes ended, and some went on in another world (8 in the pool)
+
+
+def test_the_surrogate_and_the_means_count_the_active_searchers_only():
+    rng = np.random.default_rng(0)
+    new, old, adv = rng.normal(size=(5, 3)), rng.normal(size=(5, 3)), rng.normal(size=5)
+    active = np.array([[1, 1, 0], [1, 0, 0], [1, 1, 1], [1, 1, 0], [1, 0, 0]], bool)
+    ratio = np.exp(new - old)
+    per = np.minimum(ratio * adv[:, None], np.clip(ratio, 0.8, 1.2) * adv[:, None])
+    got = losses.surrogate_loss(jnp.asarray(new), jnp.asarray(old), jnp.asarray(adv), 0.2, jnp.asarray(active))
+    np.testing.assert_allclose(float(got), -per[active].mean(), rtol=1e-6)
+    full = losses.surrogate_loss(jnp.asarray(new), jnp.asarray(old), jnp.asarray(adv), 0.2)
+    np.testing.assert_allclose(float(full), -per.mean(), rtol=1e-6)
+    assert float(losses.masked_mean(jnp.ones(3), jnp.zeros(3, bool))) == 0.0  # nothing active: no division by zero
+
+
+def _argv(run, steps):
+    return ["train", "--algo", "mappo", "--scenario", "family:train", "--actor", "entity", "--steps", str(steps),
+            "--num-envs", "4", "--rollout-steps", "50", "--eval-every", "200", "--eval-episodes", "4",
+            "--world-pool", "8", "--hidden", "16", "--no-lr-decay", "--no-progress", "--no-tensorboard",
+            "--run-dir", str(run)]  # fmt: skip
+
+
+def test_a_family_run_evaluates_on_training_worlds_and_extends_as_if_trained_straight(tmp_path):
+    import json
+
+    from uavsearch.algorithms.common import checkpoint
+    from uavsearch.algorithms.registry import load_run
+
+    main(_argv(tmp_path / "straight", 400))
+    main(_argv(tmp_path / "split", 200))
+    main(_argv(tmp_path / "split", 400))  # the finished 200-step run extended
+    rows = [json.loads(x) for x in (tmp_path / "straight" / "metrics.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows if "eval/success_rate" in r] == [200, 400]
+    a, b = (checkpoint._read(tmp_path / r / "checkpoints" / "last")[0] for r in ("straight", "split"))
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    _, weights = load_run(str(tmp_path / "straight"))
+    assert all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(weights))
