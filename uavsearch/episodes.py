@@ -150,21 +150,27 @@ def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None
     """
     from uavsearch.algorithms.common import checkpoint
     from uavsearch.algorithms.registry import resolve_weights
+    from uavsearch.env import worlds
     from uavsearch.env.make import make
     from uavsearch.evaluation.metrics import aggregate
-    from uavsearch.evaluation.rollout import evaluate_weights
+    from uavsearch.evaluation.rollout import evaluate_family, evaluate_weights
 
     from uavsearch.algorithms.common.rundir import RunDir
 
     run = pathlib.Path(run)
     dirs = RunDir(run).tops() or [RunDir(run).best]
+    family = worlds.parse(scenario)  # a family's split: each episode in one of its worlds
     # the scenario as this policy observes and acts in it; the best checkpoint's weights as the template
-    params, builder, template = resolve_weights(f"{run}:best", make(scenario, evader))
+    params, builder, template = resolve_weights(f"{run}:best", family[0].base() if family else make(scenario, evader))
     key = jax.random.fold_in(jax.random.PRNGKey(seed), SELECTION_STREAM)
     candidates = {}
     for d in dirs:
         weights, _, trained = checkpoint.load(d, template)
-        m = aggregate(evaluate_weights(key, builder, weights, params, episodes), params)
+        if family:
+            rec = evaluate_family(key, builder.world_builder(), weights, *family, params, episodes)
+        else:
+            rec = evaluate_weights(key, builder, weights, params, episodes)
+        m = aggregate(rec, params)
         candidates[trained["step"]] = {"training_eval": trained["success_rate"], "selection": m["success_rate"],
                                        "spec": f"{run}:{d.name}"}  # fmt: skip
     step = max(candidates, key=lambda s: (candidates[s]["selection"], -s))

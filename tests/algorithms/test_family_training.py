@@ -42,6 +42,7 @@ def test_the_pool_is_fixed_valid_and_drawn_from_the_training_split_only():
     assert np.all(np.asarray(valid))
     again = training_env(config, config.make_env_params())
     jax.tree.map(np.testing.assert_array_equal, pool, again)
+    assert pool.spec.observed_teammates == 5  # every teammate of the six slots, as an entity actor does wherever it flies
 
 
 def test_an_environment_changes_world_only_when_its_episode_ends_and_then_flies_the_new_one():
@@ -99,3 +100,7 @@ def test_a_family_run_evaluates_on_training_worlds_and_extends_as_if_trained_str
     assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
     _, weights = load_run(str(tmp_path / "straight"))
     assert all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(weights))
+    from uavsearch.episodes import select_checkpoint
+
+    chosen = select_checkpoint(tmp_path / "straight", "family:train", None, episodes=4)  # on training worlds
+    assert set(chosen["candidates"]) == {200, 400} and chosen["chosen"].startswith(str(tmp_path / "straight"))
