@@ -1,0 +1,151 @@
+"""Policies across worlds and team sizes: the six metrics on S0-S5, a family's held-out worlds and S0 with 2-6
+searchers, a table per metric with one row per policy label (mean ± sd over the policies given that label).
+
+    python -m uavsearch.experiments.generalist --policies entity=runs/e/seed_0:step_290000 entity=runs/e/seed_1:best \
+        mlp=runs/m/seed_0:best --worlds S0 S1 S2 S3 S4 S5 --teams 2 3 4 5 6 --episodes 1000 --out results/x
+
+Every world is evaluated zero-shot with the same episodes for every policy (`episodes.evaluate_worlds`,
+compiling the rollout once per spec). `--family family:test` adds the held-out worlds of the family: their
+success over all episodes, and the mean over the worst tenth of the worlds (each world's success over its
+episodes, episode i flying world i mod 100); leave it out while screening, so that no setting is chosen
+on the worlds a final table reports. Team size n flies S0 with the first n of S0's and S4's clustered starts
+continued in the same 20 m grid. Writes metrics.json (every metric of every world and policy, with the
+command, commit, machine and wall-clock) and table.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+import tyro
+
+from uavsearch.provenance import git_commit
+
+FIGURES = [("success %", "success_rate", 100.0), ("collision departure %", "collision_departure_rate", 100.0),
+           ("task time s", "task_time_mean", 1.0), ("search time s", "search_time_mean", 1.0),
+           ("disappearance time s", "disappearance_time_mean", 1.0), ("losses per found episode", "losses_per_found_episode", 1.0),
+           ("focused time s", "focused_time_mean", 1.0)]  # fmt: skip
+
+
+def team_starts(n: int) -> tuple[tuple[float, float], ...]:
+    """The starts of n searchers: S0's three and S4's four, continued in their 20 m grid."""
+    return tuple((80.0 + 20.0 * (i // 2), 80.0 + 20.0 * (i % 2)) for i in range(n))
+
+
+def worst_decile(success: np.ndarray, n_worlds: int) -> tuple[float, list[float]]:
+    """(mean success of the worst tenth of the worlds, each world's success) of episodes [E] that flew world
+    i mod n_worlds (E a multiple of n_worlds)."""
+    if success.size % n_worlds:
+        raise ValueError(f"episodes={success.size} must be a multiple of the split's {n_worlds} worlds")
+    per_world = success.reshape(-1, n_worlds).mean(0)
+    worst = np.sort(per_world)[: max(1, n_worlds // 10)]
+    return float(worst.mean()), per_world.tolist()
+
+
+def family_metrics(policy: str, name: str, episodes: int, seed: int) -> dict:
+    """The metrics of a family's held-out split, with its worst-decile success."""
+    from uavsearch.env import worlds
+    from uavsearch.episodes import _family_records, worlds_of
+    from uavsearch.evaluation.metrics import aggregate
+
+    (_, params, build, weights), = worlds_of(policy, [name], None)
+    rec = _family_records(name, params, build, weights, episodes, seed)
+    worst, per_world = worst_decile(np.asarray(rec.success, np.float64), worlds.TEST_WORLDS)
+    return {**aggregate(rec, params), "evader": "either", "worst_decile_success": worst, "world_success": per_world}
+
+
+def evaluate_policy_everywhere(policy: str, worlds: tuple[str, ...], family: tuple[str, ...], teams: tuple[int, ...],
+                               evader: str | None, episodes: int, seed: int) -> dict:  # fmt: skip
+    """{column: metrics} of one policy: each world, each family split, S0 with each team size."""
+    from uavsearch.episodes import evaluate_policy, evaluate_worlds
+
+    out, _ = evaluate_worlds(policy, worlds, evader, episodes, seed) if worlds else ({}, None)
+    for name in family:
+        out[name] = family_metrics(policy, name, episodes, seed)
+    for n in teams:
+        out[f"S0 n={n}"], _ = evaluate_policy(policy, "S0", evader, episodes, seed, starts=team_starts(n))
+    return out
+
+
+def _cell(values: list, scale: float) -> str:
+    """'mean ± sd' over a label's policies ('n/a' where a value is missing)."""
+    if any(v is None for v in values):
+        return "n/a"
+    m = scale * statistics.fmean(values)
+    return f"{m:.1f}" if len(values) < 2 else f"{m:.1f} ± {scale * statistics.stdev(values):.1f}"
+
+
+def tables(results: dict[str, list[dict]], columns: list[str]) -> str:
+    """One markdown table per figure: rows the labels, columns the worlds (and the family's worst decile)."""
+    lines = []
+    for label, key, scale in FIGURES:
+        extra = [c for c in columns if key == "success_rate" and "worst_decile_success" in results[next(iter(results))][0][c]]
+        heads = columns + [f"{c} worst 10%" for c in extra]
+        lines += [f"**{label}**", "", f"| policy | {' | '.join(heads)} |", "|---" * (len(heads) + 1) + "|"]
+        for name, runs in results.items():
+            cells = [_cell([r[c].get(key) for r in runs], scale) for c in columns]
+            cells += [_cell([r[c]["worst_decile_success"] for r in runs], scale) for c in extra]
+            lines.append(f"| {name} ({len(runs)}) | {' | '.join(cells)} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    """Policies across worlds and team sizes."""
+
+    policies: tuple[str, ...]
+    """LABEL=POLICY each (a run directory with its checkpoint, pretrained:NAME, heuristic); a label given to
+    several policies (seeds) gets mean ± sd"""
+    out: str
+    """directory for metrics.json and table.md"""
+    worlds: tuple[str, ...] = ("S0", "S1", "S2", "S3", "S4", "S5")
+    """scenarios or map files"""
+    family: tuple[str, ...] = ()
+    """family splits to add (family:test: the held-out worlds, with their worst-decile success)"""
+    teams: tuple[int, ...] = (2, 3, 4, 5, 6)
+    """team sizes flown on S0"""
+    evader: str | None = None
+    """the evader of the worlds (None: each scenario's own, evasive for S0-S5)"""
+    episodes: int = 1000
+    """episodes per world and policy"""
+    seed: int = 0
+    """seed of the episodes (the same for every policy)"""
+
+
+def main(argv: list[str] | None = None) -> None:
+    a = tyro.cli(Args, args=argv)
+    t0 = time.perf_counter()
+    labelled = []
+    for item in a.policies:
+        label, sep, policy = item.partition("=")
+        if not sep or not label or not policy:
+            raise SystemExit(f"policies={item!r} must be LABEL=POLICY")
+        labelled.append((label, policy))
+    results: dict[str, list[dict]] = {}
+    for label, policy in labelled:
+        results.setdefault(label, []).append(
+            evaluate_policy_everywhere(policy, a.worlds, a.family, a.teams, a.evader, a.episodes, a.seed))
+    columns = [*a.worlds, *a.family, *(f"S0 n={n}" for n in a.teams)]
+    out = pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    command = " ".join(["python -m uavsearch.experiments.generalist", *(sys.argv[1:] if argv is None else argv)])
+    meta = {"command": command, "commit": git_commit(), "machine": f"{platform.processor() or platform.machine()}",
+            "wall_clock_s": round(time.perf_counter() - t0, 1), "episodes": a.episodes, "seed": a.seed,
+            "policies": [f"{label}={policy}" for label, policy in labelled]}  # fmt: skip
+    (out / "metrics.json").write_text(json.dumps({"results": results, "meta": meta}, indent=2) + "\n")
+    note = (f"{a.episodes} episodes per world and policy, seed {a.seed}, zero-shot; mean ± sd over the policies of "
+            f"a label (their count in brackets). Written by `{command}` at {meta['commit']} in {meta['wall_clock_s']} s.")
+    (out / "table.md").write_text(tables(results, columns) + "\n" + note + "\n")
+    print((out / "table.md").read_text())
+
+
+if __name__ == "__main__":
+    main()
