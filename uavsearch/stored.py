@@ -34,6 +34,7 @@ MAX_BYTES = 512 << 20
 _ADDRESS = re.compile(r"0x[0-9a-fA-F]{6,}")
 _LIBRARIES = ("jax", "jaxlib", "flax", "optax", "numpy", "flashbax")
 _on = False
+_loaded: dict = {}  # path -> the executable read back (or kept) in this process
 
 
 def enable() -> pathlib.Path | None:
@@ -45,9 +46,10 @@ def enable() -> pathlib.Path | None:
 
 
 def disable() -> None:
-    """Stop keeping or reading results in this process."""
+    """Stop keeping or reading results in this process (and let go of the executables read back)."""
     global _on
     _on = False
+    _loaded.clear()
 
 
 def directory() -> pathlib.Path | None:
@@ -198,11 +200,15 @@ def call(jitted, args: tuple, static_argnums: tuple[int, ...] = ()):
         return jitted(*args)
     from jax.experimental import serialize_executable
 
+    if path in _loaded:  # read back already (a training's evaluations call it again and again)
+        return _loaded[path](*dynamic)
     kept = _read(path)
     if kept is not None:
         try:
-            return serialize_executable.deserialize_and_load(*kept)(*dynamic)
+            _loaded[path] = serialize_executable.deserialize_and_load(*kept)
+            return _loaded[path](*dynamic)
         except Exception:  # written by another jaxlib or machine despite the key: compile again
+            _loaded.pop(path, None)
             path.unlink(missing_ok=True)
     compiled = _compile_afresh(jitted, args, static_argnums)
     out = compiled(*dynamic)
@@ -211,6 +217,7 @@ def call(jitted, args: tuple, static_argnums: tuple[int, ...] = ()):
         again = serialize_executable.deserialize_and_load(*kept)(*dynamic)
         if _same(out, again):  # only an executable that reads back whole and computes the same is kept
             _write(path, kept)
+            _loaded[path] = compiled
     except Exception:  # a program this jaxlib cannot serialize, or one that does not read back: unkept
         pass
     return out

@@ -69,13 +69,16 @@ def evaluate_policy_everywhere(policy: str, worlds: tuple[str, ...], family: tup
     out, _ = evaluate_worlds(policy, worlds, evader, episodes, seed) if worlds else ({}, None)
     for name in family:
         out[name] = family_metrics(policy, name, episodes, seed)
-    for n in teams:
-        out[f"S0 n={n}"], _ = evaluate_policy(policy, "S0", evader, episodes, seed, starts=team_starts(n))
+    for n in teams:  # a team a fixed-slot policy cannot fly is named, not flown
+        try:
+            out[f"S0 n={n}"], _ = evaluate_policy(policy, "S0", evader, episodes, seed, starts=team_starts(n))
+        except ValueError as e:
+            out[f"S0 n={n}"] = {"error": str(e)}
     return out
 
 
 def _cell(values: list, scale: float) -> str:
-    """'mean ± sd' over a label's policies ('n/a' where a value is missing)."""
+    """'mean ± sd' over a label's policies ('n/a' where a value is missing: a team the policy cannot fly)."""
     if any(v is None for v in values):
         return "n/a"
     m = scale * statistics.fmean(values)
@@ -86,12 +89,13 @@ def tables(results: dict[str, list[dict]], columns: list[str]) -> str:
     """One markdown table per figure: rows the labels, columns the worlds (and the family's worst decile)."""
     lines = []
     for label, key, scale in FIGURES:
-        extra = [c for c in columns if key == "success_rate" and "worst_decile_success" in results[next(iter(results))][0][c]]
+        extra = [c for c in columns if key == "success_rate" and any("worst_decile_success" in r[c] for runs in
+                                                                     results.values() for r in runs)]  # fmt: skip
         heads = columns + [f"{c} worst 10%" for c in extra]
         lines += [f"**{label}**", "", f"| policy | {' | '.join(heads)} |", "|---" * (len(heads) + 1) + "|"]
         for name, runs in results.items():
             cells = [_cell([r[c].get(key) for r in runs], scale) for c in columns]
-            cells += [_cell([r[c]["worst_decile_success"] for r in runs], scale) for c in extra]
+            cells += [_cell([r[c].get("worst_decile_success") for r in runs], scale) for c in extra]
             lines.append(f"| {name} ({len(runs)}) | {' | '.join(cells)} |")
         lines.append("")
     return "\n".join(lines)
@@ -122,7 +126,7 @@ class Args:
 
 def main(argv: list[str] | None = None) -> None:
     a = tyro.cli(Args, args=argv)
-    t0 = time.perf_counter()
+    t0, commit = time.perf_counter(), git_commit()  # the code that runs is the code at the start
     labelled = []
     for item in a.policies:
         label, sep, policy = item.partition("=")
@@ -137,7 +141,7 @@ def main(argv: list[str] | None = None) -> None:
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     command = " ".join(["python -m uavsearch.experiments.generalist", *(sys.argv[1:] if argv is None else argv)])
-    meta = {"command": command, "commit": git_commit(), "machine": f"{platform.processor() or platform.machine()}",
+    meta = {"command": command, "commit": commit, "machine": f"{platform.processor() or platform.machine()}",
             "wall_clock_s": round(time.perf_counter() - t0, 1), "episodes": a.episodes, "seed": a.seed,
             "policies": [f"{label}={policy}" for label, policy in labelled]}  # fmt: skip
     (out / "metrics.json").write_text(json.dumps({"results": results, "meta": meta}, indent=2) + "\n")
