@@ -133,8 +133,13 @@ def evaluate_worlds(policy: str, scenarios, evader: str | None = None, episodes:
 
 def evaluate_both_readings(policy: str, scenario: str, evader: str | None, episodes: int, seed: int) -> tuple[dict, dict]:
     """evaluate_policy's (metrics, meta), the same episodes' returns in the paper's reading added to the
-    metrics as paper_reward_mean and paper_reward_std."""
+    metrics as paper_reward_mean and paper_reward_std (None in a family's split, whose worlds take no
+    override; its evader is "either")."""
     metrics, meta = evaluate_policy(policy, scenario, evader, episodes, seed)
+    from uavsearch.env.worlds import parse
+
+    if parse(scenario) is not None:  # a family's worlds take no overrides: no second reading
+        return {**metrics, "paper_reward_mean": None, "paper_reward_std": None}, {**meta, "evader": "either"}
     paper, _ = evaluate_policy(policy, scenario, evader, episodes, seed, reward="paper")
     return {**metrics, "paper_reward_mean": paper["reward_mean"], "paper_reward_std": paper["reward_std"]}, meta
 

@@ -132,7 +132,7 @@ def main(argv=None) -> None:
     learning_curves({algo: records}, out / "curves.png", f"{algo} on {scenario} ({evader}), seed {config['seed']}",
                     reference={"heuristic": results["heuristic"]["success_rate"]} | (
                         {"paper": paper["success"][0] / 100} if "success" in paper else {}))  # fmt: skip
-    render_policy(selection["chosen"], out / "episode.gif", scenario, evader, a.seed)
+    render_policy(selection["chosen"], out / "episode.gif", scenario, None if evader == "either" else evader, a.seed)
     copy_record(run, out)
     train_cmd = train_command(config, a.run, last.get("history", []))
     env_set = config.get("env_set") or []
