@@ -43,6 +43,14 @@ def test_the_pool_is_fixed_valid_and_drawn_from_the_training_split_only():
     again = training_env(config, config.make_env_params())
     jax.tree.map(np.testing.assert_array_equal, pool, again)
     assert pool.spec.observed_teammates == 5  # every teammate of the six slots, as an entity actor does wherever it flies
+    fixed_slot = make_config("mappo", **{**TINY, "actor": "mlp"})  # the two nearest, as on S0: it flies S0 too
+    assert fixed_slot.make_env_params().n_teammates == 2
+    from types import SimpleNamespace
+
+    from uavsearch.algorithms.registry import check_team
+    from uavsearch.env.make import make
+
+    check_team("m", SimpleNamespace(env_params=fixed_slot.make_env_params(), config=fixed_slot), make("S0"))
 
 
 def test_an_environment_changes_world_only_when_its_episode_ends_and_then_flies_the_new_one():
