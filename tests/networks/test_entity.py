@@ -15,7 +15,7 @@ from uavsearch.algorithms.registry import TRAINERS, check_team, make_config
 from uavsearch.env import make
 from uavsearch.env.core import reset
 from uavsearch.env.observation import TARGET, TEAMMATE, ObsLayout, extras_layout
-from uavsearch.networks.entity import EntityTorso
+from uavsearch.networks.entity import EntityTorso, masked_softmax
 
 R, TAIL = 16, TARGET.size + 3  # S0's radar rays; the target block and its three extras
 
@@ -99,3 +99,15 @@ def test_an_entity_policy_observes_every_teammate_of_any_team_where_a_fixed_slot
     check_team("e", trained, two)  # flies: it reads the one teammate there
     with pytest.raises(ValueError, match="needs at least 3"):
         check_team("m", types.SimpleNamespace(env_params=s0, config=make_config("mappo")), two)
+
+
+def test_the_masked_softmax_by_hand_with_very_negative_logits():
+    logits = jnp.array([[-200.0, -201.0, 5.0], [-200.0, -201.0, 5.0], [1.0, 2.0, 3.0]])
+    present = jnp.array([[True, True, False], [False, False, False], [False, True, False]])
+    got = np.asarray(masked_softmax(logits, present))
+    e = np.exp([0.0, -1.0])
+    np.testing.assert_allclose(got[0], [e[0] / e.sum(), e[1] / e.sum(), 0.0], rtol=1e-6)  # no underflow at -200
+    np.testing.assert_array_equal(got[1], [0.0, 0.0, 0.0])  # nobody there
+    np.testing.assert_array_equal(got[2], [0.0, 1.0, 0.0])
+    grads = jax.grad(lambda x: jnp.sum(masked_softmax(x, present) * jnp.arange(3.0)))(logits)
+    assert np.isfinite(np.asarray(grads)).all() and np.all(np.asarray(grads)[~np.asarray(present)] == 0.0)

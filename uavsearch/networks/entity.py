@@ -23,6 +23,16 @@ from uavsearch.env.observation import TEAMMATE, self_layout
 from uavsearch.networks.mlp import MLP
 
 
+def masked_softmax(logits: jax.Array, present: jax.Array) -> jax.Array:
+    """Softmax over the last axis among the entries where `present` holds, zeros elsewhere and everywhere when
+    none is present; shifted by the largest present logit, so that very negative logits do not underflow."""
+    logits = jnp.where(present, logits, -jnp.inf)
+    top = jnp.max(logits, -1, keepdims=True, initial=-jnp.inf)
+    top = jax.lax.stop_gradient(jnp.where(jnp.isfinite(top), top, 0.0))
+    e = jnp.exp(logits - top)
+    return e / jnp.maximum(jnp.sum(e, -1, keepdims=True), 1e-30)
+
+
 class EntityTorso(nn.Module):
     """Own token attending to teammate tokens, then an MLP on both: obs [..., O] -> features [..., hidden]."""
 
@@ -46,8 +56,6 @@ class EntityTorso(nn.Module):
         k = nn.Dense(w, name="key")(them).reshape(them.shape[:-1] + (h, w // h))
         v = nn.Dense(w, name="value")(them).reshape(them.shape[:-1] + (h, w // h))
         logits = jnp.einsum("...hd,...jhd->...hj", q, k) / jnp.sqrt(w // h)
-        logits = jnp.where(present[..., None, :], logits, -jnp.inf)
-        weights = jnp.exp(logits - jnp.max(jnp.where(present[..., None, :], logits, 0.0), -1, keepdims=True, initial=0.0))
-        weights = weights / jnp.maximum(jnp.sum(weights, -1, keepdims=True), 1e-30)  # no teammate: all zero
+        weights = masked_softmax(logits, present[..., None, :])  # [..., H, J]; no teammate: all zero
         pooled = jnp.einsum("...hj,...jhd->...hd", weights, v).reshape(me.shape)
         return MLP((self.hidden,) * self.layers)((me, pooled))
