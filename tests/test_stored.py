@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import pathlib
 import subprocess
 import sys
 
@@ -14,6 +15,8 @@ import numpy as np
 import pytest
 
 from uavsearch import compiled, stored
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]  # where `tests` imports from in a subprocess
 
 
 @pytest.fixture
@@ -121,24 +124,16 @@ def test_the_least_recently_used_entries_go_beyond_the_limit(kept, monkeypatch):
 
 
 _PROCESS = """
-import functools, json, sys
-import jax, jax.numpy as jnp, numpy as np
+import json, sys
+import jax.numpy as jnp, numpy as np
 from uavsearch import compiled, stored
+from tests.test_stored import _chain, traced
 
 compiled.use_persistent_cache(min_compile_s=0)
 stored.enable()
-traced = []
-
-@functools.partial(jax.jit, static_argnums=(1,))
-def chain(x, times):
-    traced.append(times)
-    for _ in range(times):
-        x = jnp.cumsum(jnp.sin(x) * 1.5) / (1.0 + jnp.cos(x) ** 2)
-    return x
-
 x = jnp.linspace(0.0, 1.0, 64)
-plain = chain(x, 3) if sys.argv[1] != "kept" else None
-kept = stored.call(chain, (x, 3), static_argnums=(1,)) if sys.argv[1] != "plain" else plain
+plain = _chain(x, 3)["y"] if sys.argv[1] != "kept" else None
+kept = stored.call(_chain, (x, 3), static_argnums=(1,))["y"] if sys.argv[1] != "plain" else plain
 print(json.dumps({"traced": len(traced), "kept": np.asarray(kept).tolist(),
                   "plain": None if plain is None else np.asarray(plain).tolist()}))
 """
@@ -149,7 +144,7 @@ def test_a_later_process_runs_the_kept_executable_even_where_the_persistent_cach
     env[compiled.CACHE_ENV] = str(tmp_path / "cache")
 
     def run(mode):
-        done = subprocess.run([sys.executable, "-c", _PROCESS, mode], env=env, capture_output=True, text=True,
+        done = subprocess.run([sys.executable, "-c", _PROCESS, mode], env=env, capture_output=True, text=True, cwd=ROOT,
                               timeout=180)  # fmt: skip
         assert done.returncode == 0, done.stderr
         return json.loads(done.stdout.strip().splitlines()[-1])

@@ -85,7 +85,7 @@ def worlds_of(policy: str, scenarios, evader: str | None):
     return out
 
 
-def _family_records(name: str, params, build, weights, episodes: int, seed: int):
+def family_records(name: str, params, build, weights, episodes: int, seed: int):
     """The records of `episodes` episodes in a family's split, one world each (see env/worlds.py)."""
     from uavsearch.env import worlds
     from uavsearch.evaluation.rollout import evaluate_family
@@ -122,7 +122,7 @@ def evaluate_worlds(policy: str, scenarios, evader: str | None = None, episodes:
             results[name] = {**aggregate(rec, params), "evader": params.evader}
     families = [w for w in every if family_worlds.parse(w[0]) is not None]
     for name, params, build, weights in families:
-        rec = _family_records(name, params, build, weights, episodes, seed)
+        rec = family_records(name, params, build, weights, episodes, seed)
         results[name] = {**aggregate(rec, params), "evader": "either"}
     results = {name: results[name] for name in scenarios}
     meta = {"policy": policy, "scenarios": list(scenarios), "seed": seed, "episodes": episodes,
@@ -158,7 +158,7 @@ def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None
     from uavsearch.env import worlds
     from uavsearch.env.make import make
     from uavsearch.evaluation.metrics import aggregate
-    from uavsearch.evaluation.rollout import evaluate_family, evaluate_weights
+    from uavsearch.evaluation.rollout import evaluate_weights
 
     from uavsearch.algorithms.common.rundir import RunDir
 
@@ -171,11 +171,7 @@ def select_checkpoint(run: str | pathlib.Path, scenario: str, evader: str | None
     candidates = {}
     for d in dirs:
         weights, _, trained = checkpoint.load(d, template)
-        if family:
-            rec = evaluate_family(key, builder.world_builder(), weights, *family, params, episodes)
-        else:
-            rec = evaluate_weights(key, builder, weights, params, episodes)
-        m = aggregate(rec, params)
+        m = aggregate(evaluate_weights(key, builder, weights, params, episodes, family), params)
         candidates[trained["step"]] = {"training_eval": trained["success_rate"], "selection": m["success_rate"],
                                        "spec": f"{run}:{d.name}"}  # fmt: skip
     step = max(candidates, key=lambda s: (candidates[s]["selection"], -s))

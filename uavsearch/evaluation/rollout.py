@@ -145,8 +145,9 @@ def scripted(make) -> Built:
     return Built(make, "world")
 
 
-def evaluate_weights(key: jax.Array, make_policy, weights, params, n_episodes: int) -> EpisodeRecord:
-    """Like `evaluate` for a policy built as make_policy(weights) inside the jit.
+def evaluate_weights(key: jax.Array, make_policy, weights, params, n_episodes: int, family=None) -> EpisodeRecord:
+    """Like `evaluate` for a policy built as make_policy(weights) inside the jit; with `family` ((Family, split),
+    `env.worlds.parse`) each episode in a world of that split, `params` the rules they share (`evaluate_family`).
 
     `make_policy` is static (hashable) and `weights` traced, so evaluating new weights during
     training does not recompile; a builder that can act in any world (`TeamPolicy.world_builder`) is
@@ -154,6 +155,8 @@ def evaluate_weights(key: jax.Array, make_policy, weights, params, n_episodes: i
     """
     world_builder = getattr(make_policy, "world_builder", None)
     build = world_builder() if world_builder is not None else Built(make_policy, "weights")
+    if family is not None:
+        return evaluate_family(key, build, weights, *family, params, n_episodes)
     return evaluate_in(key, build, weights, params, n_episodes)
 
 

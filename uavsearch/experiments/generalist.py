@@ -52,11 +52,11 @@ def worst_decile(success: np.ndarray, n_worlds: int) -> tuple[float, list[float]
 def family_metrics(policy: str, name: str, episodes: int, seed: int) -> dict:
     """The metrics of a family's held-out split, with its worst-decile success."""
     from uavsearch.env import worlds
-    from uavsearch.episodes import _family_records, worlds_of
+    from uavsearch.episodes import family_records, worlds_of
     from uavsearch.evaluation.metrics import aggregate
 
     (_, params, build, weights), = worlds_of(policy, [name], None)
-    rec = _family_records(name, params, build, weights, episodes, seed)
+    rec = family_records(name, params, build, weights, episodes, seed)
     worst, per_world = worst_decile(np.asarray(rec.success, np.float64), worlds.TEST_WORLDS)
     return {**aggregate(rec, params), "evader": "either", "worst_decile_success": worst, "world_success": per_world}
 

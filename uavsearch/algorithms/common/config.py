@@ -100,12 +100,13 @@ class RunConfig:
         """The environment this config trains in: its scenario and evader with the env_set changes (for a family,
         the rules every world of it shares, `Family.base`: an entity actor observes every teammate of the six
         slots, a fixed-slot one the two nearest, as on S0)."""
+        from uavsearch.algorithms.common.team import flies_any_team
         from uavsearch.env.make import make
 
         family = self.family()
         if family is not None:  # a fixed-slot actor observes S0's two teammates, so it flies any team of 3-6
             base = family[0].base()
-            base = base if getattr(self, "actor", "mlp") == "entity" else base.replace(observed_teammates=2)
+            base = base if flies_any_team(self) else base.replace(observed_teammates=2)
             return base.replace(**self.env_overrides()) if self.env_set else base
         return make(self.scenario, self.evader, **self.env_overrides())
 

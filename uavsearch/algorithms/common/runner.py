@@ -31,7 +31,7 @@ from uavsearch.algorithms.common.compat import read_saved
 from uavsearch.algorithms.common.logger import MetricsLogger
 from uavsearch.algorithms.common.trainer import jit_many, jit_run, own_world
 from uavsearch.evaluation.metrics import aggregate
-from uavsearch.evaluation.rollout import evaluate_family, evaluate_weights
+from uavsearch.evaluation.rollout import evaluate_weights
 from uavsearch.provenance import git_commit
 
 
@@ -330,12 +330,9 @@ class _Run:
     def evaluate(self, state, step: int) -> dict:
         """The eval/ records of the acting weights at `step`, kept among the top and as best."""
         trainer, run = self.trainer, RunDir(self.run_dir)
-        key, family, n = jax.random.fold_in(self.key_eval, step), trainer.config.family(), trainer.config.eval_episodes
-        if family is None:
-            rec = evaluate_weights(key, trainer.policy, trainer.weights(state), trainer.env_params, n)
-        else:  # fresh worlds of the training split (never the held-out ones)
-            rec = evaluate_family(key, trainer.policy.world_builder(), trainer.weights(state), *family,
-                                  trainer.env_params, n)  # fmt: skip
+        # on a family, fresh worlds of its training split (never the held-out ones)
+        rec = evaluate_weights(jax.random.fold_in(self.key_eval, step), trainer.policy, trainer.weights(state),
+                               trainer.env_params, trainer.config.eval_episodes, trainer.config.family())  # fmt: skip
         ev = aggregate(rec, trainer.env_params)
         record = {f"eval/{k}": ev[k] for k in ("success_rate", "reward_mean", "task_time_mean",
                                                "collision_departure_rate") if ev[k] is not None}  # fmt: skip

@@ -42,15 +42,20 @@ def apply_actors(module, params, obs: jax.Array, shared: bool, agent_major: bool
     return jax.vmap(module.apply, in_axes=(None if shared else 0, axis), out_axes=out_axis)(params, obs)
 
 
+def flies_any_team(config) -> bool:
+    """Whether the actor reads any number of teammates with the same weights (the entity actor)."""
+    return getattr(config, "actor", "mlp") == "entity"
+
+
 def shares_actor(config) -> bool:
     """Whether one set of actor weights flies every searcher: `share_actor`, or an entity actor (always shared)."""
-    return config.share_actor or getattr(config, "actor", "mlp") == "entity"
+    return config.share_actor or flies_any_team(config)
 
 
 def normalises_actor_inputs(config) -> bool:
     """Whether the actors read running-normalised observations: an entity actor reads them as they are (its
     teammate blocks of zeros mark absent teammates, `networks/entity.py`)."""
-    return config.normalize_obs and getattr(config, "actor", "mlp") != "entity"
+    return config.normalize_obs and not flies_any_team(config)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,8 +117,3 @@ def for_scenario(env_params, trained_agents: int, any_team: bool = False):
     if env_params.n_agents == trained_agents:
         return env_params
     return env_params.replace(observed_teammates=trained_agents - 1)
-
-
-def flies_any_team(config) -> bool:
-    """Whether the actor reads any number of teammates with the same weights (the entity actor)."""
-    return getattr(config, "actor", "mlp") == "entity"
