@@ -21,7 +21,8 @@ TINY = dict(scenario="family:train", actor="entity", steps=200, num_envs=4, roll
 @pytest.mark.parametrize(
     "fields,message",
     [(dict(scenario="family:test"), "held-out split: training draws family:train only"),
-     (dict(algo="ngasac", scenario="family:train"), "algo='ngasac' does not train on a family yet"),
+     (dict(algo="maddpg", scenario="family:train"), "algo='maddpg' does not train on a family yet"),
+     (dict(algo="maddpg", actor="entity"), "algo='maddpg' has no entity actor yet"),
      (dict(scenario="family:train", imitation="dagger"), "imitation='dagger' on a family is not available yet"),
      (dict(scenario="family:train", evader="random"), "a family draws the evader of each world"),
      (dict(scenario="family:tran"), "split 'tran' is unknown")],

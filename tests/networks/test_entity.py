@@ -1,4 +1,5 @@
-"""The entity torso (`networks/entity.py`) and MAPPO's entity actor: teammate order, absent teammates, any team."""
+"""The entity torso (`networks/entity.py`) and the entity actors of MAPPO and NGASAC: teammate order, absent
+teammates, any team."""
 
 from __future__ import annotations
 
@@ -74,9 +75,11 @@ def test_no_teammate_at_all_gives_finite_outputs_and_gradients():
     np.testing.assert_allclose(out, APPLY(PARAMS, jnp.concatenate([own, tail], -1)), rtol=1e-5, atol=1e-6)
 
 
-def test_mappos_entity_actor_flies_every_team_size_with_one_set_of_weights():
-    config = make_config("mappo", actor="entity", steps=1000, num_envs=2, rollout_steps=50, eval_every=1000)
-    trainer = TRAINERS["mappo"][1](config)
+@pytest.mark.parametrize("algo,fields", [("mappo", dict(num_envs=2, rollout_steps=50)),
+                                         ("ngasac", dict(batch_size=32, buffer_size=1000))])  # fmt: skip
+def test_an_entity_actor_flies_every_team_size_with_one_set_of_weights(algo, fields):
+    config = make_config(algo, actor="entity", steps=1000, eval_every=1000, **fields)
+    trainer = TRAINERS[algo][1](config)
     weights = trainer.weights(jax.jit(trainer.init)(jax.random.PRNGKey(0)))
     assert all(x.shape[0] != 3 or x.ndim == 1 for x in jax.tree.leaves(weights.actor))  # no per-searcher axis
     for n in (2, 4, 6):

@@ -163,6 +163,12 @@ def _self_features(state: EnvState, params) -> dict:
     }
 
 
+def searchers_present(x: jax.Array) -> jax.Array:
+    """[..., N] bool: the active searchers, read from their observations or self blocks x [..., N, F]: an inactive
+    searcher's are zeros, an active one's never are (they hold its heading's sine and cosine)."""
+    return jnp.any(x != 0.0, -1)
+
+
 def _self_block(state: EnvState, params) -> jax.Array:
     """[N, F] the self blocks packed (zeros for an inactive searcher)."""
     return jnp.where(params.active[:, None], self_layout(params.radar_rays).pack(_self_features(state, params)), 0.0)

@@ -10,7 +10,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env.observation import GraphObs, self_layout
+from uavsearch.env.observation import GraphObs, searchers_present, self_layout
 from uavsearch.networks.dropout import HashDropout
 from uavsearch.networks.gat import GAT
 from uavsearch.networks.mlp import MLP
@@ -29,9 +29,10 @@ def _node_features(x: jax.Array, node_ndim: int) -> jax.Array:
     return jnp.moveaxis(_batch_last(x, node_ndim + 1), node_ndim, 0)
 
 
-def obstacle_graph(graph: GraphObs) -> dict:
-    """MHGAT-O's inputs (`GAT` keywords, batch axes last): each searcher attends to every searcher
-    and to its own K obstacles; padded obstacles (mask False) take part in nothing.
+def obstacle_graph(graph: GraphObs, present: jax.Array | None = None) -> dict:
+    """MHGAT-O's inputs (`GAT` keywords, batch axes last): each searcher attends to every searcher (or, given
+    `present` [..., N], every active one) and to its own K obstacles; padded obstacles (mask False) take part
+    in nothing.
 
     Searcher nodes are [4, N, ...] (position, heading sin and cos), the queries; obstacle nodes
     [2, N, K, ...] are (x, y), standing for (x, y, 0, 0): `GAT` counts their missing features as zero.
@@ -41,19 +42,22 @@ def obstacle_graph(graph: GraphObs) -> dict:
     searchers = jnp.concatenate([searchers[own.slice(name)] for name in SEARCHER_O])  # slices, not a gather
     obstacles = _node_features(graph.obstacles, 2)
     n = searchers.shape[1]
-    return {"nodes": searchers, "mask": jnp.ones(searchers.shape[1:], bool), "queries": n,
+    mask = jnp.ones(searchers.shape[1:], bool) if present is None else _batch_last(present, 1)
+    return {"nodes": searchers, "mask": mask, "queries": n,
             "own": obstacles, "own_mask": _batch_last(graph.obstacle_mask, 2)}  # fmt: skip
 
 
-def target_graph(graph: GraphObs) -> dict:
-    """MHGAT-T's inputs (`GAT` keywords, batch axes last): each searcher attends to every searcher
-    and to the target, which is valid only while its position (the evader's or beta) is known.
+def target_graph(graph: GraphObs, present: jax.Array | None = None) -> dict:
+    """MHGAT-T's inputs (`GAT` keywords, batch axes last): each searcher attends to every searcher (or, given
+    `present` [..., N], every active one) and to the target, which is valid only while its position (the
+    evader's or beta) is known.
 
     Nodes are [F, N + 1, ...], the N searchers (the queries) first, the target last.
     """
     nodes = _node_features(jnp.concatenate([graph.searchers, graph.target[..., None, :]], -2), 1)
     n = graph.searchers.shape[-2]
-    valid = jnp.concatenate([jnp.ones(graph.target_mask.shape + (n,), bool), graph.target_mask[..., None]], -1)
+    searchers = jnp.ones(graph.target_mask.shape + (n,), bool) if present is None else present
+    valid = jnp.concatenate([searchers, graph.target_mask[..., None]], -1)
     return {"nodes": nodes, "mask": _batch_last(valid, 1), "queries": n}
 
 
@@ -64,18 +68,23 @@ class GraphCritic(nn.Module):
     heads: int = 2
     gat_features: int = 16  # per head
     dropout: float = 0.01
+    masked: bool = False  # searchers may be inactive (a family's worlds): they are no nodes, and their outputs zero
 
     @nn.compact
     def __call__(self, obs: jax.Array, act: jax.Array, graph: GraphObs, deterministic: bool = True) -> jax.Array:
         """obs [B, N*O], act [B, N*2], graph (batched GraphObs) -> q [B]."""
         o_u = MLP((self.hidden, self.hidden))((obs, act))  # eq. 38; the obs part is constant for the actor
-        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(**obstacle_graph(graph))  # [H, Fo, N, B]
-        h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(**target_graph(graph))
+        present = searchers_present(graph.searchers) if self.masked else None  # [B, N]
+        h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(**obstacle_graph(graph, present))  # [H, Fo, N, B]
+        h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(**target_graph(graph, present))
         # the searcher nodes' outputs, in searcher order: they hold what attention drew from the obstacles
         # and the target, and do not depend on the order in which a searcher's obstacles are listed
         hf = self.heads * self.gat_features
         h = jnp.concatenate([h_o.reshape((hf,) + h_o.shape[2:]), h_t.reshape((hf,) + h_t.shape[2:])])
-        h = jnp.swapaxes(h, 0, 1).reshape((-1,) + h.shape[2:])  # [N * 2HFo, B]: searcher, then H_O || H_T
+        h = jnp.swapaxes(h, 0, 1)  # [N, 2HFo, B]
+        if present is not None:
+            h = jnp.where(_batch_last(present, 1)[:, None], h, 0.0)
+        h = h.reshape((-1,) + h.shape[2:])  # [N * 2HFo, B]: searcher, then H_O || H_T
         h = nn.elu(HashDropout(self.dropout, features_first=True)(h, deterministic))
         return MLP((self.hidden,), out=1)((o_u, jnp.moveaxis(h, 0, -1)))[..., 0]  # eq. 39
 

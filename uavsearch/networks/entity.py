@@ -19,7 +19,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env.observation import TEAMMATE, self_layout
+from uavsearch.env.observation import TARGET, TEAMMATE, extras_layout, self_layout
 from uavsearch.networks.mlp import MLP
 
 
@@ -59,3 +59,8 @@ class EntityTorso(nn.Module):
         weights = masked_softmax(logits, present[..., None, :])  # [..., H, J]; no teammate: all zero
         pooled = jnp.einsum("...hj,...jhd->...hd", weights, v).reshape(me.shape)
         return MLP((self.hidden,) * self.layers)((me, pooled))
+
+
+def entity_torso(params, hidden: int) -> EntityTorso:
+    """The entity torso for the observations of `params` (an Env, EnvParams or spec)."""
+    return EntityTorso(params.radar_rays, TARGET.size + extras_layout(params).size, hidden=hidden)

@@ -36,15 +36,16 @@ class RunConfig:
     """
 
     POSITIVE: ClassVar[tuple[str, ...]] = ("steps", "hidden", "eval_every", "eval_episodes", "imitation_rounds",
-                                           "imitation_steps", "imitation_updates", "imitation_std")  # fmt: skip
+                                           "imitation_steps", "imitation_updates", "imitation_std", "world_pool")  # fmt: skip
     NONNEGATIVE: ClassVar[tuple[str, ...]] = ("actor_warmup",)
     UNIT: ClassVar[tuple[str, ...]] = ("gamma", "lr_final_fraction")  # in [0, 1]
     TRAINS_ON_FAMILY: ClassVar[bool] = False  # whether the trainer draws a family's worlds (scenario family:train)
+    HAS_ENTITY_ACTOR: ClassVar[bool] = False  # whether actor="entity" is built for this trainer
 
     algo: str = ""
     scenario: str = "S0"
-    """scenario name S0-S5, a .yaml/.json map file, or family:train (mappo: each episode in a world drawn from the
-    family's training split)"""
+    """scenario name S0-S5, a .yaml/.json map file, or family:train (mappo and the SAC family: each episode in a
+    world drawn from the family's training split)"""
     evader: str | None = None
     """evader strategy: random or evasive; None keeps the scenario's own (evasive for S0-S5)"""
     env_set: tuple[str, ...] = ()
@@ -63,6 +64,11 @@ class RunConfig:
     """with lr_decay, the fraction of each learning rate left at the last update"""
     share_actor: bool = False
     """one actor for all searchers instead of one per searcher (Algorithm 1)"""
+    actor: Literal["mlp", "entity"] = "mlp"
+    """mlp | entity: the actor's torso; entity reads its own and each teammate's features as tokens, with one set of
+    weights for every searcher and any team size (networks/entity.py; it reads the observation unnormalised)"""
+    world_pool: int = 1024
+    """with scenario family:train, the training worlds drawn at the start; each episode flies one of them at random"""
     eval_every: int = 10_000
     """environment steps between evaluations (each one can become best or a top checkpoint)"""
     eval_episodes: int = 50
@@ -127,7 +133,7 @@ class RunConfig:
         if family[1] != "train":
             return [f"scenario={self.scenario!r} is the family's held-out split: training draws family:train only"]
         out = [] if self.TRAINS_ON_FAMILY else [f"scenario={self.scenario!r}: algo={self.algo!r} does not train on a "
-                                                f"family yet (mappo does)"]  # fmt: skip
+                                                f"family yet (mappo and the SAC family do)"]  # fmt: skip
         if self.evader is not None:
             out.append(f"evader={self.evader!r}: a family draws the evader of each world; leave --evader out")
         if self.imitation != "none":
@@ -146,6 +152,8 @@ class RunConfig:
         out += _rule_errors(self, self.POSITIVE, lambda v: v > 0, "be > 0")
         out += _rule_errors(self, self.NONNEGATIVE, lambda v: v >= 0, "be >= 0")
         out += _rule_errors(self, self.UNIT, lambda v: 0.0 <= v <= 1.0, "lie in [0, 1]")
+        if self.actor == "entity" and not self.HAS_ENTITY_ACTOR:
+            out.append(f"actor={self.actor!r}: algo={self.algo!r} has no entity actor yet (mappo and the SAC family do)")
         family = self.family_errors()
         out += family
         try:  # the scenario with the env_set changes, each value in its field's range

@@ -7,7 +7,9 @@ as it is, with no environment axis), `config.updates_per_step` gradient updates 
 step once a batch is stored, running input normalisation, the Flashbax replay of true final
 observations with `terminated` (not `truncated`) stored, and the per-step metrics. Steps count
 environment transitions: a collection step takes num_envs of them. The world is the state's
-(`world`), so the programs are the spec's alone.
+(`world`), so the programs are the spec's alone. On a family (scenario family:train) the state holds the
+pool of training worlds instead, and each environment flies one of them, picked afresh at each episode
+(`trainer.pooled_step`); the environments then always have an environment axis, even one of them.
 """
 
 from __future__ import annotations
@@ -19,10 +21,11 @@ import jax.numpy as jnp
 from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm
 from uavsearch.algorithms.common.replay import Transition, make_replay
-from uavsearch.algorithms.common.team import ActorWeights
-from uavsearch.algorithms.common.trainer import actor_live, episode_metrics, own_world
+from uavsearch.algorithms.common.team import ActorWeights, normalises_actor_inputs
+from uavsearch.algorithms.common.trainer import actor_live, episode_metrics, own_world, pooled_reset, pooled_step
 from uavsearch.env.core import critic_inputs, reset, step
 from uavsearch.env.dynamics import scale_actions
+from uavsearch.env.observation import searchers_present
 
 
 class OffPolicyState(NamedTuple):
@@ -36,13 +39,30 @@ class OffPolicyState(NamedTuple):
     graph: Any  # GraphObs of the current step, or None when the learner does not read it
     key: jax.Array
     step: jax.Array  # int32 environment steps (transitions) taken
-    world: Any  # the Env trained in (left out of checkpoints: the trainer's own)
+    world: Any  # the Env trained in (left out of checkpoints: the trainer's own); on a family, the pool [P]
+    world_index: Any = None  # on a family, the pooled world of each environment [E]
 
 
-def _environments(n_envs: int):
+def _environments(n_envs: int, family: bool):
     """(reset, step, graph_of) over `n_envs` environments: the environment's own for one (no environment
-    axis: today's program of one environment), vmapped over split keys for more."""
+    axis: today's program of one environment), vmapped over split keys for more; on a family, the pooled
+    ones: reset(key, pool) -> (obs, states, world indices), step(key, states, actions, pool, indices) ->
+    (obs, states, reward, terminated, truncated, info, new indices), graph_of(states, pool, indices)."""
     graph_of = lambda state, env: critic_inputs(state, env)[1]  # noqa: E731
+    if family:
+        from uavsearch.algorithms.common.trainer import pick_worlds
+
+        def reset_pooled(key, pool):
+            obs, state, idx, _ = pooled_reset(key, pool, n_envs)
+            return obs, state, idx
+
+        def step_pooled(key, state, actions, pool, idx):
+            return pooled_step(key, state, actions, pool, idx)[:-1]
+
+        def graph_pooled(state, pool, idx):
+            return jax.vmap(graph_of)(state, pick_worlds(pool, idx))
+
+        return reset_pooled, step_pooled, graph_pooled
     if n_envs == 1:
         return reset, step, graph_of
 
@@ -61,31 +81,45 @@ def make_offpolicy(config, spec, init_learner: Callable, explore: Callable, lear
     uses_graph: whether the learner reads the graph inputs (GraphObs); if not, they are neither
     carried nor stored (None in the state and in every Transition), so replay holds only what is read.
     init_learner(key, obs [N, O], graph or None) -> learner;
-    explore(key, learner, obs [..., N, O] normalised) -> actions [..., N, 2] in [-1, 1];
-    learn(learner, batch: Transition with normalised obs, key, live) -> (learner, metrics dict), where
-    `live` (`trainer.actor_live`) is False during `config.actor_warmup` (the actors are then not to be updated).
+    explore(key, learner, obs [..., N, O] as the actors read them) -> actions [..., N, 2] in [-1, 1];
+    learn(learner, batch: Transition with normalised obs and the actors' own in actor_obs and actor_next_obs, key,
+    live) -> (learner, metrics dict), where `live` (`trainer.actor_live`) is False during `config.actor_warmup`
+    (the actors are then not to be updated). The actors read normalised observations too, unless they are
+    entity actors (`team.normalises_actor_inputs`); the batch's `active` [B, N] marks the searchers of each
+    transition's world on a family (None on one world: every searcher).
     """
     n_envs, n_updates = config.num_envs, config.updates_per_step
-    replay = make_replay(config.buffer_size, config.batch_size, add_batches=n_envs > 1)
+    family = config.family() is not None
+    batched = n_envs > 1 or family
+    replay = make_replay(config.buffer_size, config.batch_size, add_batches=batched)
     normalize = (lambda norm, x: norm(x)) if config.normalize_obs else (lambda norm, x: x)
-    reset_envs, step_envs, graph_of = _environments(n_envs)
-    one = (lambda tree: tree) if n_envs == 1 else (lambda tree: jax.tree.map(lambda x: x[0], tree))  # noqa: E731
+    reads_norm = normalises_actor_inputs(config)
+    reset_envs, step_envs, graph_of = _environments(n_envs, family)
+    one = (lambda tree: jax.tree.map(lambda x: x[0], tree)) if batched else (lambda tree: tree)  # noqa: E731
 
     def init(key: jax.Array, env) -> OffPolicyState:
-        """A fresh run in `env` (an Env of `spec`): learner, an empty replay and the first episodes."""
+        """A fresh run in `env` (an Env of `spec`, or on a family the pool of its worlds): learner, an empty
+        replay and the first episodes."""
         k_env, k_learner, k_run = jax.random.split(key, 3)
-        obs, env_state = reset_envs(k_env, env)
-        graph = graph_of(env_state, env) if uses_graph else None
+        if family:
+            obs, env_state, idx = reset_envs(k_env, env)
+            graph = graph_of(env_state, env, idx) if uses_graph else None
+        else:
+            (obs, env_state), idx = reset_envs(k_env, env), None
+            graph = graph_of(env_state, env) if uses_graph else None
         o, g = one(obs), one(graph)
         example = Transition(o, jnp.zeros((spec.n_agents, 2)), jnp.zeros(()), jnp.zeros((), bool), o, g, g)
         return OffPolicyState(init_learner(k_learner, o, g), replay.init(example), RunningNorm.create(obs.shape[-1]),
-                              env_state, obs, graph, k_run, jnp.zeros((), jnp.int32), own_world(env))  # fmt: skip
+                              env_state, obs, graph, k_run, jnp.zeros((), jnp.int32), own_world(env), idx)  # fmt: skip
 
     def update(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
         """One gradient step on a uniformly sampled batch."""
         k_sample, k_learn = rng.split(key)
         batch: Transition = replay.sample(ts.replay, k_sample).experience
-        batch = batch._replace(obs=normalize(ts.norm, batch.obs), next_obs=normalize(ts.norm, batch.next_obs))
+        obs, next_obs = normalize(ts.norm, batch.obs), normalize(ts.norm, batch.next_obs)
+        actor_obs, actor_next = (obs, next_obs) if reads_norm else (batch.obs, batch.next_obs)
+        active = searchers_present(batch.obs) if family else None
+        batch = batch._replace(obs=obs, next_obs=next_obs, actor_obs=actor_obs, actor_next_obs=actor_next, active=active)
         learner, metrics = learn(ts.learner, batch, k_learn, actor_live(config, ts.step))
         return ts._replace(learner=learner), {**metrics, "updated": jnp.ones((), bool)}
 
@@ -104,14 +138,18 @@ def make_offpolicy(config, spec, init_learner: Callable, explore: Callable, lear
         """Act, step the environments, store their transitions, then update if a batch is stored."""
         key, k_act, k_rand, k_env, k_upd = rng.split(ts.key, 5)
         warm = ~replay.can_sample(ts.replay)
-        policy_act = explore(k_act, ts.learner, normalize(ts.norm, ts.obs))
+        policy_act = explore(k_act, ts.learner, normalize(ts.norm, ts.obs) if reads_norm else ts.obs)
         random_act = rng.uniform(k_rand, policy_act.shape, -1.0, 1.0)
         action = jnp.where(warm, random_act, policy_act)
-        obs, env_state, reward, term, trunc, info = step_envs(k_env, ts.env, scale_actions(action, ts.world), ts.world)
+        if family:
+            obs, env_state, reward, term, trunc, info, idx = step_envs(k_env, ts.env, action, ts.world, ts.world_index)
+        else:
+            obs, env_state, reward, term, trunc, info = step_envs(k_env, ts.env, scale_actions(action, ts.world), ts.world)
+            idx = None
         graph, final_graph = (info["graph"], info["final_graph"]) if uses_graph else (None, None)
         tr = Transition(ts.obs, action, reward, term, info["final_obs"], ts.graph, final_graph)
         ts = ts._replace(replay=replay.add(ts.replay, tr), norm=ts.norm.update(ts.obs) if config.normalize_obs else ts.norm,
-                         env=env_state, obs=obs, graph=graph, key=key, step=ts.step + n_envs)  # fmt: skip
+                         env=env_state, obs=obs, graph=graph, key=key, step=ts.step + n_envs, world_index=idx)  # fmt: skip
         ts, metrics = jax.lax.cond(replay.can_sample(ts.replay), updates, skip, ts, k_upd)
         return ts, {**metrics, **episode_metrics(reward, term | trunc, info)}
 

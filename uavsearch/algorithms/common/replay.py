@@ -24,6 +24,10 @@ class Transition(NamedTuple):
     next_obs: jax.Array  # the true next observation, also at an episode's end
     graph: GraphObs | None  # None for learners that do not read the graph inputs
     next_graph: GraphObs | None
+    # filled in a sampled batch only (`offpolicy.make_offpolicy`), never stored:
+    actor_obs: jax.Array | None = None  # obs as the actors read them
+    actor_next_obs: jax.Array | None = None
+    active: jax.Array | None = None  # [N] bool on a family: the searchers of the transition's world
 
 
 def make_replay(capacity: int, batch_size: int, add_batches: bool = False):

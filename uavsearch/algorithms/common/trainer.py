@@ -79,6 +79,48 @@ def training_env(config, env_params):
     return worlds.draw_many(seeds, family[0], family[0].env(env_params))
 
 
+def pick_worlds(pool, idx: jax.Array):
+    """The worlds idx [E] of a pool [P] (`training_env` on a family), stacked [E]."""
+    return jax.tree.map(lambda x: x[idx], pool)
+
+
+def pooled_reset(key: jax.Array, pool, e: int):
+    """(obs [E, N, O], states [E], the picked worlds' indices [E], those worlds [E]): E fresh episodes, each in a
+    world of the pool picked at random."""
+    from uavsearch.env.core import reset
+
+    k_pick, k_env = jax.random.split(key)
+    idx = jax.random.randint(k_pick, (e,), 0, jax.tree.leaves(pool)[0].shape[0])
+    envs = pick_worlds(pool, idx)
+    obs, env_state = jax.vmap(reset)(jax.random.split(k_env, e), envs)
+    return obs, env_state, idx, envs
+
+
+def pooled_step(key: jax.Array, env_state, actions_unit: jax.Array, pool, idx: jax.Array):
+    """One step of E environments in their pooled worlds idx [E], actions [E, N, 2] in [-1, 1]; an ended episode
+    goes on in a world picked afresh. (obs, states, reward, terminated, truncated, info, new idx [E], the stepped
+    worlds' active searchers [E, N]); info's global state and graph are those of the fresh episode where one began,
+    as `env.core.step` gives them, and its final_* those of the step's end."""
+    from uavsearch import rng
+    from uavsearch.env.core import critic_inputs, reset, step
+    from uavsearch.env.dynamics import scale_actions
+
+    e, n_pool = idx.shape[0], jax.tree.leaves(pool)[0].shape[0]
+    k_env, k_pick, k_reset = rng.split(key, 3)
+    envs = pick_worlds(pool, idx)
+    actions = jax.vmap(scale_actions)(actions_unit, envs)
+    obs, env_state, reward, term, trunc, info = jax.vmap(step)(rng.split(k_env, e), env_state, actions, envs)
+    done = term | trunc
+    idx2 = jnp.where(done, jax.random.randint(k_pick, (e,), 0, n_pool), idx)
+    fresh = pick_worlds(pool, idx2)
+    obs0, state0 = jax.vmap(reset)(rng.split(k_reset, e), fresh)
+    g0, graph0 = jax.vmap(critic_inputs)(state0, fresh)
+    at_end = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)  # noqa: E731
+    obs, env_state = at_end(obs0, obs), jax.tree.map(at_end, state0, env_state)
+    info = {**info, "global_state": at_end(g0, info["global_state"]), "graph": jax.tree.map(at_end, graph0, info["graph"])}
+    return obs, env_state, reward, term, trunc, info, idx2, envs.world.active
+
+
 def own_world(env):
     """The Env a fresh state holds: its own buffers, so that a run loop donating the state never deletes
     the arrays of `world.bind`'s cached Env."""

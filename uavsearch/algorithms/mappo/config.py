@@ -13,10 +13,11 @@ class MAPPOConfig(RunConfig):
     """MAPPO: squashed-Gaussian actors per searcher, a value on the global state, GAE, clipped surrogate."""
 
     POSITIVE: ClassVar[tuple[str, ...]] = (*RunConfig.POSITIVE, "num_envs", "rollout_steps", "epochs", "minibatches",
-                                           "max_grad_norm", "lr_actor", "lr_critic", "world_pool")  # fmt: skip
+                                           "max_grad_norm", "lr_actor", "lr_critic")  # fmt: skip
     NONNEGATIVE: ClassVar[tuple[str, ...]] = (*RunConfig.NONNEGATIVE, "entropy_coef")
     UNIT: ClassVar[tuple[str, ...]] = (*RunConfig.UNIT, "clip", "value_clip", "gae_lambda")
     TRAINS_ON_FAMILY: ClassVar[bool] = True
+    HAS_ENTITY_ACTOR: ClassVar[bool] = True
 
     algo: Literal["mappo"] = "mappo"
     """mappo"""
@@ -44,11 +45,6 @@ class MAPPOConfig(RunConfig):
     """critic learning rate"""
     max_grad_norm: float = 0.5
     """clip of each gradient's global norm"""
-    world_pool: int = 1024
-    """with scenario family:train, the training worlds drawn at the start; each episode flies one of them at random"""
-    actor: Literal["mlp", "entity"] = "mlp"
-    """mlp | entity: the actor's torso; entity reads its own and each teammate's features as tokens, with one set of
-    weights for every searcher and any team size (networks/entity.py; it reads the observation unnormalised)"""
 
     @property
     def batch_steps(self) -> int:

@@ -23,14 +23,13 @@ from uavsearch.algorithms.common.team import (ActorWeights, TeamPolicy, apply_ac
                                                normalises_actor_inputs, shares_actor)
 from uavsearch.algorithms.common.imitation import with_imitation
 from uavsearch.algorithms.common.trainer import (Trainer, actor_live, adam, episode_metrics, gated, over_spec, own_world,
-                                                 pure_train)
+                                                 pooled_reset, pooled_step, pure_train)
 from uavsearch.algorithms.mappo import losses
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.env.core import critic_inputs, reset, step
 from uavsearch.env.dynamics import scale_actions
-from uavsearch.env.observation import TARGET, extras_layout
 from uavsearch.networks.actors import Actor
-from uavsearch.networks.entity import EntityTorso
+from uavsearch.networks.entity import entity_torso
 from uavsearch.networks.mlp import MLP
 
 
@@ -71,7 +70,7 @@ def make_actor(config, params) -> Actor:
     `actor="entity"` the entity torso (`networks/entity.py`)."""
     torso = None
     if config.actor == "entity":
-        torso = EntityTorso(params.radar_rays, TARGET.size + extras_layout(params).size, hidden=config.hidden)
+        torso = entity_torso(params, config.hidden)
     return Actor(hidden=config.hidden, flows=0, torso=torso)
 
 
@@ -90,27 +89,6 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
     env_reset = jax.vmap(reset, in_axes=(0, None))
     env_step = jax.vmap(step, in_axes=(0, 0, 0, None))
     family = config.family()  # (Family, "train") on a family's worlds, else None: one world
-    n_pool = config.world_pool
-
-    def pick(pool, idx):
-        """The worlds idx [E] of the pool, stacked [E]."""
-        return jax.tree.map(lambda x: x[idx], pool)
-
-    def pooled_step(k_env, env_state, actions_unit, pool, idx):
-        """One step of the E environments in their pooled worlds; an ended episode goes on in a fresh pick."""
-        k_env, k_pick, k_reset = rng.split(k_env, 3)
-        envs = pick(pool, idx)
-        actions = jax.vmap(scale_actions)(actions_unit, envs)
-        obs, env_state, reward, term, trunc, info = jax.vmap(step)(rng.split(k_env, e), env_state, actions, envs)
-        done = term | trunc
-        idx2 = jnp.where(done, jax.random.randint(k_pick, (e,), 0, n_pool), idx)
-        fresh = pick(pool, idx2)
-        obs0, state0 = jax.vmap(reset)(rng.split(k_reset, e), fresh)
-        g0 = jax.vmap(lambda s, w: critic_inputs(s, w)[0])(state0, fresh)
-        at_end = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)  # noqa: E731
-        obs, env_state = at_end(obs0, obs), jax.tree.map(at_end, state0, env_state)
-        info = {**info, "global_state": at_end(g0, info["global_state"])}
-        return obs, env_state, reward, term, trunc, info, idx2, envs.world.active
 
     def value(params, gstate):
         return critic_mod.apply(params, gstate)[..., 0]
@@ -126,10 +104,7 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
             obs, env_state = env_reset(jax.random.split(k_env, e), env)
             gstate = jax.vmap(lambda s: critic_inputs(s, env)[0])(env_state)
         else:  # env: the pool of worlds (`trainer.training_env`)
-            k_pick, k_env = jax.random.split(k_env)
-            idx = jax.random.randint(k_pick, (e,), 0, n_pool)
-            envs = pick(env, idx)
-            obs, env_state = jax.vmap(reset)(jax.random.split(k_env, e), envs)
+            obs, env_state, idx, envs = pooled_reset(k_env, env, e)
             gstate = jax.vmap(lambda s, w: critic_inputs(s, w)[0])(env_state, envs)
         actor = init_actors(actor_mod, k_actor, obs[0], shared)
         critic = critic_mod.init(k_critic, gstate[0])

@@ -28,6 +28,13 @@ def actor_loss(q: jax.Array, logp: jax.Array, alpha) -> jax.Array:
     return jnp.mean(jax.lax.stop_gradient(alpha) * logp - jnp.min(q, 0))
 
 
-def alpha_loss(log_alpha, logp: jax.Array, target_entropy: float) -> jax.Array:
-    """E[-alpha (log pi + H_target)] with alpha = exp(log_alpha) and log pi held fixed (eq. 46)."""
+def target_entropy(n_agents: int, active=None):
+    """H_target = -N dim(a) of the joint action (dim(a) = 2), with N the team's searchers, or on a family each
+    transition's active ones (`active` [B, N] -> [B])."""
+    return -float(n_agents * 2) if active is None else -2.0 * jnp.sum(active, -1)
+
+
+def alpha_loss(log_alpha, logp: jax.Array, target_entropy) -> jax.Array:
+    """E[-alpha (log pi + H_target)] with alpha = exp(log_alpha) and log pi held fixed (eq. 46); H_target is a
+    number, or one per transition [B]."""
     return -jnp.exp(log_alpha) * jnp.mean(jax.lax.stop_gradient(logp) + target_entropy)

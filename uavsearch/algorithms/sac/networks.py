@@ -11,16 +11,25 @@ import jax
 import jax.numpy as jnp
 
 from uavsearch import rng
-from uavsearch.algorithms.common.team import apply_actors, init_actors
+from uavsearch.algorithms.common.team import apply_actors, init_actors, shares_actor
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.networks.actors import Actor
 from uavsearch.networks.critics import GraphCritic, MLPCritic, Twin
+from uavsearch.networks.entity import entity_torso
 from uavsearch.networks.flows import squashed_sample
 
 
-def make_actor(config, params=None) -> Actor:
-    """The planar-flow actor, or the Gaussian one for the variants without flows (whatever the observations)."""
-    return Actor(hidden=config.hidden, flows=config.flows if config.use_flows else 0)
+def make_actor(config, params) -> Actor:
+    """The planar-flow actor, or the Gaussian one for the variants without flows, for the observations of
+    `params`: on an MLP torso, or with `actor="entity"` the entity torso (`networks/entity.py`)."""
+    torso = entity_torso(params, config.hidden) if config.actor == "entity" else None
+    return Actor(hidden=config.hidden, flows=config.flows if config.use_flows else 0, torso=torso)
+
+
+def masked_actions(actions: jax.Array, active) -> jax.Array:
+    """Team actions [..., N, D] with an inactive searcher's zero (`active` [..., N], None: all active): what the
+    critics read, since an inactive searcher's action moves nothing."""
+    return actions if active is None else jnp.where(active[..., None], actions, 0.0)
 
 
 class Networks(NamedTuple):
@@ -40,8 +49,9 @@ class Networks(NamedTuple):
         critic = self.critic.init({"params": k_critic, "dropout": k_drop}, joint_obs, joint_act, graph1)
         return actor, critic
 
-    def sample(self, key: jax.Array, actor_params, obs: jax.Array) -> tuple[jax.Array, jax.Array]:
-        """Reparameterised team actions [..., N, D] in [-1, 1] and the joint log-density [...].
+    def sample(self, key: jax.Array, actor_params, obs: jax.Array, active=None) -> tuple[jax.Array, jax.Array]:
+        """Reparameterised team actions [..., N, D] in [-1, 1] and the joint log-density [...] of the active
+        searchers (`active` [..., N]; None: every one).
 
         The heads, flows and log-densities stay agent-major ([N, ..., D]) and only the actions move
         back, which saves transposed copies of every head (benchmarks/update_latency.py). The normal
@@ -50,22 +60,26 @@ class Networks(NamedTuple):
         dist = apply_actors(self.actor, actor_params, obs, self.share_actor, agent_major=True)
         eps = jnp.moveaxis(rng.normal(key, obs.shape[:-1] + (self.actor.action_dim,)), -2, 0)
         actions, logp = squashed_sample(eps, *dist)
+        if active is not None:
+            logp = jnp.where(jnp.moveaxis(active, -1, 0), logp, 0.0)
         return jnp.moveaxis(actions, 0, -2), jnp.sum(logp, 0)
 
-    def q(self, critic_params, obs, actions, graph, key_dropout=None) -> jax.Array:
-        """Twin soft Q values [2, B] of team obs [B, N, O] and actions [B, N, D]; dropout only with a key."""
+    def q(self, critic_params, obs, actions, graph, key_dropout=None, active=None) -> jax.Array:
+        """Twin soft Q values [2, B] of team obs [B, N, O] and actions [B, N, D] (an inactive searcher's, by
+        `active` [B, N], read as zero); dropout only with a key."""
         b = obs.shape[0]
-        args = (obs.reshape(b, -1), actions.reshape(b, -1), graph)
+        args = (obs.reshape(b, -1), masked_actions(actions, active).reshape(b, -1), graph)
         if key_dropout is None:
             return self.critic.apply(critic_params, *args, True)
         return self.critic.apply(critic_params, *args, False, rngs={"dropout": key_dropout})
 
 
-def make_networks(config: SACConfig) -> Networks:
-    """The actor and twin critic the config's variant asks for."""
+def make_networks(config: SACConfig, spec) -> Networks:
+    """The actor and twin critic the config's variant asks for, for the observations of `spec`; on a family,
+    the MHGAT critic leaves inactive searchers out of its graphs."""
     if config.use_graph:
         critic = GraphCritic(hidden=config.hidden, heads=config.heads, gat_features=config.gat_features,
-                             dropout=config.dropout)  # fmt: skip
+                             dropout=config.dropout, masked=config.family() is not None)  # fmt: skip
     else:
         critic = MLPCritic(hidden=config.hidden)
-    return Networks(make_actor(config), Twin(critic), config.share_actor)
+    return Networks(make_actor(config, spec), Twin(critic), shares_actor(config))

@@ -41,12 +41,11 @@ class SACLearner(NamedTuple):
 @over_spec
 def make_trainer(config: SACConfig, spec) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
-    nets = make_networks(config)
+    nets = make_networks(config, spec)
     updates = config.gradient_updates
     opt_actor = adam(config.lr_actor, config, updates)
     opt_critic = adam(config.lr_critic, config, updates)
     opt_alpha = adam(config.lr_alpha, config, updates)
-    target_entropy = -float(spec.n_agents * 2)  # -N dim(a), joint entropy
 
     def init_learner(key, obs, graph) -> SACLearner:
         actor, critic = nets.init(key, obs, graph)
@@ -60,13 +59,13 @@ def make_trainer(config: SACConfig, spec) -> Trainer:
     def learn(ln: SACLearner, batch: Transition, key, live) -> tuple[SACLearner, dict]:
         """One gradient step of the critics, the actors, the temperature and the targets."""
         k_next, k_drop, k_new = rng.split(key, 3)
-        alpha = jnp.exp(ln.log_alpha)
-        next_act, next_logp = nets.sample(k_next, ln.actor, batch.next_obs)
-        next_q = nets.q(ln.target, batch.next_obs, next_act, batch.next_graph)
+        alpha, active = jnp.exp(ln.log_alpha), batch.active
+        next_act, next_logp = nets.sample(k_next, ln.actor, batch.actor_next_obs, active)
+        next_q = nets.q(ln.target, batch.next_obs, next_act, batch.next_graph, active=active)
         y = losses.td_target(batch.reward, batch.terminated, next_q, next_logp, alpha, config.gamma)
 
         def critic_fn(params):
-            q = nets.q(params, batch.obs, batch.action, batch.graph, k_drop)
+            q = nets.q(params, batch.obs, batch.action, batch.graph, k_drop, active)
             return losses.critic_loss(q, y), q
 
         (q_loss, q), g = jax.value_and_grad(critic_fn, has_aux=True)(ln.critic)
@@ -74,14 +73,15 @@ def make_trainer(config: SACConfig, spec) -> Trainer:
         critic = optax.apply_updates(ln.critic, upd)
 
         def actor_fn(params):
-            act, logp = nets.sample(k_new, params, batch.obs)
-            return losses.actor_loss(nets.q(critic, batch.obs, act, batch.graph), logp, alpha), logp
+            act, logp = nets.sample(k_new, params, batch.actor_obs, active)
+            return losses.actor_loss(nets.q(critic, batch.obs, act, batch.graph, active=active), logp, alpha), logp
 
         (pi_loss, logp), g = jax.value_and_grad(actor_fn, has_aux=True)(ln.actor)
         upd, opt_actor_state = opt_actor.update(g, ln.opt_actor, ln.actor)
         actor = optax.apply_updates(ln.actor, gated(upd, live))
 
-        a_loss, g = jax.value_and_grad(losses.alpha_loss)(ln.log_alpha, logp, target_entropy)
+        goal = losses.target_entropy(spec.n_agents, active)
+        a_loss, g = jax.value_and_grad(losses.alpha_loss)(ln.log_alpha, logp, goal)
         upd, opt_alpha_state = opt_alpha.update(g, ln.opt_alpha, ln.log_alpha)
         # the temperature is held with the actors: it could only grow without bound while they cannot answer
         log_alpha = optax.apply_updates(ln.log_alpha, gated(upd, live))
