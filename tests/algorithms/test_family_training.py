@@ -1,5 +1,6 @@
-"""MAPPO on a family of worlds (scenario family:train): the pool, the bookkeeping of worlds per episode, the
-masked surrogate, the run loop's evaluation on training worlds, exact extension, and what it refuses."""
+"""Training on a family of worlds (scenario family:train): the pool, the bookkeeping of worlds per episode,
+MAPPO's masked surrogate, the run loop's evaluation on training worlds, exact extension (MAPPO and NGASAC),
+a checkpoint flying any team, and what it refuses."""
 
 from __future__ import annotations
 
@@ -21,8 +22,6 @@ TINY = dict(scenario="family:train", actor="entity", steps=200, num_envs=4, roll
 @pytest.mark.parametrize(
     "fields,message",
     [(dict(scenario="family:test"), "held-out split: training draws family:train only"),
-     (dict(algo="maddpg", scenario="family:train"), "algo='maddpg' does not train on a family yet"),
-     (dict(algo="maddpg", actor="entity"), "algo='maddpg' has no entity actor yet"),
      (dict(scenario="family:train", imitation="dagger"), "imitation='dagger' on a family is not available yet"),
      (dict(scenario="family:train", evader="random"), "a family draws the evader of each world"),
      (dict(scenario="family:tran"), "split 'tran' is unknown")],
@@ -87,29 +86,40 @@ def test_the_surrogate_and_the_means_count_the_active_searchers_only():
     assert float(losses.masked_mean(jnp.ones(3), jnp.zeros(3, bool))) == 0.0  # nothing active: no division by zero
 
 
-def _argv(run, steps):
-    return ["train", "--algo", "mappo", "--scenario", "family:train", "--actor", "entity", "--steps", str(steps),
-            "--num-envs", "4", "--rollout-steps", "50", "--eval-every", "200", "--eval-episodes", "4",
-            "--world-pool", "8", "--hidden", "16", "--no-lr-decay", "--no-progress", "--no-tensorboard",
-            "--run-dir", str(run)]  # fmt: skip
+# per algorithm: its own flags for a tiny run, and the evaluation period (a run is two of them)
+FAMILY_RUNS = {"mappo": (["--num-envs", "4", "--rollout-steps", "50"], 200),
+               "ngasac": (["--batch-size", "32", "--buffer-size", "1000"], 100)}  # fmt: skip
 
 
-def test_a_family_run_evaluates_on_training_worlds_and_extends_as_if_trained_straight(tmp_path):
+def _argv(run, algo: str, steps: int):
+    extra, every = FAMILY_RUNS[algo]
+    return ["train", "--algo", algo, "--scenario", "family:train", "--actor", "entity", "--steps", str(steps), *extra,
+            "--eval-every", str(every), "--eval-episodes", "4", "--world-pool", "8", "--hidden", "16", "--no-lr-decay",
+            "--no-progress", "--no-tensorboard", "--run-dir", str(run)]  # fmt: skip
+
+
+@pytest.mark.parametrize("algo", FAMILY_RUNS)
+def test_a_family_run_evaluates_on_training_worlds_extends_exactly_and_flies_any_team(tmp_path, algo):
     import json
 
     from uavsearch.algorithms.common import checkpoint
     from uavsearch.algorithms.registry import load_run
+    from uavsearch.episodes import evaluate_policy, select_checkpoint
+    from uavsearch.experiments.generalist import team_starts
 
-    main(_argv(tmp_path / "straight", 400))
-    main(_argv(tmp_path / "split", 200))
-    main(_argv(tmp_path / "split", 400))  # the finished 200-step run extended
+    every = FAMILY_RUNS[algo][1]
+    main(_argv(tmp_path / "straight", algo, 2 * every))
+    main(_argv(tmp_path / "split", algo, every))
+    main(_argv(tmp_path / "split", algo, 2 * every))  # the finished run extended
     rows = [json.loads(x) for x in (tmp_path / "straight" / "metrics.jsonl").read_text().splitlines()]
-    assert [r["step"] for r in rows if "eval/success_rate" in r] == [200, 400]
+    assert [r["step"] for r in rows if "eval/success_rate" in r] == [every, 2 * every]
     a, b = (checkpoint._read(tmp_path / r / "checkpoints" / "last")[0] for r in ("straight", "split"))
     assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
     _, weights = load_run(str(tmp_path / "straight"))
     assert all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(weights))
-    from uavsearch.episodes import select_checkpoint
-
+    assert all(x.shape[0] != 6 or x.ndim == 1 for x in jax.tree.leaves(weights.actor))  # one actor, no slot axis
     chosen = select_checkpoint(tmp_path / "straight", "family:train", None, episodes=4)  # on training worlds
-    assert set(chosen["candidates"]) == {200, 400} and chosen["chosen"].startswith(str(tmp_path / "straight"))
+    assert set(chosen["candidates"]) == {every, 2 * every} and chosen["chosen"].startswith(str(tmp_path / "straight"))
+    for n in (2, 6):  # the checkpoint flies S0 with either team
+        metrics, _ = evaluate_policy(str(tmp_path / "straight"), "S0", None, 2, 0, starts=team_starts(n))
+        assert 0.0 <= metrics["success_rate"] <= 1.0

@@ -1,5 +1,5 @@
-"""The entity torso (`networks/entity.py`) and the entity actors of MAPPO and NGASAC: teammate order, absent
-teammates, any team."""
+"""The entity torso (`networks/entity.py`) and the entity actors of MAPPO, NGASAC and MADDPG: teammate order,
+absent teammates, any team."""
 
 from __future__ import annotations
 
@@ -76,7 +76,8 @@ def test_no_teammate_at_all_gives_finite_outputs_and_gradients():
 
 
 @pytest.mark.parametrize("algo,fields", [("mappo", dict(num_envs=2, rollout_steps=50)),
-                                         ("ngasac", dict(batch_size=32, buffer_size=1000))])  # fmt: skip
+                                         ("ngasac", dict(batch_size=32, buffer_size=1000)),
+                                         ("maddpg", dict(batch_size=32, buffer_size=1000))])  # fmt: skip
 def test_an_entity_actor_flies_every_team_size_with_one_set_of_weights(algo, fields):
     config = make_config(algo, actor="entity", steps=1000, eval_every=1000, **fields)
     trainer = TRAINERS[algo][1](config)

@@ -109,9 +109,10 @@ class TanhActor(nn.Module):
     hidden: int = 64
     layers: int = 2
     action_dim: int = 2
+    torso: nn.Module | None = None  # features of the observation in place of the MLP (`networks/entity.py`)
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> Deterministic:
         """obs [..., O] -> Deterministic action in [-1, 1]^D."""
-        h = MLP((self.hidden,) * self.layers)(obs)
+        h = MLP((self.hidden,) * self.layers)(obs) if self.torso is None else self.torso(obs)
         return Deterministic(jnp.tanh(nn.Dense(self.action_dim, name="fc_a")(h)))

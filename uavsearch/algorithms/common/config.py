@@ -39,13 +39,11 @@ class RunConfig:
                                            "imitation_steps", "imitation_updates", "imitation_std", "world_pool")  # fmt: skip
     NONNEGATIVE: ClassVar[tuple[str, ...]] = ("actor_warmup",)
     UNIT: ClassVar[tuple[str, ...]] = ("gamma", "lr_final_fraction")  # in [0, 1]
-    TRAINS_ON_FAMILY: ClassVar[bool] = False  # whether the trainer draws a family's worlds (scenario family:train)
-    HAS_ENTITY_ACTOR: ClassVar[bool] = False  # whether actor="entity" is built for this trainer
 
     algo: str = ""
     scenario: str = "S0"
-    """scenario name S0-S5, a .yaml/.json map file, or family:train (mappo and the SAC family: each episode in a
-    world drawn from the family's training split)"""
+    """scenario name S0-S5, a .yaml/.json map file, or family:train (each episode in a world drawn from the family's
+    training split)"""
     evader: str | None = None
     """evader strategy: random or evasive; None keeps the scenario's own (evasive for S0-S5)"""
     env_set: tuple[str, ...] = ()
@@ -132,8 +130,7 @@ class RunConfig:
             return []
         if family[1] != "train":
             return [f"scenario={self.scenario!r} is the family's held-out split: training draws family:train only"]
-        out = [] if self.TRAINS_ON_FAMILY else [f"scenario={self.scenario!r}: algo={self.algo!r} does not train on a "
-                                                f"family yet (mappo and the SAC family do)"]  # fmt: skip
+        out = []
         if self.evader is not None:
             out.append(f"evader={self.evader!r}: a family draws the evader of each world; leave --evader out")
         if self.imitation != "none":
@@ -152,8 +149,6 @@ class RunConfig:
         out += _rule_errors(self, self.POSITIVE, lambda v: v > 0, "be > 0")
         out += _rule_errors(self, self.NONNEGATIVE, lambda v: v >= 0, "be >= 0")
         out += _rule_errors(self, self.UNIT, lambda v: 0.0 <= v <= 1.0, "lie in [0, 1]")
-        if self.actor == "entity" and not self.HAS_ENTITY_ACTOR:
-            out.append(f"actor={self.actor!r}: algo={self.algo!r} has no entity actor yet (mappo and the SAC family do)")
         family = self.family_errors()
         out += family
         try:  # the scenario with the env_set changes, each value in its field's range

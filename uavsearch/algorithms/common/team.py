@@ -42,6 +42,12 @@ def apply_actors(module, params, obs: jax.Array, shared: bool, agent_major: bool
     return jax.vmap(module.apply, in_axes=(None if shared else 0, axis), out_axes=out_axis)(params, obs)
 
 
+def masked_actions(actions: jax.Array, active) -> jax.Array:
+    """Team actions [..., N, D] with an inactive searcher's zero (`active` [..., N], None: all active): what the
+    centralised critics read, since an inactive searcher's action moves nothing."""
+    return actions if active is None else jnp.where(active[..., None], actions, 0.0)
+
+
 def flies_any_team(config) -> bool:
     """Whether the actor reads any number of teammates with the same weights (the entity actor)."""
     return getattr(config, "actor", "mlp") == "entity"

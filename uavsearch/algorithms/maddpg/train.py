@@ -17,12 +17,13 @@ from uavsearch import rng
 from uavsearch.algorithms.common.imitation import with_imitation
 from uavsearch.algorithms.common.offpolicy import actor_weights, make_offpolicy, set_actor_weights
 from uavsearch.algorithms.common.replay import Transition
-from uavsearch.algorithms.common.team import TeamPolicy, apply_actors, init_actors
+from uavsearch.algorithms.common.team import TeamPolicy, apply_actors, init_actors, masked_actions, shares_actor
 from uavsearch.algorithms.common.trainer import Trainer, adam, gated, over_spec, pure_train
 from uavsearch.algorithms.maddpg import losses
 from uavsearch.algorithms.maddpg.config import MADDPGConfig
 from uavsearch.networks.actors import TanhActor
 from uavsearch.networks.critics import MLPCritic
+from uavsearch.networks.entity import entity_torso
 
 
 class MADDPGLearner(NamedTuple):
@@ -36,24 +37,25 @@ class MADDPGLearner(NamedTuple):
     opt_critic: Any
 
 
-def make_actor(config, params=None) -> TanhActor:
-    """One searcher's deterministic actor (whatever the observations)."""
-    return TanhActor(hidden=config.hidden)
+def make_actor(config, params) -> TanhActor:
+    """One searcher's deterministic actor for the observations of `params`: on an MLP torso, or with
+    `actor="entity"` the entity torso (`networks/entity.py`)."""
+    return TanhActor(hidden=config.hidden, torso=entity_torso(params, config.hidden) if config.actor == "entity" else None)
 
 
 @over_spec
 def make_trainer(config: MADDPGConfig, spec) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
-    actor_mod, critic_mod, shared = make_actor(config), MLPCritic(hidden=config.hidden), config.share_actor
+    actor_mod, critic_mod, shared = make_actor(config, spec), MLPCritic(hidden=config.hidden), shares_actor(config)
     updates = config.gradient_updates
     opt_actor, opt_critic = adam(config.lr_actor, config, updates), adam(config.lr_critic, config, updates)
 
     def mu(params, obs):
         return apply_actors(actor_mod, params, obs, shared).action
 
-    def q(params, obs, actions):
+    def q(params, obs, actions, active=None):
         b = obs.shape[0]
-        return critic_mod.apply(params, obs.reshape(b, -1), actions.reshape(b, -1), None)
+        return critic_mod.apply(params, obs.reshape(b, -1), masked_actions(actions, active).reshape(b, -1), None)
 
     def init_learner(key, obs, graph) -> MADDPGLearner:
         k_actor, k_critic = jax.random.split(key)
@@ -68,11 +70,12 @@ def make_trainer(config: MADDPGConfig, spec) -> Trainer:
     def learn(ln: MADDPGLearner, batch: Transition, key, live) -> tuple[MADDPGLearner, dict]:
         """One step of the critic, the actors and the targets."""
         del key
-        next_q = q(ln.target_critic, batch.next_obs, mu(ln.target_actor, batch.next_obs))
+        active = batch.active  # on a family, the searchers of each transition's world (an absent one's action: zero)
+        next_q = q(ln.target_critic, batch.next_obs, mu(ln.target_actor, batch.actor_next_obs), active)
         y = losses.td_target(batch.reward, batch.terminated, next_q, config.gamma)
 
         def critic_fn(params):
-            pred = q(params, batch.obs, batch.action)
+            pred = q(params, batch.obs, batch.action, active)
             return losses.critic_loss(pred, y), pred
 
         (q_loss, pred), g = jax.value_and_grad(critic_fn, has_aux=True)(ln.critic)
@@ -80,8 +83,8 @@ def make_trainer(config: MADDPGConfig, spec) -> Trainer:
         critic = optax.apply_updates(ln.critic, upd)
 
         def actor_fn(params):
-            mixes = losses.own_action_mixes(mu(params, batch.obs), batch.action)  # [N, B, N, 2]
-            return losses.actor_loss(jax.vmap(lambda a: q(critic, batch.obs, a))(mixes))
+            mixes = losses.own_action_mixes(mu(params, batch.actor_obs), batch.action)  # [N, B, N, 2]
+            return losses.actor_loss(jax.vmap(lambda a: q(critic, batch.obs, a, active))(mixes))
 
         pi_loss, g = jax.value_and_grad(actor_fn)(ln.actor)
         upd, opt_actor_state = opt_actor.update(g, ln.opt_actor, ln.actor)

@@ -16,8 +16,6 @@ class MAPPOConfig(RunConfig):
                                            "max_grad_norm", "lr_actor", "lr_critic")  # fmt: skip
     NONNEGATIVE: ClassVar[tuple[str, ...]] = (*RunConfig.NONNEGATIVE, "entropy_coef")
     UNIT: ClassVar[tuple[str, ...]] = (*RunConfig.UNIT, "clip", "value_clip", "gae_lambda")
-    TRAINS_ON_FAMILY: ClassVar[bool] = True
-    HAS_ENTITY_ACTOR: ClassVar[bool] = True
 
     algo: Literal["mappo"] = "mappo"
     """mappo"""

@@ -24,8 +24,6 @@ class SACConfig(OffPolicyConfig):
     POSITIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.POSITIVE, "heads", "gat_features", "lr_alpha", "init_alpha")
     NONNEGATIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.NONNEGATIVE, "flows")
     UNIT: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.UNIT, "dropout")
-    TRAINS_ON_FAMILY: ClassVar[bool] = True
-    HAS_ENTITY_ACTOR: ClassVar[bool] = True
 
     algo: Algo = "ngasac"
     """ngasac | ablation1 (no flows) | ablation2 (no MHGAT) | masac (neither)"""

@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 
 from uavsearch import rng
-from uavsearch.algorithms.common.team import apply_actors, init_actors, shares_actor
+from uavsearch.algorithms.common.team import apply_actors, init_actors, masked_actions, shares_actor
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.networks.actors import Actor
 from uavsearch.networks.critics import GraphCritic, MLPCritic, Twin
@@ -24,12 +24,6 @@ def make_actor(config, params) -> Actor:
     `params`: on an MLP torso, or with `actor="entity"` the entity torso (`networks/entity.py`)."""
     torso = entity_torso(params, config.hidden) if config.actor == "entity" else None
     return Actor(hidden=config.hidden, flows=config.flows if config.use_flows else 0, torso=torso)
-
-
-def masked_actions(actions: jax.Array, active) -> jax.Array:
-    """Team actions [..., N, D] with an inactive searcher's zero (`active` [..., N], None: all active): what the
-    critics read, since an inactive searcher's action moves nothing."""
-    return actions if active is None else jnp.where(active[..., None], actions, 0.0)
 
 
 class Networks(NamedTuple):

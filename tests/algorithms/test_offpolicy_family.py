@@ -1,9 +1,8 @@
-"""The SAC family on a family of worlds: the joint log-density, the critics' inputs and the entropy goal count
-the active searchers only, and a family-trained NGASAC with an entity actor extends exactly and flies S0."""
+"""The off-policy trainers on a family of worlds: the SAC family's joint log-density, critics' inputs and entropy
+goal count the active searchers only, and MADDPG trains there too (the run loop's side:
+test_family_training.py)."""
 
 from __future__ import annotations
-
-import json
 
 import jax
 import jax.numpy as jnp
@@ -14,7 +13,6 @@ from uavsearch import rng
 from uavsearch.algorithms.registry import TRAINERS, make_config
 from uavsearch.algorithms.sac import losses
 from uavsearch.algorithms.sac.networks import make_networks
-from uavsearch.cli import main
 from uavsearch.env.observation import GraphObs, ObsLayout, searchers_present
 from uavsearch.networks.flows import squashed_sample
 
@@ -104,29 +102,17 @@ def test_searchers_present_reads_the_environments_zero_blocks():
     assert 0 < np.asarray(pool.world.active).sum() < 8 * 6  # the pool mixes team sizes
 
 
-def _argv(run, steps):
-    return ["train", "--algo", "ngasac", "--scenario", "family:train", "--actor", "entity", "--steps", str(steps),
-            "--batch-size", "32", "--buffer-size", "1000", "--eval-every", "100", "--eval-episodes", "4",
-            "--world-pool", "8", "--hidden", "16", "--no-lr-decay", "--no-progress", "--no-tensorboard",
-            "--run-dir", str(run)]  # fmt: skip
+def test_maddpg_with_an_entity_actor_trains_on_a_family_and_ignores_absent_searchers_actions():
+    config = make_config("maddpg", scenario="family:train", actor="entity", world_pool=8, batch_size=16,
+                         buffer_size=500, hidden=16, steps=300)  # fmt: skip
+    trainer = TRAINERS["maddpg"][1](config)
+    state = jax.jit(trainer.init)(jax.random.PRNGKey(0))
+    assert state.obs.shape[0] == 1 and state.world_index.shape == (1,)  # one environment, with its axis
+    after, metrics = jax.jit(trainer.run, static_argnums=1)(state, 300)
+    assert np.asarray(metrics["updated"]).any()
+    assert all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves((metrics, after.learner.actor)))
+    from uavsearch.algorithms.common.team import masked_actions
 
-
-def test_a_family_trained_ngasac_extends_exactly_and_flies_s0_with_any_team(tmp_path):
-    from uavsearch.algorithms.common import checkpoint
-    from uavsearch.algorithms.registry import load_run
-    from uavsearch.episodes import evaluate_policy
-    from uavsearch.experiments.generalist import team_starts
-
-    main(_argv(tmp_path / "straight", 200))
-    main(_argv(tmp_path / "split", 100))
-    main(_argv(tmp_path / "split", 200))  # the finished 100-step run extended
-    rows = [json.loads(x) for x in (tmp_path / "straight" / "metrics.jsonl").read_text().splitlines()]
-    assert [r["step"] for r in rows if "eval/success_rate" in r] == [100, 200]
-    a, b = (checkpoint._read(tmp_path / r / "checkpoints" / "last")[0] for r in ("straight", "split"))
-    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
-    trainer, weights = load_run(str(tmp_path / "straight"))
-    assert all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(weights))
-    assert all(x.shape[0] != 6 or x.ndim == 1 for x in jax.tree.leaves(weights.actor))  # one actor, no slot axis
-    for n in (2, 6):  # the checkpoint flies S0 with either team
-        metrics, _ = evaluate_policy(str(tmp_path / "straight"), "S0", None, 2, 0, starts=team_starts(n))
-        assert 0.0 <= metrics["success_rate"] <= 1.0
+    a = jnp.ones((3, 4, 2))
+    np.testing.assert_array_equal(np.asarray(masked_actions(a, jnp.asarray(ACTIVE))), ACTIVE[..., None] * np.ones(2))
+    assert masked_actions(a, None) is a
