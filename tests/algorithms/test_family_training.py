@@ -22,7 +22,6 @@ TINY = dict(scenario="family:train", actor="entity", steps=200, num_envs=4, roll
 @pytest.mark.parametrize(
     "fields,message",
     [(dict(scenario="family:test"), "held-out split: training draws family:train only"),
-     (dict(scenario="family:train", imitation="dagger"), "imitation='dagger' on a family is not available yet"),
      (dict(scenario="family:train", evader="random"), "a family draws the evader of each world"),
      (dict(scenario="family:tran"), "split 'tran' is unknown")],
 )  # fmt: skip

@@ -35,17 +35,18 @@ def _trainer(algo: str, **fields):
     return TRAINERS[algo][1](cfg)
 
 
-def heuristic_samples(params, steps: int = 150):
-    """(observations [S, N, O], the heuristic's unit actions [S, N, 2]) along one heuristic episode."""
+def heuristic_samples(params, steps: int = 150, reset=RESET, step=STEP):
+    """(observations [S, N, O], the heuristic's unit actions [S, N, 2]) along one heuristic episode (`reset` and
+    `step` take the world as given: EnvParams for the helpers' own, an Env for jitted `env.core` ones)."""
     policy = make_heuristic(params)
-    obs, state = RESET(jax.random.PRNGKey(11), params)
+    obs, state = reset(jax.random.PRNGKey(11), params)
     carry, act = policy.init(None), jax.jit(policy.act)
     out_obs, out_act = [], []
     for t in range(steps):
         actions, carry = act(None, obs, carry)
         out_obs.append(np.asarray(obs))
         out_act.append(np.asarray(unscale_actions(actions, params)))
-        obs, state, _, term, trunc, _ = STEP(jax.random.PRNGKey(t), state, actions, params)
+        obs, state, _, term, trunc, _ = step(jax.random.PRNGKey(t), state, actions, params)
         if bool(term | trunc):
             break
     return jnp.asarray(np.stack(out_obs)), jnp.asarray(np.stack(out_act))
@@ -139,3 +140,39 @@ def test_a_policy_loads_with_the_imitated_actors_shapes_without_tracing_the_imit
     bare = weights_shape(imitating.config, 3)
     assert jax.tree.structure(bare) == jax.tree.structure(full)
     assert [(x.shape, x.dtype) for x in jax.tree.leaves(bare)] == [(x.shape, x.dtype) for x in jax.tree.leaves(full)]
+
+
+def test_dagger_on_a_family_imitates_each_worlds_heuristic_over_its_own_searchers():
+    """On a family the imitation flies the pooled worlds: the imitated entity actors act like each world's heuristic
+    on that world's searchers (episodes of two pool worlds with different teams, rolled out here)."""
+    from uavsearch.algorithms.common.imitation import imitation_loss
+    from uavsearch.algorithms.common.trainer import pick_worlds
+    from uavsearch.env.core import reset, step
+
+    fields = dict(scenario="family:train", actor="entity", world_pool=8, hidden=16, num_envs=2, rollout_steps=50,
+                  steps=1000, eval_every=1000)  # fmt: skip
+    plain, imitating = (TRAINERS["mappo"][1](make_config("mappo", **f)) for f in (fields, {**fields, **SMALL}))
+    key = jax.random.PRNGKey(0)
+    weights = plain.weights(jax.jit(plain.init)(key)), imitating.weights(jax.jit(imitating.init)(key))
+    sizes = np.asarray(plain.env.world.active).sum(-1)
+    picks = [int(np.argmin(sizes)), int(np.argmax(sizes))]
+    assert sizes[picks[0]] < sizes[picks[1]]  # two team sizes
+    module = plain.policy.make_actor(plain.config, plain.env_params)
+    mode_of = jax.jit(lambda actor, obs: apply_actors(module, actor, obs, True).mode())
+    reset_in, step_in = jax.jit(reset), jax.jit(step)
+    for i in picks:
+        world = pick_worlds(plain.env, i)
+        obs, target = heuristic_samples(world, reset=reset_in, step=step_in)
+        active = np.asarray(world.world.active)
+        errors = [np.mean(((np.asarray(mode_of(w.actor, obs)) - np.asarray(target)) ** 2)[:, active])
+                  for w in weights]  # by hand: over the world's searchers  # fmt: skip
+        assert errors[1] < 0.4 * errors[0], (i, errors)
+    # the loss's mask by hand: an absent searcher's error does not count
+    obs = jnp.zeros((3, 2, obs.shape[-1])).at[:, 0].set(obs[:3, 0])
+    far = jnp.full((3, 2, 2), 5.0).at[:, 0].set(target[:3, 0])
+    loss = jax.jit(lambda actor, o, t, a: imitation_loss(module, True, actor, o, t, 0.0, a))
+    masked = loss(weights[1].actor, obs, far, jnp.asarray([[True, False]] * 3))
+    spread = jax.jit(lambda actor, o: apply_actors(module, actor, o, True).clamped_log_std())
+    by_hand = np.mean((np.asarray(mode_of(weights[1].actor, obs[:, :1])) - np.asarray(target[:3, :1])) ** 2) + np.mean(
+        np.asarray(spread(weights[1].actor, obs[:, :1])) ** 2)
+    np.testing.assert_allclose(float(masked), by_hand, rtol=1e-5)

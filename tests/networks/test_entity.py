@@ -65,6 +65,44 @@ def test_an_absent_teammate_is_one_not_there_and_one_set_of_weights_reads_any_co
         assert out.shape == (4, 32) and np.isfinite(np.asarray(out)).all()
 
 
+def _direct(params, obs, j: int, heads: int = 4):
+    """The torso computed the direct way, every teammate token projected to its key and value (numpy)."""
+    p = jax.tree.map(np.asarray, params["params"])
+    own, mates, tail = (np.asarray(x) for x in _blocks(obs, j))
+    present = np.any(mates != 0.0, -1)
+
+    def dense(name, x):
+        return x @ p[name]["kernel"] + p[name]["bias"]
+
+    def norm(name, x):
+        mu, var = x.mean(-1, keepdims=True), x.var(-1, keepdims=True)
+        return (x - mu) / np.sqrt(var + 1e-6) * p[name]["scale"] + p[name]["bias"]
+
+    me = norm("own_norm", np.maximum(dense("own_embed", np.concatenate([own, tail], -1)), 0.0))
+    them = norm("mate_norm", np.maximum(dense("mate_embed", mates), 0.0))
+    w = me.shape[-1]
+    d = w // heads
+    q = dense("query", me).reshape(-1, heads, d)
+    k, v = dense("key", them).reshape(-1, j, heads, d), dense("value", them).reshape(-1, j, heads, d)
+    logits = np.einsum("bhd,bjhd->bhj", q, k) / np.sqrt(d)
+    logits = np.where(present[:, None], logits, -np.inf)
+    e = np.exp(logits - logits.max(-1, keepdims=True))
+    a = e / e.sum(-1, keepdims=True)
+    pooled = np.einsum("bhj,bjhd->bhd", a, v).reshape(-1, w)
+    x = np.concatenate([me, pooled], -1)
+    x = np.maximum(x @ p["MLP_0"]["Dense_0"]["kernel"] + p["MLP_0"]["Dense_0"]["bias"], 0.0)
+    return np.maximum(x @ p["MLP_0"]["Dense_1"]["kernel"] + p["MLP_0"]["Dense_1"]["bias"], 0.0)
+
+
+def test_the_torso_is_attention_over_every_teammates_projected_key_and_value():
+    torso = EntityTorso(R, TAIL)
+    obs = _obs(jax.random.PRNGKey(5), 3, absent=(1,))
+    params = torso.init(jax.random.PRNGKey(6), obs)
+    params = jax.tree.map(lambda x: x + 0.1 * jax.random.normal(jax.random.PRNGKey(7), x.shape), params)  # biases too
+    np.testing.assert_allclose(np.asarray(jax.jit(torso.apply)(params, obs)), _direct(params, obs, 3), rtol=2e-4,
+                               atol=2e-5)  # fmt: skip
+
+
 def test_no_teammate_at_all_gives_finite_outputs_and_gradients():
     obs = _obs(jax.random.PRNGKey(5), 3, absent=(0, 1, 2))
     out = APPLY(PARAMS, obs)

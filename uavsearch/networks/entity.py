@@ -10,6 +10,12 @@ environment gives it (features about [-1, 1], absent teammates as zero blocks); 
 Hand-written: one attention query per searcher is a few lines (flax's MultiHeadDotProductAttention
 would add a length-1 query axis and its own masks' broadcasting for the same product).
 
+The key and value projections are linear, so they are moved to the query's side, which is one token
+where the teammates are J: q . (K t + b) = (K^T q) . t + q . b, whose last term is the same for every
+teammate and so leaves the softmax as it is; and sum_j a_j (V t_j + c) = V (sum_j a_j t_j) + c sum_j a_j.
+The function and its parameters (named and shaped as `nn.Dense` layers "key" and "value") are those of
+projecting every teammate token, at a J-th of those products' cost (`benchmarks/entity_torso.py`).
+
 Shape legend: J teammate blocks, W token width, H heads.
 """
 
@@ -20,7 +26,7 @@ import jax
 import jax.numpy as jnp
 
 from uavsearch.env.observation import TARGET, TEAMMATE, extras_layout, self_layout
-from uavsearch.networks.mlp import MLP
+from uavsearch.networks.mlp import MLP, DenseParams
 
 
 def masked_softmax(logits: jax.Array, present: jax.Array) -> jax.Array:
@@ -52,13 +58,17 @@ class EntityTorso(nn.Module):
         w, h = self.hidden, self.heads
         me = nn.LayerNorm(name="own_norm")(nn.relu(nn.Dense(w, name="own_embed")(own)))  # [..., W]
         them = nn.LayerNorm(name="mate_norm")(nn.relu(nn.Dense(w, name="mate_embed")(mates)))  # [..., J, W]
-        q = nn.Dense(w, name="query")(me).reshape(me.shape[:-1] + (h, w // h))
-        k = nn.Dense(w, name="key")(them).reshape(them.shape[:-1] + (h, w // h))
-        v = nn.Dense(w, name="value")(them).reshape(them.shape[:-1] + (h, w // h))
-        logits = jnp.einsum("...hd,...jhd->...hj", q, k) / jnp.sqrt(w // h)
+        d = w // h
+        q = nn.Dense(w, name="query")(me).reshape(me.shape[:-1] + (h, d))
+        k_kernel, _ = DenseParams(w, name="key")(w)  # its bias adds the same logit to every teammate: no effect
+        v_kernel, v_bias = DenseParams(w, name="value")(w)
+        q_in = jnp.einsum("...hd,whd->...hw", q, k_kernel.reshape(w, h, d))  # K^T q, [..., H, W]
+        logits = jnp.einsum("...hw,...jw->...hj", q_in, them) / jnp.sqrt(d)
         weights = masked_softmax(logits, present[..., None, :])  # [..., H, J]; no teammate: all zero
-        pooled = jnp.einsum("...hj,...jhd->...hd", weights, v).reshape(me.shape)
-        return MLP((self.hidden,) * self.layers)((me, pooled))
+        mixed = jnp.einsum("...hj,...jw->...hw", weights, them)  # sum_j a_j t_j per head
+        pooled = jnp.einsum("...hw,whd->...hd", mixed, v_kernel.reshape(w, h, d))
+        pooled = pooled + v_bias.reshape(h, d) * jnp.sum(weights, -1, keepdims=True)
+        return MLP((self.hidden,) * self.layers)((me, pooled.reshape(me.shape)))
 
 
 def entity_torso(params, hidden: int) -> EntityTorso:

@@ -133,8 +133,6 @@ class RunConfig:
         out = []
         if self.evader is not None:
             out.append(f"evader={self.evader!r}: a family draws the evader of each world; leave --evader out")
-        if self.imitation != "none":
-            out.append(f"imitation={self.imitation!r} on a family is not available yet; use imitation='none'")
         return out
 
     def errors(self) -> list[str]:
