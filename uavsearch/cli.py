@@ -117,7 +117,7 @@ def cmd_list(_: ListArgs) -> None:
     print("pretrained (in the package):")
     for name in pretrained.names():
         r = pretrained.reported(name)
-        print(f"  {pretrained.PREFIX}{name}  {100 * r['success_rate']:.1f}% success on {r['scenario']} ({r['evader']}), "
+        print(f"  {pretrained.PREFIX}{name}  {100 * r['success_rate']:.1f}% success on {r['scenario']} ({r['evader'] or 'either evader'}), "
               f"{r['episodes']} episodes, seed {r['seed']}; trained by `{r['train_command']}`")
 
 

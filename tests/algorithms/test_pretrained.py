@@ -19,7 +19,7 @@ from tests.helpers import leaves_equal, tiny_trainer
 
 
 def test_the_package_ships_pretrained_policies():
-    assert {"mappo-evasive", "mappo-random", "ngasac-evasive", "ngasac-random"} <= set(pretrained.names())
+    assert {"mappo-evasive", "mappo-random", "ngasac-evasive", "ngasac-random", "mappo-family"} <= set(pretrained.names())
 
 
 @pytest.mark.parametrize("name", pretrained.names())
@@ -30,7 +30,7 @@ def test_a_shipped_policy_gives_its_reported_success_exactly(name):
     r = pretrained.reported(name)
     metrics, _ = evaluate_policy(pretrained.PREFIX + name, r["scenario"], r["evader"], r["episodes"], r["seed"])
     here = bitwise.recorded()["pretrained_success"]  # another CPU rounds the actors' dots otherwise (tests/bitwise.py)
-    if here is not None:  # exactly what this machine recorded at this code
+    if here is not None and name in here:  # exactly what this machine recorded at this code
         assert metrics["success_rate"] == here[name]
     n = r["episodes"]  # on any machine, within the bound below of the report (counted in episodes: no float edge)
     found, reported = round(metrics["success_rate"] * n), round(r["success_rate"] * n)
