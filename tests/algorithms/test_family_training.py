@@ -23,7 +23,8 @@ TINY = dict(scenario="family:train", actor="entity", steps=200, num_envs=4, roll
     "fields,message",
     [(dict(scenario="family:test"), "held-out split: training draws family:train only"),
      (dict(scenario="family:train", evader="random"), "a family draws the evader of each world"),
-     (dict(scenario="family:tran"), "split 'tran' is unknown")],
+     (dict(scenario="family:tran"), "split 'tran' is unknown"),
+     (dict(world_sampling="learnability"), "world_sampling='learnability' draws a family's worlds")],
 )  # fmt: skip
 def test_what_cannot_train_on_a_family_is_named(fields, message):
     fields = {"algo": "mappo", **fields}
@@ -70,6 +71,30 @@ def test_an_environment_changes_world_only_when_its_episode_ends_and_then_flies_
         assert np.all(np.asarray(after.obs)[~active] == 0.0)  # an absent searcher observes nothing
         state = after
     assert ended > 0 and moved > 0  # episodes ended, and some went on in another world (8 in the pool)
+
+
+def test_learnability_weights_and_the_worlds_success_averages_by_hand():
+    from uavsearch.algorithms.common.trainer import learnability_weights, update_world_success
+
+    success = jnp.asarray([0.5, 1.0, 0.0, 0.2])
+    np.testing.assert_allclose(np.asarray(learnability_weights(success)), [0.26, 0.01, 0.01, 0.17], rtol=1e-6)
+    after = update_world_success(success, jnp.asarray([0, 3, 3]), jnp.asarray([True, True, False]),
+                                 jnp.asarray([True, False, True]))  # fmt: skip
+    np.testing.assert_allclose(np.asarray(after), [0.55, 1.0, 0.0, 0.18], rtol=1e-6)  # the third had not ended
+
+
+def test_learnability_sampling_keeps_each_pooled_worlds_success_and_draws_by_it():
+    config = make_config("mappo", **{**TINY, "world_sampling": "learnability"})
+    trainer = TRAINERS["mappo"][1](config)
+    state = jax.jit(trainer.init)(jax.random.PRNGKey(0))
+    np.testing.assert_array_equal(np.asarray(state.world_success), np.full(8, 0.5, np.float32))
+    run = jax.jit(trainer.run, static_argnums=1)
+    for _ in range(4):
+        state, metrics = run(state, 200)
+    success = np.asarray(state.world_success)
+    ended = int(np.sum(np.asarray(metrics["train/done"])))
+    assert ended > 0 and np.any(success != 0.5) and np.all((success >= 0.0) & (success <= 1.0))
+    assert TRAINERS["mappo"][1](make_config("mappo", **TINY)).init(jax.random.PRNGKey(0)).world_success is None
 
 
 def test_the_surrogate_and_the_means_count_the_active_searchers_only():

@@ -102,15 +102,17 @@ def test_searchers_present_reads_the_environments_zero_blocks():
     assert 0 < np.asarray(pool.world.active).sum() < 8 * 6  # the pool mixes team sizes
 
 
-def test_maddpg_with_an_entity_actor_trains_on_a_family_and_ignores_absent_searchers_actions():
+def test_maddpg_with_an_entity_actor_trains_on_a_family_with_learnability_sampling():
     config = make_config("maddpg", scenario="family:train", actor="entity", world_pool=8, batch_size=16,
-                         buffer_size=500, hidden=16, steps=300)  # fmt: skip
+                         buffer_size=500, hidden=16, steps=300, world_sampling="learnability")  # fmt: skip
     trainer = TRAINERS["maddpg"][1](config)
     state = jax.jit(trainer.init)(jax.random.PRNGKey(0))
     assert state.obs.shape[0] == 1 and state.world_index.shape == (1,)  # one environment, with its axis
     after, metrics = jax.jit(trainer.run, static_argnums=1)(state, 300)
     assert np.asarray(metrics["updated"]).any()
     assert all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves((metrics, after.learner.actor)))
+    assert after.world_success.shape == (8,)  # learnability sampling on the off-policy loop too
+    assert np.any(np.asarray(after.world_success) != 0.5) == bool(np.asarray(metrics["train/done"]).any())
     from uavsearch.algorithms.common.team import masked_actions
 
     a = jnp.ones((3, 4, 2))

@@ -67,6 +67,9 @@ class RunConfig:
     weights for every searcher and any team size (networks/entity.py; it reads the observation unnormalised)"""
     world_pool: int = 1024
     """with scenario family:train, the training worlds drawn at the start; each episode flies one of them at random"""
+    world_sampling: Literal["uniform", "learnability"] = "uniform"
+    """uniform | learnability: with scenario family:train, how an episode's world is drawn from the pool: uniformly,
+    or weighted by p (1 - p) of each world's recent success p (a moving average over its episodes)"""
     eval_every: int = 10_000
     """environment steps between evaluations (each one can become best or a top checkpoint)"""
     eval_episodes: int = 50
@@ -127,6 +130,8 @@ class RunConfig:
         except ValueError as e:
             return [str(e)]
         if family is None:
+            if self.world_sampling != "uniform":
+                return [f"world_sampling={self.world_sampling!r} draws a family's worlds: it needs scenario family:train"]
             return []
         if family[1] != "train":
             return [f"scenario={self.scenario!r} is the family's held-out split: training draws family:train only"]

@@ -94,7 +94,7 @@ def make_pretrain(trainer: Trainer):
 
             def env_go(k, env, actions, idx):
                 unit = jax.vmap(unscale_actions)(actions, pick_worlds(params, idx))
-                obs, env, _, term, trunc, _, idx, _ = pooled_step(k, env, unit, params, idx)
+                obs, env, _, term, trunc, _, idx, _, _ = pooled_step(k, env, unit, params, idx)
                 return obs, env, term | trunc, idx
 
             def unit_labels(wanted, idx):

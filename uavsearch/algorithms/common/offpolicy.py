@@ -22,7 +22,8 @@ from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm
 from uavsearch.algorithms.common.replay import Transition, make_replay
 from uavsearch.algorithms.common.team import ActorWeights, normalises_actor_inputs
-from uavsearch.algorithms.common.trainer import actor_live, episode_metrics, own_world, pooled_reset, pooled_step
+from uavsearch.algorithms.common.trainer import (actor_live, episode_metrics, initial_world_success, own_world,
+                                                 pooled_reset, pooled_step)
 from uavsearch.env.core import critic_inputs, reset, step
 from uavsearch.env.dynamics import scale_actions
 from uavsearch.env.observation import searchers_present
@@ -41,13 +42,14 @@ class OffPolicyState(NamedTuple):
     step: jax.Array  # int32 environment steps (transitions) taken
     world: Any  # the Env trained in (left out of checkpoints: the trainer's own); on a family, the pool [P]
     world_index: Any = None  # on a family, the pooled world of each environment [E]
+    world_success: Any = None  # with learnability sampling, each pooled world's recent success [P]
 
 
 def _environments(n_envs: int, family: bool):
     """(reset, step, graph_of) over `n_envs` environments: the environment's own for one (no environment
     axis: today's program of one environment), vmapped over split keys for more; on a family, the pooled
-    ones: reset(key, pool) -> (obs, states, world indices), step(key, states, actions, pool, indices) ->
-    (obs, states, reward, terminated, truncated, info, new indices), graph_of(states, pool, indices)."""
+    ones: reset(key, pool) -> (obs, states, world indices), step(key, states, actions, pool, indices, success) ->
+    (obs, states, reward, terminated, truncated, info, new indices, success), graph_of(states, pool, indices)."""
     graph_of = lambda state, env: critic_inputs(state, env)[1]  # noqa: E731
     if family:
         from uavsearch.algorithms.common.trainer import pick_worlds
@@ -56,8 +58,9 @@ def _environments(n_envs: int, family: bool):
             obs, state, idx, _ = pooled_reset(key, pool, n_envs)
             return obs, state, idx
 
-        def step_pooled(key, state, actions, pool, idx):
-            return pooled_step(key, state, actions, pool, idx)[:-1]
+        def step_pooled(key, state, actions, pool, idx, success):
+            out = pooled_step(key, state, actions, pool, idx, success)
+            return *out[:7], out[8]
 
         def graph_pooled(state, pool, idx):
             return jax.vmap(graph_of)(state, pick_worlds(pool, idx))
@@ -110,7 +113,8 @@ def make_offpolicy(config, spec, init_learner: Callable, explore: Callable, lear
         o, g = one(obs), one(graph)
         example = Transition(o, jnp.zeros((spec.n_agents, 2)), jnp.zeros(()), jnp.zeros((), bool), o, g, g)
         return OffPolicyState(init_learner(k_learner, o, g), replay.init(example), RunningNorm.create(obs.shape[-1]),
-                              env_state, obs, graph, k_run, jnp.zeros((), jnp.int32), own_world(env), idx)  # fmt: skip
+                              env_state, obs, graph, k_run, jnp.zeros((), jnp.int32), own_world(env), idx,
+                              initial_world_success(config, env))  # fmt: skip
 
     def update(ts: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
         """One gradient step on a uniformly sampled batch."""
@@ -142,7 +146,9 @@ def make_offpolicy(config, spec, init_learner: Callable, explore: Callable, lear
         random_act = rng.uniform(k_rand, policy_act.shape, -1.0, 1.0)
         action = jnp.where(warm, random_act, policy_act)
         if family:
-            obs, env_state, reward, term, trunc, info, idx = step_envs(k_env, ts.env, action, ts.world, ts.world_index)
+            obs, env_state, reward, term, trunc, info, idx, won = step_envs(k_env, ts.env, action, ts.world,
+                                                                            ts.world_index, ts.world_success)  # fmt: skip
+            ts = ts._replace(world_success=won)
         else:
             obs, env_state, reward, term, trunc, info = step_envs(k_env, ts.env, scale_actions(action, ts.world), ts.world)
             idx = None

@@ -96,11 +96,37 @@ def pooled_reset(key: jax.Array, pool, e: int):
     return obs, env_state, idx, envs
 
 
-def pooled_step(key: jax.Array, env_state, actions_unit: jax.Array, pool, idx: jax.Array):
+LEARNABILITY_RATE, LEARNABILITY_FLOOR = 0.1, 0.01  # the success average's step, and every world's least weight
+
+
+def learnability_weights(success: jax.Array) -> jax.Array:
+    """[P] the draw weights of the pooled worlds from their recent success p: p (1 - p), highest where a world is
+    solved half the time, plus a floor so that no world is never drawn again."""
+    return success * (1.0 - success) + LEARNABILITY_FLOOR
+
+
+def initial_world_success(config, pool):
+    """The worlds' success averages a run starts with: 1/2 for every pooled world with learnability sampling on a
+    family (every world at the highest weight until its episodes say otherwise), else None."""
+    if config.family() is None or config.world_sampling != "learnability":
+        return None
+    return jnp.full(jax.tree.leaves(pool)[0].shape[:1], 0.5, jnp.float32)
+
+
+def update_world_success(success: jax.Array, idx: jax.Array, done: jax.Array, won: jax.Array) -> jax.Array:
+    """[P] the worlds' success averages after the episodes that ended (done [E]) in worlds idx [E]: each moves by
+    LEARNABILITY_RATE towards its episode's outcome (won [E]); two endings in one world add both moves."""
+    move = jnp.where(done, LEARNABILITY_RATE * (won.astype(jnp.float32) - success[idx]), 0.0)
+    return success.at[idx].add(move)
+
+
+def pooled_step(key: jax.Array, env_state, actions_unit: jax.Array, pool, idx: jax.Array, success=None):
     """One step of E environments in their pooled worlds idx [E], actions [E, N, 2] in [-1, 1]; an ended episode
-    goes on in a world picked afresh. (obs, states, reward, terminated, truncated, info, new idx [E], the stepped
-    worlds' active searchers [E, N]); info's global state and graph are those of the fresh episode where one began,
-    as `env.core.step` gives them, and its final_* those of the step's end."""
+    goes on in a world picked afresh: uniformly, or with `success` (the worlds' recent success [P], learnability
+    sampling) by `learnability_weights`. (obs, states, reward, terminated, truncated, info, new idx [E], the stepped
+    worlds' active searchers [E, N], the success averages after this step or None); info's global state and graph
+    are those of the fresh episode where one began, as `env.core.step` gives them, and its final_* those of the
+    step's end."""
     from uavsearch import rng
     from uavsearch.env.core import critic_inputs, reset, step
     from uavsearch.env.dynamics import scale_actions
@@ -111,14 +137,19 @@ def pooled_step(key: jax.Array, env_state, actions_unit: jax.Array, pool, idx: j
     actions = jax.vmap(scale_actions)(actions_unit, envs)
     obs, env_state, reward, term, trunc, info = jax.vmap(step)(rng.split(k_env, e), env_state, actions, envs)
     done = term | trunc
-    idx2 = jnp.where(done, jax.random.randint(k_pick, (e,), 0, n_pool), idx)
+    if success is None:
+        picked = jax.random.randint(k_pick, (e,), 0, n_pool)
+    else:
+        success = update_world_success(success, idx, done, info["success"])
+        picked = jax.random.categorical(k_pick, jnp.log(learnability_weights(success)), shape=(e,))
+    idx2 = jnp.where(done, picked, idx)
     fresh = pick_worlds(pool, idx2)
     obs0, state0 = jax.vmap(reset)(rng.split(k_reset, e), fresh)
     g0, graph0 = jax.vmap(critic_inputs)(state0, fresh)
     at_end = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)  # noqa: E731
     obs, env_state = at_end(obs0, obs), jax.tree.map(at_end, state0, env_state)
     info = {**info, "global_state": at_end(g0, info["global_state"]), "graph": jax.tree.map(at_end, graph0, info["graph"])}
-    return obs, env_state, reward, term, trunc, info, idx2, envs.world.active
+    return obs, env_state, reward, term, trunc, info, idx2, envs.world.active, success
 
 
 def own_world(env):

@@ -23,7 +23,7 @@ from uavsearch.algorithms.common.team import (ActorWeights, TeamPolicy, apply_ac
                                                normalises_actor_inputs, shares_actor)
 from uavsearch.algorithms.common.imitation import with_imitation
 from uavsearch.algorithms.common.trainer import (Trainer, actor_live, adam, episode_metrics, gated, over_spec, own_world,
-                                                 pooled_reset, pooled_step, pure_train)
+                                                 initial_world_success, pooled_reset, pooled_step, pure_train)
 from uavsearch.algorithms.mappo import losses
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.env.core import critic_inputs, reset, step
@@ -50,6 +50,7 @@ class MAPPOState(NamedTuple):
     step: jax.Array
     world: Any  # the Env trained in, on a family its pool of worlds [P] (left out of checkpoints: the trainer's own)
     world_index: Any = None  # on a family, the pooled world of each environment [E]
+    world_success: Any = None  # with learnability sampling, each pooled world's recent success [P]
 
 
 class Rollout(NamedTuple):
@@ -110,7 +111,7 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
         critic = critic_mod.init(k_critic, gstate[0])
         return MAPPOState(actor, critic, opt_actor.init(actor), opt_critic.init(critic), RunningNorm.create(obs.shape[-1]),
                           RunningNorm.create(gstate.shape[-1]), RunningNorm.create(1), env_state, obs, gstate, k_run, jnp.zeros((), jnp.int32),
-                          own_world(env), idx)  # fmt: skip
+                          own_world(env), idx, initial_world_success(config, env))  # fmt: skip
 
     def collect(ts: MAPPOState, _):
         """One step of the E environments."""
@@ -124,8 +125,9 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
             obs, env_state, reward, term, trunc, info = env_step(rng.split(k_env, e), ts.env,
                                                                  scale_actions(jnp.tanh(u), ts.world), ts.world)  # fmt: skip
         else:
-            obs, env_state, reward, term, trunc, info, idx, active = pooled_step(k_env, ts.env, jnp.tanh(u), ts.world,
-                                                                                 ts.world_index)  # fmt: skip
+            obs, env_state, reward, term, trunc, info, idx, active, won = pooled_step(k_env, ts.env, jnp.tanh(u), ts.world,
+                                                                                      ts.world_index, ts.world_success)  # fmt: skip
+            ts = ts._replace(world_success=won)
         final_v = in_returns(ts.vnorm, value(ts.critic, norm_obs(ts.gnorm, info["final_global_state"])))
         norm = ts.norm.update(ts.obs) if config.normalize_obs else ts.norm
         gnorm = ts.gnorm.update(ts.gstate) if config.normalize_obs else ts.gnorm
