@@ -153,3 +153,38 @@ def test_the_masked_softmax_by_hand_with_very_negative_logits():
     np.testing.assert_array_equal(got[2], [0.0, 1.0, 0.0])
     grads = jax.grad(lambda x: jnp.sum(masked_softmax(x, present) * jnp.arange(3.0)))(logits)
     assert np.isfinite(np.asarray(grads)).all() and np.all(np.asarray(grads)[~np.asarray(present)] == 0.0)
+
+
+def test_obstacle_tokens_are_keys_beside_the_teammates_in_any_order_and_an_absent_one_is_none():
+    torso = EntityTorso(radar_rays=R, tail=TAIL, obstacles=3, hidden=32, heads=4)
+    walls = jax.random.uniform(jax.random.PRNGKey(5), (4, 3, 7), minval=-1.0, maxval=1.0)
+    obs = jnp.concatenate([_obs(jax.random.PRNGKey(4), 2), walls.reshape(4, -1)], -1)
+    params = jax.jit(torso.init)(jax.random.PRNGKey(0), obs)
+    assert {"obstacle_embed", "obstacle_norm"} <= set(params["params"])
+    apply = jax.jit(torso.apply)
+    out = apply(params, obs)
+    shuffled = jnp.concatenate([obs[:, : -21], walls[:, [2, 0, 1]].reshape(4, -1)], -1)
+    np.testing.assert_allclose(apply(params, shuffled), out, rtol=1e-5, atol=1e-6)
+    moved = jnp.concatenate([obs[:, : -21], walls.at[:, 1].add(0.3).reshape(4, -1)], -1)
+    assert np.abs(np.asarray(apply(params, moved) - out)).max() > 1e-4  # the obstacles are read
+    gone = jnp.concatenate([obs[:, : -21], walls.at[:, 2].set(0.0).reshape(4, -1)], -1)
+    two = EntityTorso(radar_rays=R, tail=TAIL, obstacles=2, hidden=32, heads=4)  # same parameters, one block fewer
+    np.testing.assert_allclose(apply(params, gone), jax.jit(two.apply)(params, obs[:, : -7]), rtol=1e-5, atol=1e-6)
+
+
+def test_obstacle_blocks_by_hand_nearest_first_and_zeros_past_the_worlds_obstacles():
+    from uavsearch.env.observation import OBSTACLE
+
+    params = make("S0", "evasive").replace(obstacles=((150.0, 80.0, 200.0, 120.0), (100.0, 300.0, 140.0, 400.0)),
+                                           starts=((100.0, 100.0), (500.0, 500.0), (520.0, 520.0)), obs_obstacles=3)
+    layout = ObsLayout.of(params)
+    assert layout.size == ObsLayout.of(params.replace(obs_obstacles=0)).size + 3 * OBSTACLE.size
+    obs, state = jax.jit(reset, static_argnums=1)(jax.random.PRNGKey(0), params)
+    h = float(state.heading[0])
+    near = np.asarray(layout.read(obs, "obstacle_0"))[0]
+    # searcher 0 at (100, 100), heading h: the first rectangle's nearest point is (150, 100), 50 m east, bearing 0
+    # (sin, cos of 0 - h); the second's is (100, 300), bearing pi / 2; half extents (25, 20) and (20, 50) m
+    np.testing.assert_allclose(near, [0.05, 0.0, 0.05, -np.sin(h), np.cos(h), 0.025, 0.02], atol=1e-6)
+    second = np.asarray(layout.read(obs, "obstacle_1"))[0]
+    np.testing.assert_allclose(second, [0.0, 0.2, 0.2, np.cos(h), np.sin(h), 0.02, 0.05], atol=1e-6)  # 200 m north
+    assert not np.asarray(layout.read(obs, "obstacle_2")).any()  # two obstacles: the third block is zeros

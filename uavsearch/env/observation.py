@@ -15,7 +15,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env.geometry import length, rect_distance, relative_sin_cos
+from uavsearch.env.geometry import length, rect_distance, rect_offsets, relative_sin_cos
 from uavsearch.env.phases import disc_radius
 from uavsearch.env.state import FOCUSED, SEARCH, TRACK, EnvState
 from uavsearch.env.world import as_env
@@ -73,6 +73,9 @@ TEAMMATE = Layout.of(("offset", 2), ("distance", 1), ("heading_sin", 1), ("headi
 KNOWN_TARGET = Layout.of(("target_offset", 2), ("target_distance", 1), ("target_bearing_sin", 1),
                          ("target_bearing_cos", 1), ("suspected_radius", 1))  # fmt: skip
 TARGET = Layout.of(("phase", 3), *zip(KNOWN_TARGET.names, KNOWN_TARGET.widths))  # the phase one-hot first
+# one of the K nearest obstacles (`obs_obstacles`): offset from me to its nearest point and that distance (/ size),
+# the bearing of that point relative to my heading, and the rectangle's half width and half height (/ size)
+OBSTACLE = Layout.of(("offset", 2), ("distance", 1), ("bearing_sin", 1), ("bearing_cos", 1), ("half_extent", 2))
 # optional team-wide features after the target block, each switched on by its EnvParams flag
 EXTRAS = (("obs_time", "time_fraction", 1), ("obs_detection", "detection_progress", 1),
           ("obs_since_loss", "time_since_loss", 1), ("obs_evader_heading", "evader_heading", 2))  # fmt: skip
@@ -84,7 +87,8 @@ def extras_layout(params) -> Layout:
 
 
 class ObsLayout(NamedTuple):
-    """Every feature of one searcher's observation by name: self, teammate blocks, target block."""
+    """Every feature of one searcher's observation by name: self, teammate blocks, target block, extras, obstacle
+    blocks."""
 
     layout: Layout  # the whole observation: self features, teammate_0 .. teammate_{J-1}, target features
     n_teammates: int
@@ -95,8 +99,9 @@ class ObsLayout(NamedTuple):
         own = self_layout(params.radar_rays)
         mates = tuple((f"teammate_{j}", TEAMMATE.size) for j in range(params.n_teammates))
         extras = extras_layout(params)
+        obstacles = tuple((f"obstacle_{k}", OBSTACLE.size) for k in range(params.obs_obstacles))
         feats = (tuple(zip(own.names, own.widths)) + mates + tuple(zip(TARGET.names, TARGET.widths))
-                 + tuple(zip(extras.names, extras.widths)))  # fmt: skip
+                 + tuple(zip(extras.names, extras.widths)) + obstacles)  # fmt: skip
         return ObsLayout(Layout.of(*feats), params.n_teammates)
 
     @property
@@ -215,6 +220,30 @@ def _teammates(state: EnvState, params) -> jax.Array:
     return jnp.where(present[..., None], blocks, 0.0)
 
 
+def _obstacle_blocks(state: EnvState, params) -> jax.Array:
+    """[N, K, 7] the blocks (`OBSTACLE`) of each searcher's K = obs_obstacles nearest obstacles, nearest first
+    (zeros where the world has fewer: a padded slot never counts)."""
+    n, k, m = params.n_agents, params.obs_obstacles, state.obstacles.shape[0]
+    kk = min(k, m)
+    if kk == 0:
+        return jnp.zeros((n, k, OBSTACLE.size))
+    dx, dy = rect_offsets(state.pos, state.obstacles)  # [N, M] from each obstacle's nearest point to me
+    dist = jnp.sqrt(dx * dx + dy * dy)
+    closeness, idx = jax.lax.top_k(-jnp.where(params.obstacle_valid[None, :], dist, jnp.inf), kk)  # [N, kk]
+    gap = -jnp.stack([jnp.take_along_axis(dx, idx, 1), jnp.take_along_axis(dy, idx, 1)], -1)  # [N, kk, 2] to it
+    rects = state.obstacles[idx]  # [N, kk, 4]
+    sin_bear, cos_bear = relative_sin_cos(gap, state.heading[:, None])
+    blocks = OBSTACLE.pack({
+        "offset": gap / params.size,
+        "distance": -closeness[..., None] / params.size,
+        "bearing_sin": sin_bear[..., None],
+        "bearing_cos": cos_bear[..., None],
+        "half_extent": 0.5 * (rects[..., 2:] - rects[..., :2]) / params.size,
+    })  # fmt: skip
+    blocks = jnp.where(jnp.isfinite(closeness)[..., None], blocks, 0.0)
+    return jnp.concatenate([blocks, jnp.zeros((n, k - kk, OBSTACLE.size))], axis=1)
+
+
 def _target_block(state: EnvState, params) -> jax.Array:
     """[N, 9] the target block (`TARGET`): phase one-hot, then what the team knows, zeros in search."""
     pos, known = known_target(state, params)
@@ -256,6 +285,8 @@ def observations(state: EnvState, params) -> jax.Array:
     extras = extras_layout(params)
     if extras.names:  # static: the observation options fix the width
         parts.append(jnp.broadcast_to(extras.pack(_extras(state, params)), (params.n_agents, extras.size)))
+    if params.obs_obstacles:
+        parts.append(_obstacle_blocks(state, params).reshape(params.n_agents, -1))
     return jnp.where(params.active[:, None], jnp.concatenate(parts, axis=-1), 0.0)  # an inactive searcher sees nothing
 
 

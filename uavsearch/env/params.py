@@ -122,6 +122,9 @@ class EnvParams:
     obs_detection: bool = True  # detect_steps / monitor_steps, the progress towards success
     obs_since_loss: bool = True  # steps since the evader was last seen / max_steps (0 before the first detection)
     obs_evader_heading: bool = False  # beyond the paper's observation: the evader's heading (sin, cos) while tracked
+    # beyond the paper's observation: a block for each of the K nearest obstacles after the extras (`OBSTACLE`), the
+    # entity actor's obstacle tokens; 0 = none (obstacles reach the actors through the radar only)
+    obs_obstacles: NonNegativeCount = 0
 
     @property
     def n_agents(self) -> int:
@@ -163,7 +166,7 @@ class EnvParams:
 
 
 # what a trained policy's inputs and outputs depend on: evaluation elsewhere keeps them as trained
-POLICY_INTERFACE = ("obs_time", "obs_detection", "obs_since_loss", "obs_evader_heading", "accel_action")
+POLICY_INTERFACE = ("obs_time", "obs_detection", "obs_since_loss", "obs_evader_heading", "obs_obstacles", "accel_action")
 
 
 # fields that only one value of a setting reads: (setting, value) -> fields (an override of one of them

@@ -62,6 +62,7 @@ class Spec:
     obs_detection: bool = True
     obs_since_loss: bool = True
     obs_evader_heading: bool = False
+    obs_obstacles: int = 0
     accel_action: str = "thrust"
 
     @property

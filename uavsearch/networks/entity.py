@@ -1,8 +1,9 @@
 """The entity torso: one searcher's observation as tokens, its own token attending to its teammates'.
 
 The observation (`env/observation.py`, `ObsLayout`) is split by name: the searcher's own features (its self
-block, the target block and the team-wide extras: everything not about a teammate) make one token, and each
-of the J teammate blocks makes one. The own token queries the teammate tokens with multi-head attention; a
+block, the target block and the team-wide extras: everything not about a teammate or an obstacle) make one
+token, each of the J teammate blocks makes one, and with `obs_obstacles` = K each of the K nearest obstacles'
+blocks one more (embedded by their own layer, then keys beside the teammates'). The own token queries the teammate tokens with multi-head attention; a
 teammate block of zeros (no teammate there) is masked out, so the output is the same for any order of the
 teammate blocks and for any J, and one set of weights flies any team size. The output is the torso's
 features, on which the actor's heads sit (`networks/actors.py`). It reads the observation as the
@@ -25,7 +26,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
-from uavsearch.env.observation import TARGET, TEAMMATE, extras_layout, self_layout
+from uavsearch.env.observation import OBSTACLE, TARGET, TEAMMATE, extras_layout, self_layout
 from uavsearch.networks.mlp import MLP, DenseParams
 
 
@@ -43,21 +44,28 @@ class EntityTorso(nn.Module):
     """Own token attending to teammate tokens, then an MLP on both: obs [..., O] -> features [..., hidden]."""
 
     radar_rays: int  # R: the self block is 5 + R wide
-    tail: int  # the width after the teammate blocks: the target block and the extras
+    tail: int  # the width after the teammate blocks: the target block and the extras (not the obstacle blocks)
+    obstacles: int = 0  # K obstacle blocks at the end (`obs_obstacles`): K more tokens, embedded apart
     hidden: int = 64
     layers: int = 2
     heads: int = 4
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> jax.Array:
-        own_width = self_layout(self.radar_rays).size
-        j = (obs.shape[-1] - own_width - self.tail) // TEAMMATE.size
-        mates = obs[..., own_width : own_width + j * TEAMMATE.size].reshape(obs.shape[:-1] + (j, TEAMMATE.size))
-        own = jnp.concatenate([obs[..., :own_width], obs[..., own_width + j * TEAMMATE.size :]], -1)
+        own_width, k_width = self_layout(self.radar_rays).size, self.obstacles * OBSTACLE.size
+        body = obs[..., : obs.shape[-1] - k_width]  # everything but the obstacle blocks
+        j = (body.shape[-1] - own_width - self.tail) // TEAMMATE.size
+        mates = body[..., own_width : own_width + j * TEAMMATE.size].reshape(obs.shape[:-1] + (j, TEAMMATE.size))
+        own = jnp.concatenate([body[..., :own_width], body[..., own_width + j * TEAMMATE.size :]], -1)
         present = jnp.any(mates != 0.0, -1)  # [..., J]
         w, h = self.hidden, self.heads
         me = nn.LayerNorm(name="own_norm")(nn.relu(nn.Dense(w, name="own_embed")(own)))  # [..., W]
         them = nn.LayerNorm(name="mate_norm")(nn.relu(nn.Dense(w, name="mate_embed")(mates)))  # [..., J, W]
+        if self.obstacles:  # obstacle tokens join the teammates' as keys, with their own embedding
+            blocks = obs[..., obs.shape[-1] - k_width :].reshape(obs.shape[:-1] + (self.obstacles, OBSTACLE.size))
+            walls = nn.LayerNorm(name="obstacle_norm")(nn.relu(nn.Dense(w, name="obstacle_embed")(blocks)))
+            them = jnp.concatenate([them, walls], -2)  # [..., J + K, W]
+            present = jnp.concatenate([present, jnp.any(blocks != 0.0, -1)], -1)
         d = w // h
         q = nn.Dense(w, name="query")(me).reshape(me.shape[:-1] + (h, d))
         k_kernel, _ = DenseParams(w, name="key")(w)  # its bias adds the same logit to every teammate: no effect
@@ -73,4 +81,4 @@ class EntityTorso(nn.Module):
 
 def entity_torso(params, hidden: int) -> EntityTorso:
     """The entity torso for the observations of `params` (an Env, EnvParams or spec)."""
-    return EntityTorso(params.radar_rays, TARGET.size + extras_layout(params).size, hidden=hidden)
+    return EntityTorso(params.radar_rays, TARGET.size + extras_layout(params).size, params.obs_obstacles, hidden=hidden)
