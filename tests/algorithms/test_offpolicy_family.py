@@ -67,8 +67,9 @@ def test_the_critic_reads_neither_an_inactive_searchers_action_nor_its_obstacles
     o = 9
     obs, graph = _team(4, o, ACTIVE), _graph(ACTIVE, 0)
     act = jnp.asarray(np.random.default_rng(3).uniform(-1, 1, (3, 4, 2)), jnp.float32)
+    third = jnp.ones((3, 4), bool) if nets.pooled else graph  # MASAC's set critic reads who is present instead
     params = nets.critic.init({"params": jax.random.PRNGKey(0), "dropout": jax.random.PRNGKey(1)},
-                              obs.reshape(3, -1), act.reshape(3, -1), graph)  # fmt: skip
+                              obs.reshape(3, -1), act.reshape(3, -1), third)  # fmt: skip
     q = jax.jit(nets.q)
     active = jnp.asarray(ACTIVE)
     base = q(params, obs, act, graph, None, active)

@@ -1,4 +1,5 @@
-"""Centralised soft-Q critics: the MHGAT critic of §4.3.2 (eq. 34-39), the plain MLP critic, and twins.
+"""Centralised soft-Q critics: the MHGAT critic of §4.3.2 (eq. 34-39), the plain MLP critic, its set form for a
+family's worlds, and twins.
 
 Shape legend: B batch, N searchers, K obstacle neighbours, O observation size, F graph node
 features (= 5 + radar rays). Joint observation [B, N*O] and joint action [B, N*2].
@@ -99,6 +100,27 @@ class MLPCritic(nn.Module):
         """obs [B, N*O], act [B, N*2]; graph is ignored -> q [B]."""
         del graph, deterministic
         return MLP((self.hidden, self.hidden), out=1)((obs, act))[..., 0]
+
+
+class SetCritic(nn.Module):
+    """q = MLP(mean_i MLP(o_i || u_i) || n_present / N) over the present searchers: the MLP critic on a family's
+    worlds, which reads the team as a set (any searchers present, in any order; one that is absent counts for
+    nothing). Its third input is the searchers present [B, N], in the place of MLPCritic's unread graph."""
+
+    hidden: int = 64
+
+    @nn.compact
+    def __call__(self, obs: jax.Array, act: jax.Array, present: jax.Array, deterministic: bool = True) -> jax.Array:
+        """obs [B, N*O], act [B, N*2], present [B, N] -> q [B]."""
+        del deterministic
+        n = present.shape[-1]
+        o = obs.reshape(obs.shape[:-1] + (n, obs.shape[-1] // n))
+        a = act.reshape(act.shape[:-1] + (n, act.shape[-1] // n))
+        each = MLP((self.hidden, self.hidden))((o, a))  # [B, N, H]
+        w = present[..., None].astype(each.dtype)
+        count = jnp.sum(w, -2)  # [B, 1]
+        pooled = jnp.sum(each * w, -2) / jnp.maximum(count, 1.0)
+        return MLP((self.hidden,), out=1)((pooled, count / n))[..., 0]
 
 
 class Twin(nn.Module):

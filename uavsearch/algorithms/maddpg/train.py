@@ -22,7 +22,7 @@ from uavsearch.algorithms.common.trainer import Trainer, adam, gated, over_spec,
 from uavsearch.algorithms.maddpg import losses
 from uavsearch.algorithms.maddpg.config import MADDPGConfig
 from uavsearch.networks.actors import TanhActor
-from uavsearch.networks.critics import MLPCritic
+from uavsearch.networks.critics import MLPCritic, SetCritic
 from uavsearch.networks.entity import entity_torso
 
 
@@ -46,7 +46,9 @@ def make_actor(config, params) -> TanhActor:
 @over_spec
 def make_trainer(config: MADDPGConfig, spec) -> Trainer:
     """Build the trainer of a config (env parameters from its scenario unless given)."""
-    actor_mod, critic_mod, shared = make_actor(config, spec), MLPCritic(hidden=config.hidden), shares_actor(config)
+    pooled = config.family() is not None  # on a family the critic reads the team as a set (`SetCritic`)
+    critic_mod = SetCritic(hidden=config.hidden) if pooled else MLPCritic(hidden=config.hidden)
+    actor_mod, shared = make_actor(config, spec), shares_actor(config)
     updates = config.gradient_updates
     opt_actor, opt_critic = adam(config.lr_actor, config, updates), adam(config.lr_critic, config, updates)
 
@@ -55,12 +57,14 @@ def make_trainer(config: MADDPGConfig, spec) -> Trainer:
 
     def q(params, obs, actions, active=None):
         b = obs.shape[0]
-        return critic_mod.apply(params, obs.reshape(b, -1), masked_actions(actions, active).reshape(b, -1), None)
+        third = (jnp.ones(obs.shape[:2], bool) if active is None else active) if pooled else None
+        return critic_mod.apply(params, obs.reshape(b, -1), masked_actions(actions, active).reshape(b, -1), third)
 
     def init_learner(key, obs, graph) -> MADDPGLearner:
         k_actor, k_critic = jax.random.split(key)
         actor = init_actors(actor_mod, k_actor, obs, shared)
-        critic = critic_mod.init(k_critic, obs.reshape(1, -1), jnp.zeros((1, obs.shape[0] * 2)), None)
+        critic = critic_mod.init(k_critic, obs.reshape(1, -1), jnp.zeros((1, obs.shape[0] * 2)),
+                                 jnp.ones((1, obs.shape[0]), bool) if pooled else None)
         return MADDPGLearner(actor, critic, actor, critic, opt_actor.init(actor), opt_critic.init(critic))
 
     def explore(key, ln: MADDPGLearner, obs):

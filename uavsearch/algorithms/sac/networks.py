@@ -14,7 +14,7 @@ from uavsearch import rng
 from uavsearch.algorithms.common.team import apply_actors, init_actors, masked_actions, shares_actor
 from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.networks.actors import Actor
-from uavsearch.networks.critics import GraphCritic, MLPCritic, Twin
+from uavsearch.networks.critics import GraphCritic, MLPCritic, SetCritic, Twin
 from uavsearch.networks.entity import entity_torso
 from uavsearch.networks.flows import squashed_sample
 
@@ -32,6 +32,7 @@ class Networks(NamedTuple):
     actor: Actor
     critic: Twin
     share_actor: bool
+    pooled: bool = False  # the critic is a SetCritic: it reads the searchers present where the others read the graph
 
     def init(self, key: jax.Array, obs: jax.Array, graph):
         """(actor params, critic params) for one example team observation obs [N, O]."""
@@ -39,7 +40,7 @@ class Networks(NamedTuple):
         n = obs.shape[0]
         actor = init_actors(self.actor, k_actor, obs, self.share_actor)
         joint_obs, joint_act = obs.reshape(1, -1), jnp.zeros((1, n * self.actor.action_dim))
-        graph1 = jax.tree.map(lambda x: x[None], graph)
+        graph1 = jnp.ones((1, n), bool) if self.pooled else jax.tree.map(lambda x: x[None], graph)
         critic = self.critic.init({"params": k_critic, "dropout": k_drop}, joint_obs, joint_act, graph1)
         return actor, critic
 
@@ -62,7 +63,8 @@ class Networks(NamedTuple):
         """Twin soft Q values [2, B] of team obs [B, N, O] and actions [B, N, D] (an inactive searcher's, by
         `active` [B, N], read as zero); dropout only with a key."""
         b = obs.shape[0]
-        args = (obs.reshape(b, -1), masked_actions(actions, active).reshape(b, -1), graph)
+        third = (jnp.ones(obs.shape[:2], bool) if active is None else active) if self.pooled else graph
+        args = (obs.reshape(b, -1), masked_actions(actions, active).reshape(b, -1), third)
         if key_dropout is None:
             return self.critic.apply(critic_params, *args, True)
         return self.critic.apply(critic_params, *args, False, rngs={"dropout": key_dropout})
@@ -70,10 +72,11 @@ class Networks(NamedTuple):
 
 def make_networks(config: SACConfig, spec) -> Networks:
     """The actor and twin critic the config's variant asks for, for the observations of `spec`; on a family,
-    the MHGAT critic leaves inactive searchers out of its graphs."""
+    the MHGAT critic leaves inactive searchers out of its graphs, and the MLP critic is the SetCritic."""
+    family = config.family() is not None
     if config.use_graph:
         critic = GraphCritic(hidden=config.hidden, heads=config.heads, gat_features=config.gat_features,
-                             dropout=config.dropout, masked=config.family() is not None)  # fmt: skip
+                             dropout=config.dropout, masked=family)  # fmt: skip
     else:
-        critic = MLPCritic(hidden=config.hidden)
-    return Networks(make_actor(config, spec), Twin(critic), shares_actor(config))
+        critic = SetCritic(hidden=config.hidden) if family else MLPCritic(hidden=config.hidden)
+    return Networks(make_actor(config, spec), Twin(critic), shares_actor(config), family and not config.use_graph)
