@@ -147,3 +147,24 @@ def test_a_family_run_evaluates_on_training_worlds_extends_exactly_and_flies_any
     for n in (2, 6):  # the checkpoint flies S0 with either team
         metrics, _ = evaluate_policy(str(tmp_path / "straight"), "S0", None, 2, 0, starts=team_starts(n))
         assert 0.0 <= metrics["success_rate"] <= 1.0
+
+
+def test_the_evader_speed_curriculum_rises_from_0_8_to_1_2_of_the_worlds_own_over_the_run():
+    from uavsearch.algorithms.common.trainer import curriculum_world
+    from uavsearch.env.make import make
+    from uavsearch.env.world import bind
+
+    env = bind(make("S0", "random"))
+    config = make_config("mappo", evader="random", evader_speed_curriculum=True, steps=1000, num_envs=1, rollout_steps=1,
+                         minibatches=1, eval_every=1000)  # fmt: skip
+    for step, factor in ((0, 0.8), (250, 0.9), (500, 1.0), (1000, 1.2), (4000, 1.2)):
+        assert float(curriculum_world(config, env, jnp.int32(step)).evader_speed) == pytest.approx(12.0 * factor)
+    assert curriculum_world(make_config("mappo"), env, jnp.int32(0)) is env
+    # one collection step of a run: the random evader moves speed * dt (1 s) unless every heading is blocked
+    trainer = TRAINERS["mappo"][1](config)
+    state = jax.jit(trainer.init)(jax.random.PRNGKey(0))
+    run = jax.jit(trainer.run, static_argnums=1)
+    for step, factor in ((0, 0.8), (500, 1.0)):
+        start = state._replace(step=jnp.int32(step))
+        moved = run(start, 1)[0].env.target_pos[0, 0] - start.env.target_pos[0, 0]
+        assert float(jnp.linalg.norm(moved)) == pytest.approx(12.0 * factor, rel=1e-5)

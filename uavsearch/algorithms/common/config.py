@@ -70,6 +70,9 @@ class RunConfig:
     world_sampling: Literal["uniform", "learnability"] = "uniform"
     """uniform | learnability: with scenario family:train, how an episode's world is drawn from the pool: uniformly,
     or weighted by p (1 - p) of each world's recent success p (a moving average over its episodes)"""
+    evader_speed_curriculum: bool = False
+    """the evader's speed in training rises linearly from 0.8 to 1.2 times each world's own over the run's steps
+    (the run loop's evaluations, and every evaluation after, fly the world's own speed)"""
     eval_every: int = 10_000
     """environment steps between evaluations (each one can become best or a top checkpoint)"""
     eval_episodes: int = 50

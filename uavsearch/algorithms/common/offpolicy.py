@@ -22,8 +22,8 @@ from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm
 from uavsearch.algorithms.common.replay import Transition, make_replay
 from uavsearch.algorithms.common.team import ActorWeights, normalises_actor_inputs
-from uavsearch.algorithms.common.trainer import (actor_live, episode_metrics, initial_world_success, own_world,
-                                                 pooled_reset, pooled_step)
+from uavsearch.algorithms.common.trainer import (actor_live, curriculum_world, episode_metrics, initial_world_success,
+                                                 own_world, pooled_reset, pooled_step)
 from uavsearch.env.core import critic_inputs, reset, step
 from uavsearch.env.dynamics import scale_actions
 from uavsearch.env.observation import searchers_present
@@ -145,12 +145,13 @@ def make_offpolicy(config, spec, init_learner: Callable, explore: Callable, lear
         policy_act = explore(k_act, ts.learner, normalize(ts.norm, ts.obs) if reads_norm else ts.obs)
         random_act = rng.uniform(k_rand, policy_act.shape, -1.0, 1.0)
         action = jnp.where(warm, random_act, policy_act)
+        world = curriculum_world(config, ts.world, ts.step)
         if family:
-            obs, env_state, reward, term, trunc, info, idx, won = step_envs(k_env, ts.env, action, ts.world,
+            obs, env_state, reward, term, trunc, info, idx, won = step_envs(k_env, ts.env, action, world,
                                                                             ts.world_index, ts.world_success)  # fmt: skip
             ts = ts._replace(world_success=won)
         else:
-            obs, env_state, reward, term, trunc, info = step_envs(k_env, ts.env, scale_actions(action, ts.world), ts.world)
+            obs, env_state, reward, term, trunc, info = step_envs(k_env, ts.env, scale_actions(action, world), world)
             idx = None
         graph, final_graph = (info["graph"], info["final_graph"]) if uses_graph else (None, None)
         tr = Transition(ts.obs, action, reward, term, info["final_obs"], ts.graph, final_graph)

@@ -152,6 +152,20 @@ def pooled_step(key: jax.Array, env_state, actions_unit: jax.Array, pool, idx: j
     return obs, env_state, reward, term, trunc, info, idx2, envs.world.active, success
 
 
+SPEED_CURRICULUM = (0.8, 1.2)  # the evader's speed factor at the first and the last step of a curriculum run
+
+
+def curriculum_world(config, env, step: jax.Array):
+    """The Env (or pool of worlds) a collection step flies at `step` environment steps: `env` itself, or with
+    `evader_speed_curriculum` every world's evader speed times a factor rising linearly over the run's steps from
+    0.8 to 1.2 (`SPEED_CURRICULUM`); a function of the step counter, so a resumed run goes on where it stopped."""
+    if not config.evader_speed_curriculum:
+        return env
+    lo, hi = SPEED_CURRICULUM
+    factor = lo + (hi - lo) * jnp.minimum(step / config.steps, 1.0)
+    return type(env)(env.spec, env.world._replace(evader_speed=env.world.evader_speed * factor))
+
+
 def own_world(env):
     """The Env a fresh state holds: its own buffers, so that a run loop donating the state never deletes
     the arrays of `world.bind`'s cached Env."""
