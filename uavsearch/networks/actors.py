@@ -64,6 +64,12 @@ def dense_heads(h: jax.Array, widths: dict[str, int]) -> list[jax.Array]:
     return jnp.split(out, np.cumsum(list(widths.values()))[:-1].tolist(), -1)
 
 
+def torso_features(actor: nn.Module, obs: jax.Array) -> jax.Array:
+    """The features an actor's heads read: its torso's, or its MLP's (`layers` of `hidden` units); called inside
+    the actor's compact method, so the MLP's parameters are the actor's own ("MLP_0")."""
+    return MLP((actor.hidden,) * actor.layers)(obs) if actor.torso is None else actor.torso(obs)
+
+
 class Actor(nn.Module):
     """MLP_i (ReLU) -> FC_u, FC_sigma (eq. 26) and, for F > 0, FC_z, FC_w, FC_b (eq. 30)."""
 
@@ -76,7 +82,7 @@ class Actor(nn.Module):
     @nn.compact
     def __call__(self, obs: jax.Array) -> ActionDist:
         """obs [..., O] -> ActionDist."""
-        h = MLP((self.hidden,) * self.layers)(obs) if self.torso is None else self.torso(obs)
+        h = torso_features(self, obs)
         d, f = self.action_dim, self.flows
         widths = {"fc_u": d, "fc_sigma": d} | ({"fc_z": f * d, "fc_w": f * d, "fc_b": f} if f else {})
         mean, log_std, *flow = dense_heads(h, widths)
@@ -103,16 +109,19 @@ class Deterministic(NamedTuple):
         return self.action
 
 
-class TanhActor(nn.Module):
-    """MLP (ReLU) -> FC -> tanh: the deterministic actor of MADDPG."""
+class TorsoActor(nn.Module):
+    """The fields of an actor on a torso: the MLP's width and depth, the action's, and a torso in the MLP's place."""
 
     hidden: int = 64
     layers: int = 2
     action_dim: int = 2
     torso: nn.Module | None = None  # features of the observation in place of the MLP (`networks/entity.py`)
 
+
+class TanhActor(TorsoActor):
+    """MLP (ReLU) -> FC -> tanh: the deterministic actor of MADDPG."""
+
     @nn.compact
     def __call__(self, obs: jax.Array) -> Deterministic:
         """obs [..., O] -> Deterministic action in [-1, 1]^D."""
-        h = MLP((self.hidden,) * self.layers)(obs) if self.torso is None else self.torso(obs)
-        return Deterministic(jnp.tanh(nn.Dense(self.action_dim, name="fc_a")(h)))
+        return Deterministic(jnp.tanh(nn.Dense(self.action_dim, name="fc_a")(torso_features(self, obs))))

@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavsearch.algorithms.common.normalizer import RunningNorm
+from uavsearch.networks.recurrent import Memory
 from uavsearch.policy import Policy, stateless
 from uavsearch.env.dynamics import scale_actions
 
@@ -27,11 +28,13 @@ class ActorWeights(NamedTuple):
     norm: RunningNorm
 
 
-def init_actors(module, key: jax.Array, obs: jax.Array, shared: bool):
-    """Actor parameters for a team observation obs [N, O]: one set, or N stacked."""
+def init_actors(module, key: jax.Array, obs: jax.Array, shared: bool, memory=None):
+    """Actor parameters for a team observation obs [N, O] (and a recurrent actor's Memory with leaves [N, ...]):
+    one set, or N stacked."""
+    args = (obs,) if memory is None else (obs, memory)
     if shared:
-        return module.init(key, obs[0])
-    return jax.vmap(module.init)(jax.random.split(key, obs.shape[0]), obs)
+        return module.init(key, *jax.tree.map(lambda x: x[0], args))
+    return jax.vmap(module.init)(jax.random.split(key, obs.shape[0]), *args)
 
 
 def apply_actors(module, params, obs: jax.Array, shared: bool, agent_major: bool = False):
@@ -40,6 +43,13 @@ def apply_actors(module, params, obs: jax.Array, shared: bool, agent_major: bool
     axis = obs.ndim - 2
     out_axis = 0 if agent_major else axis
     return jax.vmap(module.apply, in_axes=(None if shared else 0, axis), out_axes=out_axis)(params, obs)
+
+
+def apply_recurrent(module, params, obs: jax.Array, memory, shared: bool):
+    """Every searcher's recurrent actor step for obs [..., N, O] and its Memory (leaves [..., N, ...]): (carries
+    [..., N, H], ActionDist with fields [..., N, ...]) (`networks/recurrent.py`)."""
+    axis = obs.ndim - 2
+    return jax.vmap(module.apply, in_axes=(None if shared else 0, axis, axis), out_axes=axis)(params, obs, memory)
 
 
 def masked_actions(actions: jax.Array, active) -> jax.Array:
@@ -51,6 +61,11 @@ def masked_actions(actions: jax.Array, active) -> jax.Array:
 def flies_any_team(config) -> bool:
     """Whether the actor reads any number of teammates with the same weights (the entity actor)."""
     return getattr(config, "actor", "mlp") == "entity"
+
+
+def has_memory(config) -> bool:
+    """Whether the actor is recurrent (`memory="gru"`, MAPPO): it carries a Memory from step to step."""
+    return getattr(config, "memory", "none") == "gru"
 
 
 def shares_actor(config) -> bool:
@@ -86,9 +101,22 @@ class TeamPolicy:
             idx = jnp.asarray(np.arange(n) % self.trained_agents)
             actor = jax.tree.map(lambda p: p[idx], actor)
 
+        def inputs(obs):
+            return weights.norm(obs) if normalises_actor_inputs(self.config) else obs
+
+        if has_memory(self.config):  # the carry: each searcher's Memory, fresh at the episode's start
+            def init(key):
+                return Memory.fresh((n,), self.config.hidden)
+
+            def act_recurrent(key, obs, memory):
+                h, dist = apply_recurrent(module, actor, inputs(obs), memory, shared)
+                a = dist.mode()
+                return scale_actions(a, self.env_params), memory.after(h, a, jnp.zeros((), bool))
+
+            return Policy(init, act_recurrent)
+
         def act(key, obs):
-            x = weights.norm(obs) if normalises_actor_inputs(self.config) else obs
-            return scale_actions(apply_actors(module, actor, x, shared).mode(), self.env_params)
+            return scale_actions(apply_actors(module, actor, inputs(obs), shared).mode(), self.env_params)
 
         return stateless(act)
 

@@ -13,7 +13,7 @@ class MAPPOConfig(RunConfig):
     """MAPPO: squashed-Gaussian actors per searcher, a value on the global state, GAE, clipped surrogate."""
 
     POSITIVE: ClassVar[tuple[str, ...]] = (*RunConfig.POSITIVE, "num_envs", "rollout_steps", "epochs", "minibatches",
-                                           "max_grad_norm", "lr_actor", "lr_critic")  # fmt: skip
+                                           "max_grad_norm", "lr_actor", "lr_critic", "seq_len")  # fmt: skip
     NONNEGATIVE: ClassVar[tuple[str, ...]] = (*RunConfig.NONNEGATIVE, "entropy_coef")
     UNIT: ClassVar[tuple[str, ...]] = (*RunConfig.UNIT, "clip", "value_clip", "gae_lambda")
 
@@ -43,6 +43,11 @@ class MAPPOConfig(RunConfig):
     """critic learning rate"""
     max_grad_norm: float = 0.5
     """clip of each gradient's global norm"""
+    memory: Literal["none", "gru"] = "none"
+    """none | gru: a GRU core in the actor, reset at each episode's start, reading the previous action and the start
+    flag (networks/recurrent.py); learnt on chunks of seq_len steps replayed from the carry of their first step"""
+    seq_len: int = 25
+    """with memory gru, the length of the training sequences a rollout is cut into (it must divide rollout_steps)"""
 
     @property
     def batch_steps(self) -> int:
@@ -57,6 +62,19 @@ class MAPPOConfig(RunConfig):
         for name in ("steps", "eval_every"):
             if getattr(self, name) % self.batch_steps:
                 out.append(f"{name}={getattr(self, name)!r} must be a multiple of num_envs * rollout_steps = {self.batch_steps}")
-        if self.batch_steps % self.minibatches:
+        if self.memory == "none" and self.batch_steps % self.minibatches:
             out.append(f"minibatches={self.minibatches!r} must divide num_envs * rollout_steps = {self.batch_steps}")
+        if self.memory == "gru" and self.seq_len > 0:
+            if self.rollout_steps % self.seq_len:
+                out.append(f"seq_len={self.seq_len!r} must divide rollout_steps={self.rollout_steps!r}")
+            elif self.sequences % self.minibatches:
+                out.append(f"minibatches={self.minibatches!r} must divide the {self.sequences} sequences of a rollout "
+                           f"(num_envs * rollout_steps / seq_len)")
+            if self.imitation != "none":
+                out.append(f"imitation={self.imitation!r} imitates step by step: it needs memory none")
         return out
+
+    @property
+    def sequences(self) -> int:
+        """With memory gru, the training sequences of one rollout."""
+        return self.num_envs * self.rollout_steps // self.seq_len

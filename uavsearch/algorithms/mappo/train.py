@@ -6,7 +6,9 @@ The value V(s) reads the normalised global state (eq. 14). The world is the stat
 programs are the spec's alone. On a family (scenario family:train) the state holds a pool of P worlds
 drawn from its training split at the start, and each environment flies one of them, another drawn
 uniformly at each episode's end; the surrogate and entropy then count the searchers of each world only.
-Shape legend: E envs, T rollout steps, P pooled worlds, N searchers, O observation size, S global-state size.
+With memory gru the actor carries a GRU state per searcher (`networks/recurrent.py`), and learning replays
+chunks of seq_len steps from the stored carry of their first step.
+Shape legend: E envs, T rollout steps, L seq_len, P pooled worlds, N searchers, O observation size, S global-state size.
 """
 
 from __future__ import annotations
@@ -19,11 +21,12 @@ import optax
 
 from uavsearch import rng
 from uavsearch.algorithms.common.normalizer import RunningNorm, standardize, unstandardize
-from uavsearch.algorithms.common.team import (ActorWeights, TeamPolicy, apply_actors, init_actors,
-                                               normalises_actor_inputs, shares_actor)
+from uavsearch.algorithms.common.team import (ActorWeights, TeamPolicy, apply_actors, apply_recurrent, has_memory,
+                                               init_actors, normalises_actor_inputs, shares_actor)
 from uavsearch.algorithms.common.imitation import with_imitation
-from uavsearch.algorithms.common.trainer import (Trainer, actor_live, adam, episode_metrics, gated, over_spec, own_world,
-                                                 initial_world_success, pooled_reset, pooled_step, pure_train)
+from uavsearch.algorithms.common.trainer import (Trainer, actor_live, adam, curriculum_world, episode_metrics, gated,
+                                                 initial_world_success, over_spec, own_world, pooled_reset, pooled_step,
+                                                 pure_train)
 from uavsearch.algorithms.mappo import losses
 from uavsearch.algorithms.mappo.config import MAPPOConfig
 from uavsearch.env.core import critic_inputs, reset, step
@@ -31,6 +34,7 @@ from uavsearch.env.dynamics import scale_actions
 from uavsearch.networks.actors import Actor
 from uavsearch.networks.entity import entity_torso
 from uavsearch.networks.mlp import MLP
+from uavsearch.networks.recurrent import Memory, RecurrentActor, unroll
 
 
 class MAPPOState(NamedTuple):
@@ -51,6 +55,7 @@ class MAPPOState(NamedTuple):
     world: Any  # the Env trained in, on a family its pool of worlds [P] (left out of checkpoints: the trainer's own)
     world_index: Any = None  # on a family, the pooled world of each environment [E]
     world_success: Any = None  # with learnability sampling, each pooled world's recent success [P]
+    memory: Any = None  # with memory gru, each searcher's Memory for its next step [E, N, ...]
 
 
 class Rollout(NamedTuple):
@@ -64,14 +69,18 @@ class Rollout(NamedTuple):
     advantage: jax.Array  # [T, E]
     returns: jax.Array  # [T, E]
     active: Any = None  # [T, E, N] on a family: the searchers of each step's world (None: every one)
+    memory: Any = None  # [T, E, N, ...] with memory gru: the Memory each step was acted from
 
 
 def make_actor(config, params) -> Actor:
     """One searcher's Gaussian (tanh-squashed) actor for the observations of `params`: an MLP torso, or with
-    `actor="entity"` the entity torso (`networks/entity.py`)."""
+    `actor="entity"` the entity torso (`networks/entity.py`); with `memory="gru"` a GRU core before the heads
+    (`networks/recurrent.py`)."""
     torso = None
     if config.actor == "entity":
         torso = entity_torso(params, config.hidden)
+    if has_memory(config):
+        return RecurrentActor(hidden=config.hidden, torso=torso)
     return Actor(hidden=config.hidden, flows=0, torso=torso)
 
 
@@ -90,6 +99,23 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
     env_reset = jax.vmap(reset, in_axes=(0, None))
     env_step = jax.vmap(step, in_axes=(0, 0, 0, None))
     family = config.family()  # (Family, "train") on a family's worlds, else None: one world
+    recurrent = has_memory(config)
+
+    def act_dist(actor, obs_n, memory):
+        """(next carries or None, the team's ActionDist) of one step of every environment."""
+        if recurrent:
+            return apply_recurrent(actor_mod, actor, obs_n, memory, shared)
+        return None, apply_actors(actor_mod, actor, obs_n, shared)
+
+    def replayed(actor, mb: Rollout):
+        """(the ActionDist of a minibatch's samples, the minibatch with its leaves [B, ...]): sequences [B, L] are
+        unrolled from the carry of their first step, then flattened to B L samples."""
+        if not recurrent:
+            return apply_actors(actor_mod, actor, mb.obs, shared), mb
+        step_apply = lambda p, o, m: apply_recurrent(actor_mod, p, o, m, shared)  # noqa: E731
+        _, dist = jax.vmap(lambda o, m: unroll(actor_mod, actor, o, m, step_apply))(mb.obs, mb.memory)
+        flat = lambda x: x.reshape((x.shape[0] * x.shape[1],) + x.shape[2:])  # noqa: E731 (some leaves are empty)
+        return jax.tree.map(flat, dist), jax.tree.map(flat, mb._replace(memory=None))
 
     def value(params, gstate):
         return critic_mod.apply(params, gstate)[..., 0]
@@ -107,45 +133,56 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
         else:  # env: the pool of worlds (`trainer.training_env`)
             obs, env_state, idx, envs = pooled_reset(k_env, env, e)
             gstate = jax.vmap(lambda s, w: critic_inputs(s, w)[0])(env_state, envs)
-        actor = init_actors(actor_mod, k_actor, obs[0], shared)
+        memory = Memory.fresh(obs.shape[:2], config.hidden) if recurrent else None
+        first_memory = None if memory is None else jax.tree.map(lambda x: x[0], memory)  # the first environment's
+        actor = init_actors(actor_mod, k_actor, obs[0], shared, first_memory)
         critic = critic_mod.init(k_critic, gstate[0])
         return MAPPOState(actor, critic, opt_actor.init(actor), opt_critic.init(critic), RunningNorm.create(obs.shape[-1]),
                           RunningNorm.create(gstate.shape[-1]), RunningNorm.create(1), env_state, obs, gstate, k_run, jnp.zeros((), jnp.int32),
-                          own_world(env), idx, initial_world_success(config, env))  # fmt: skip
+                          own_world(env), idx, initial_world_success(config, env), memory)  # fmt: skip
 
     def collect(ts: MAPPOState, _):
         """One step of the E environments."""
         key, k_act, k_env = rng.split(ts.key, 3)
         obs_n, g_n = norm_actor(ts.norm, ts.obs), norm_obs(ts.gnorm, ts.gstate)
-        dist = apply_actors(actor_mod, ts.actor, obs_n, shared)
+        h, dist = act_dist(ts.actor, obs_n, ts.memory)
         u, logp = dist.pre_squash(rng.normal(k_act, dist.mean.shape))
         v = value(ts.critic, g_n)
+        world = curriculum_world(config, ts.world, ts.step)
         if family is None:
             idx, active = None, None
             obs, env_state, reward, term, trunc, info = env_step(rng.split(k_env, e), ts.env,
-                                                                 scale_actions(jnp.tanh(u), ts.world), ts.world)  # fmt: skip
+                                                                 scale_actions(jnp.tanh(u), world), world)  # fmt: skip
         else:
-            obs, env_state, reward, term, trunc, info, idx, active, won = pooled_step(k_env, ts.env, jnp.tanh(u), ts.world,
+            obs, env_state, reward, term, trunc, info, idx, active, won = pooled_step(k_env, ts.env, jnp.tanh(u), world,
                                                                                       ts.world_index, ts.world_success)  # fmt: skip
             ts = ts._replace(world_success=won)
         final_v = in_returns(ts.vnorm, value(ts.critic, norm_obs(ts.gnorm, info["final_global_state"])))
         norm = ts.norm.update(ts.obs) if config.normalize_obs else ts.norm
         gnorm = ts.gnorm.update(ts.gstate) if config.normalize_obs else ts.gnorm
+        sample = (obs_n, g_n, u, logp, v, reward, term, trunc, final_v, active, ts.memory)
+        memory = ts.memory.after(h, jnp.tanh(u), (term | trunc)[:, None]) if recurrent else None  # a start after an end
         ts = ts._replace(norm=norm, gnorm=gnorm, env=env_state, obs=obs, gstate=info["global_state"], key=key,
-                         step=ts.step + e, world_index=idx)  # fmt: skip
-        sample = (obs_n, g_n, u, logp, v, reward, term, trunc, final_v, active)
+                         step=ts.step + e, world_index=idx, memory=memory)  # fmt: skip
         return ts, (sample, episode_metrics(reward, term | trunc, info))
 
     def learn(ts: MAPPOState, ro: Rollout, key) -> tuple[MAPPOState, dict]:
-        """Epochs of shuffled minibatches over the flattened [T E] samples."""
-        flat = jax.tree.map(lambda x: x.reshape((t_len * e,) + x.shape[2:]), ro)
+        """Epochs of shuffled minibatches over the flattened [T E] samples, or with memory over the rollout's
+        sequences [T / L E, L]: each environment's T steps cut into chunks of L = seq_len."""
+        if recurrent:
+            l_len = config.seq_len
+            chunks = lambda x: jnp.swapaxes(x.reshape((t_len // l_len, l_len) + x.shape[1:]), 1, 2)  # noqa: E731
+            flat = jax.tree.map(lambda x: chunks(x).reshape((-1, l_len) + x.shape[2:]), ro)
+        else:
+            flat = jax.tree.map(lambda x: x.reshape((t_len * e,) + x.shape[2:]), ro)
+        count = jax.tree.leaves(flat)[0].shape[0]  # samples, or sequences
         vnorm = ts.vnorm
-        size = t_len * e // config.minibatches
+        size = count // config.minibatches
         live = actor_live(config, ts.step)
 
         def loss_fn(params, mb: Rollout, key):
             actor, critic = params
-            dist = apply_actors(actor_mod, actor, mb.obs, shared)
+            dist, mb = replayed(actor, mb)
             logp = dist.pre_squash_log_prob(mb.u)
             adv = (mb.advantage - mb.advantage.mean()) / (mb.advantage.std() + 1e-8)
             pi = losses.surrogate_loss(logp, mb.logp, adv, config.clip, mb.active)
@@ -165,7 +202,7 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
 
         def epoch(carry, k):
             k_perm, k_ent = jax.random.split(k)
-            perm = jax.random.permutation(k_perm, t_len * e).reshape(config.minibatches, size)
+            perm = jax.random.permutation(k_perm, count).reshape(config.minibatches, size)
             return jax.lax.scan(minibatch, carry, (perm, jax.random.split(k_ent, config.minibatches)))
 
         carry = (ts.actor, ts.critic, ts.opt_actor, ts.opt_critic)
@@ -177,7 +214,7 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
     def iteration(ts: MAPPOState, _):
         """Collect T steps of E environments, compute GAE, learn."""
         ts, (samples, metrics) = jax.lax.scan(collect, ts, None, length=t_len)
-        obs_n, g_n, u, logp, v, reward, term, trunc, final_v, active = samples
+        obs_n, g_n, u, logp, v, reward, term, trunc, final_v, active, memory = samples
         last_v = in_returns(ts.vnorm, value(ts.critic, norm_obs(ts.gnorm, ts.gstate)))
         v_ret = in_returns(ts.vnorm, v)
         next_v = jnp.concatenate([v_ret[1:], last_v[None]], 0)
@@ -186,7 +223,7 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
         if config.value_norm:  # the statistics take this iteration's returns before the value learns them
             ts = ts._replace(vnorm=ts.vnorm.update(ret[..., None]))
         key, k_learn = jax.random.split(ts.key)
-        ts, loss_metrics = learn(ts._replace(key=key), Rollout(obs_n, g_n, u, logp, v, adv, ret, active), k_learn)
+        ts, loss_metrics = learn(ts._replace(key=key), Rollout(obs_n, g_n, u, logp, v, adv, ret, active, memory), k_learn)
         return ts, {**metrics, **loss_metrics, "updated": jnp.ones((), bool)}
 
     def run(ts: MAPPOState, n: int) -> tuple[MAPPOState, dict]:

@@ -1,0 +1,70 @@
+"""The recurrent actor: a GRU core between the torso and the Gaussian heads, reset at each episode's start.
+
+One searcher's step reads its observation, the action it took at the previous step (zero at a start) and the
+episode-start flag; the carry is zeroed where the flag holds, before the step, so an episode never sees its
+predecessor's memory, however the environment was reset (the collection's auto-reset included). The GRU is
+flax's `nn.GRUCell`. The torso is the MLP or the entity torso (`networks/entity.py`), so a recurrent entity actor
+still flies any team size with one set of weights: the carry is per searcher.
+
+Shape legend: N searchers, H carry width (= hidden), O observation size, D = 2 action dimensions.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+
+from uavsearch.networks.actors import ActionDist, TorsoActor, dense_heads, torso_features
+
+
+class Memory(NamedTuple):
+    """What a recurrent actor carries from one step to the next, for each searcher (leading axes allowed)."""
+
+    h: jax.Array  # [..., H] the GRU's carry after the previous step
+    prev_action: jax.Array  # [..., D] the previous step's action in [-1, 1] (zero at a start)
+    start: jax.Array  # [...] bool: this step is its episode's first
+
+    @staticmethod
+    def fresh(lead: tuple[int, ...], hidden: int, action_dim: int = 2) -> "Memory":
+        """The memory of a first step: zero carry and action, the start flag set."""
+        return Memory(jnp.zeros(lead + (hidden,)), jnp.zeros(lead + (action_dim,)), jnp.ones(lead, bool))
+
+    def after(self, h: jax.Array, action: jax.Array, done: jax.Array) -> "Memory":
+        """The memory of the next step, given this step's carry h, action and whether its episode ended (done
+        broadcast over the searchers: the next step is then a start)."""
+        done = jnp.broadcast_to(done, self.start.shape)
+        return Memory(h, jnp.where(done[..., None], 0.0, action), done)
+
+
+class RecurrentActor(TorsoActor):
+    """torso(obs) ++ previous action ++ start flag -> GRU (width hidden) -> FC_u, FC_sigma: (next carry, ActionDist)."""
+
+    @nn.compact
+    def __call__(self, obs: jax.Array, memory: Memory) -> tuple[jax.Array, ActionDist]:
+        """obs [..., O], memory with leaves [..., *] -> (carry [..., H], ActionDist [..., D])."""
+        features = torso_features(self, obs)
+        start = memory.start[..., None]
+        h = jnp.where(start, 0.0, memory.h)
+        x = jnp.concatenate([features, memory.prev_action, start.astype(features.dtype)], -1)
+        h, y = nn.GRUCell(self.hidden, name="core")(h, x)
+        mean, log_std = dense_heads(y, {"fc_u": self.action_dim, "fc_sigma": self.action_dim})
+        lead, d = obs.shape[:-1], self.action_dim
+        zeros = jnp.zeros(lead + (0, d))
+        return h, ActionDist(mean, log_std, zeros, zeros, jnp.zeros(lead + (0,)))
+
+
+def unroll(module: RecurrentActor, params, obs: jax.Array, memory: Memory, apply) -> tuple[jax.Array, ActionDist]:
+    """Replay a stored sequence: obs [L, ...], memory [L, ...] as collected (its carry read only at step 0, every
+    later one recomputed from it, reset where a start flag holds) -> (carries [L, ...], ActionDist [L, ...]).
+    `apply(params, obs, memory)` applies the module to one step of the team (`team.apply_recurrent`)."""
+
+    def step(h, xs):
+        o, prev, start = xs
+        h, dist = apply(params, o, Memory(h, prev, start))
+        return h, (h, dist)
+
+    _, (hs, dists) = jax.lax.scan(step, memory.h[0], (obs, memory.prev_action, memory.start))
+    return hs, dists
