@@ -39,6 +39,28 @@ def test_a_start_zeroes_the_incoming_carry_and_an_end_makes_the_next_step_a_star
     np.testing.assert_array_equal(after.h, h2)  # kept: the next step zeroes it where it starts
 
 
+def test_a_stored_sequence_replays_exactly_the_steps_one_by_one():
+    """sequence=True (torso and heads on all steps at once, the cell scanned) against a Python loop of single steps
+    from the same first carry, with starts inside the sequence."""
+    module = RecurrentActor(hidden=8)
+    length, batch = 6, 3
+    obs = jax.random.normal(jax.random.PRNGKey(0), (length, batch, 5))
+    prev = jax.random.uniform(jax.random.PRNGKey(1), (length, batch, 2), minval=-1, maxval=1)
+    start = jnp.zeros((length, batch), bool).at[0, 0].set(True).at[3, 1].set(True).at[4, 2].set(True)
+    h0 = jax.random.normal(jax.random.PRNGKey(2), (length, batch, 8))  # only step 0's is read
+    params = module.init(jax.random.PRNGKey(3), obs[0], Memory(h0[0], prev[0], start[0]))
+    hs, dist = jax.jit(lambda p, o, m: module.apply(p, o, m, sequence=True))(params, obs, Memory(h0, prev, start))
+    step = jax.jit(module.apply)
+    h, means, carries = h0[0], [], []
+    for t in range(length):
+        h, d = step(params, obs[t], Memory(h, prev[t], start[t]))
+        carries.append(h)
+        means.append(d.mean)
+    np.testing.assert_allclose(hs, np.stack(carries), atol=1e-6)
+    np.testing.assert_allclose(dist.mean, np.stack(means), atol=1e-6)
+    assert np.abs(np.asarray(hs[1:] - h0[1:])).min() > 0  # the later carries were recomputed, not read
+
+
 def test_training_replays_the_collected_densities_and_every_episode_starts_with_a_fresh_memory():
     config = make_config(**{**TINY, "actor_warmup": 10_000})  # the actor is not updated: the replay must match
     trainer = TRAINERS["mappo"][1](config)

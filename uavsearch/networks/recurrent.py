@@ -39,32 +39,36 @@ class Memory(NamedTuple):
         return Memory(h, jnp.where(done[..., None], 0.0, action), done)
 
 
-class RecurrentActor(TorsoActor):
-    """torso(obs) ++ previous action ++ start flag -> GRU (width hidden) -> FC_u, FC_sigma: (next carry, ActionDist)."""
+class StartGRUCell(nn.GRUCell):
+    """flax's GRUCell whose carry is zeroed where the step's start flag holds: inputs (x [..., I], start [...]).
+    Its parameters are the plain cell's (checkpoints load either way)."""
 
     @nn.compact
-    def __call__(self, obs: jax.Array, memory: Memory) -> tuple[jax.Array, ActionDist]:
-        """obs [..., O], memory with leaves [..., *] -> (carry [..., H], ActionDist [..., D])."""
+    def __call__(self, carry: jax.Array, inputs: tuple[jax.Array, jax.Array]) -> tuple[jax.Array, jax.Array]:
+        x, start = inputs
+        return super().__call__(jnp.where(start[..., None], 0.0, carry), x)
+
+
+class RecurrentActor(TorsoActor):
+    """torso(obs) ++ previous action ++ start flag -> GRU (width hidden) -> FC_u, FC_sigma: (carry, ActionDist).
+
+    One step: obs [..., O], memory leaves [..., *] -> (carry [..., H], ActionDist [..., D]). With sequence=True a
+    stored sequence, time first: obs [L, ..., O], memory leaves [L, ..., *] (its carry read at step 0 only, every
+    later one recomputed, zeroed where a start flag holds) -> (carries [L, ..., H], ActionDist [L, ..., D]). The
+    torso and the heads then run on all L steps at once and only the cell is scanned (`nn.scan`): the same
+    numbers as L single steps, without L small torso passes in a loop.
+    """
+
+    @nn.compact
+    def __call__(self, obs: jax.Array, memory: Memory, sequence: bool = False) -> tuple[jax.Array, ActionDist]:
         features = torso_features(self, obs)
-        start = memory.start[..., None]
-        h = jnp.where(start, 0.0, memory.h)
-        x = jnp.concatenate([features, memory.prev_action, start.astype(features.dtype)], -1)
-        h, y = nn.GRUCell(self.hidden, name="core")(h, x)
-        mean, log_std = dense_heads(y, {"fc_u": self.action_dim, "fc_sigma": self.action_dim})
+        x = jnp.concatenate([features, memory.prev_action, memory.start[..., None].astype(features.dtype)], -1)
+        if sequence:
+            cell = nn.scan(StartGRUCell, variable_broadcast="params", split_rngs={"params": False})
+            _, h = cell(self.hidden, name="core")(memory.h[0], (x, memory.start))
+        else:
+            h, _ = StartGRUCell(self.hidden, name="core")(memory.h, (x, memory.start))
+        mean, log_std = dense_heads(h, {"fc_u": self.action_dim, "fc_sigma": self.action_dim})
         lead, d = obs.shape[:-1], self.action_dim
         zeros = jnp.zeros(lead + (0, d))
         return h, ActionDist(mean, log_std, zeros, zeros, jnp.zeros(lead + (0,)))
-
-
-def unroll(module: RecurrentActor, params, obs: jax.Array, memory: Memory, apply) -> tuple[jax.Array, ActionDist]:
-    """Replay a stored sequence: obs [L, ...], memory [L, ...] as collected (its carry read only at step 0, every
-    later one recomputed from it, reset where a start flag holds) -> (carries [L, ...], ActionDist [L, ...]).
-    `apply(params, obs, memory)` applies the module to one step of the team (`team.apply_recurrent`)."""
-
-    def step(h, xs):
-        o, prev, start = xs
-        h, dist = apply(params, o, Memory(h, prev, start))
-        return h, (h, dist)
-
-    _, (hs, dists) = jax.lax.scan(step, memory.h[0], (obs, memory.prev_action, memory.start))
-    return hs, dists

@@ -45,11 +45,13 @@ def apply_actors(module, params, obs: jax.Array, shared: bool, agent_major: bool
     return jax.vmap(module.apply, in_axes=(None if shared else 0, axis), out_axes=out_axis)(params, obs)
 
 
-def apply_recurrent(module, params, obs: jax.Array, memory, shared: bool):
+def apply_recurrent(module, params, obs: jax.Array, memory, shared: bool, sequence: bool = False):
     """Every searcher's recurrent actor step for obs [..., N, O] and its Memory (leaves [..., N, ...]): (carries
-    [..., N, H], ActionDist with fields [..., N, ...]) (`networks/recurrent.py`)."""
+    [..., N, H], ActionDist with fields [..., N, ...]); with sequence=True stored sequences, time first (obs
+    [L, ..., N, O]) (`networks/recurrent.py`)."""
     axis = obs.ndim - 2
-    return jax.vmap(module.apply, in_axes=(None if shared else 0, axis, axis), out_axes=axis)(params, obs, memory)
+    apply = lambda p, o, m: module.apply(p, o, m, sequence=sequence)  # noqa: E731
+    return jax.vmap(apply, in_axes=(None if shared else 0, axis, axis), out_axes=axis)(params, obs, memory)
 
 
 def masked_actions(actions: jax.Array, active) -> jax.Array:

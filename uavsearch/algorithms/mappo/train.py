@@ -34,7 +34,7 @@ from uavsearch.env.dynamics import scale_actions
 from uavsearch.networks.actors import Actor
 from uavsearch.networks.entity import entity_torso
 from uavsearch.networks.mlp import MLP
-from uavsearch.networks.recurrent import Memory, RecurrentActor, unroll
+from uavsearch.networks.recurrent import Memory, RecurrentActor
 
 
 class MAPPOState(NamedTuple):
@@ -112,10 +112,11 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
         unrolled from the carry of their first step, then flattened to B L samples."""
         if not recurrent:
             return apply_actors(actor_mod, actor, mb.obs, shared), mb
-        step_apply = lambda p, o, m: apply_recurrent(actor_mod, p, o, m, shared)  # noqa: E731
-        _, dist = jax.vmap(lambda o, m: unroll(actor_mod, actor, o, m, step_apply))(mb.obs, mb.memory)
+        time_first = lambda x: jnp.swapaxes(x, 0, 1)  # noqa: E731
+        _, dist = apply_recurrent(actor_mod, actor, time_first(mb.obs), jax.tree.map(time_first, mb.memory), shared,
+                                  sequence=True)  # fmt: skip
         flat = lambda x: x.reshape((x.shape[0] * x.shape[1],) + x.shape[2:])  # noqa: E731 (some leaves are empty)
-        return jax.tree.map(flat, dist), jax.tree.map(flat, mb._replace(memory=None))
+        return jax.tree.map(lambda x: flat(time_first(x)), dist), jax.tree.map(flat, mb._replace(memory=None))
 
     def value(params, gstate):
         return critic_mod.apply(params, gstate)[..., 0]
