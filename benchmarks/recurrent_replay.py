@@ -7,8 +7,9 @@ of single actor steps (torso, cell and heads inside the loop), interleaved.
 One device, S0's observations (three searchers) with the entity torso and MAPPO's default minibatch of
 memory gru (10 sequences of 25 steps: 10 environments x 100 steps / 25, in 4 minibatches): the gradient of the
 summed squared action means, timed `--calls` times per figure. Both forms share one set of parameters and their
-outputs are checked equal first. Reports the medians in milliseconds and the median per-round ratio
-stepwise/sequence (> 1: the sequence call is faster).
+outputs are checked equal first; the memoryless actor of the same torso on the same samples is timed beside
+them. Reports the medians in milliseconds, the median per-round ratio stepwise/sequence (> 1: the sequence call
+is faster) and sequence/feedforward (what the memory costs per gradient).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ def main() -> None:
     import jax.numpy as jnp
     import numpy as np
 
-    from uavsearch.algorithms.common.team import apply_recurrent
+    from uavsearch.algorithms.common.team import apply_actors, apply_recurrent
     from uavsearch.algorithms.mappo.train import make_actor
     from uavsearch.algorithms.registry import make_config
     from uavsearch.bench.report import emit, interleaved
@@ -56,6 +57,8 @@ def main() -> None:
     memory = Memory(jax.random.normal(keys[2], (length, b, n, config.hidden)) * 0.1,
                     jnp.tanh(obs[..., :2]), start)  # fmt: skip
     params = module.init(jax.random.PRNGKey(1), obs[0, 0, 0], jax.tree.map(lambda x: x[0, 0, 0], memory))
+    plain = make_actor(make_config("mappo", actor=a.actor), spec)
+    plain_params = plain.init(jax.random.PRNGKey(1), obs[0, 0, 0])
 
     def sequence(p):
         return apply_recurrent(module, p, obs, memory, True, sequence=True)[1].mean
@@ -71,23 +74,28 @@ def main() -> None:
     if not np.allclose(np.asarray(jax.jit(sequence)(params)), np.asarray(jax.jit(stepwise)(params)), atol=1e-5):
         raise SystemExit("the two replays' outputs differ")
 
-    def grad_of(f):
+    def feedforward(p):
+        return apply_actors(plain, p, obs, True).mean
+
+    def grad_of(f, p=params):
         g = jax.jit(jax.grad(lambda p: jnp.sum(f(p) ** 2)))
-        jax.block_until_ready(g(params))
+        jax.block_until_ready(g(p))
 
         def ms() -> float:
             begin = time.perf_counter()
             for _ in range(a.calls):
-                out = g(params)
+                out = g(p)
             jax.block_until_ready(out)
             return (time.perf_counter() - begin) / a.calls * 1e3
 
         return ms
 
-    rates = interleaved({"sequence": grad_of(sequence), "stepwise": grad_of(stepwise)}, a.repeats)
+    timers = {"sequence": grad_of(sequence), "stepwise": grad_of(stepwise), "feedforward": grad_of(feedforward, plain_params)}
+    rates = interleaved(timers, a.repeats)
     med = statistics.median
     out = {k: {"ms_per_gradient": med(v)} for k, v in rates.items()}
     out["sequence"]["stepwise_over_sequence"] = med([s / q for s, q in zip(rates["stepwise"], rates["sequence"])])
+    out["sequence"]["sequence_over_feedforward"] = med([q / f for q, f in zip(rates["sequence"], rates["feedforward"])])
     out.update({"repeats": rates, "sequences": b, "seq_len": length, "searchers": n, "obs_size": o, "actor": a.actor,
                 "calls": a.calls, "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"})  # fmt: skip
     emit(out, "benchmarks/recurrent_replay.py", None, t0, False, a.out)
