@@ -26,6 +26,13 @@ class ActionDist(NamedTuple):
     ws: jax.Array  # [..., F, D]
     bs: jax.Array  # [..., F]
 
+    @staticmethod
+    def gaussian(mean: jax.Array, log_std: jax.Array) -> "ActionDist":
+        """The squashed Gaussian with no flows: mean and log-std [..., D], empty flow parameters."""
+        lead, d = mean.shape[:-1], mean.shape[-1]
+        zeros = jnp.zeros(lead + (0, d))
+        return ActionDist(mean, log_std, zeros, zeros, jnp.zeros(lead + (0,)))
+
     def sample(self, key: jax.Array) -> tuple[jax.Array, jax.Array]:
         """(action in [-1, 1]^D, exact log-density) of one reparameterised draw."""
         return squashed_sample(rng.normal(key, self.mean.shape), *self)
@@ -86,10 +93,9 @@ class Actor(nn.Module):
         d, f = self.action_dim, self.flows
         widths = {"fc_u": d, "fc_sigma": d} | ({"fc_z": f * d, "fc_w": f * d, "fc_b": f} if f else {})
         mean, log_std, *flow = dense_heads(h, widths)
-        lead = obs.shape[:-1]
         if f == 0:
-            zeros = jnp.zeros(lead + (0, d))
-            return ActionDist(mean, log_std, zeros, zeros, jnp.zeros(lead + (0,)))
+            return ActionDist.gaussian(mean, log_std)
+        lead = obs.shape[:-1]
         zs, ws, bs = flow
         return ActionDist(mean, log_std, zs.reshape(lead + (f, d)), ws.reshape(lead + (f, d)), bs)
 

@@ -105,15 +105,18 @@ class MLPCritic(nn.Module):
 class SetCritic(nn.Module):
     """q = MLP(mean_i MLP(o_i || u_i) || n_present / N) over the present searchers: the MLP critic on a family's
     worlds, which reads the team as a set (any searchers present, in any order; one that is absent counts for
-    nothing). Its third input is the searchers present [B, N], in the place of MLPCritic's unread graph."""
+    nothing). Its third input is the searchers present [B, N] (None: every one), in the place of MLPCritic's unread
+    graph."""
 
     hidden: int = 64
 
     @nn.compact
-    def __call__(self, obs: jax.Array, act: jax.Array, present: jax.Array, deterministic: bool = True) -> jax.Array:
-        """obs [B, N*O], act [B, N*2], present [B, N] -> q [B]."""
+    def __call__(self, obs: jax.Array, act: jax.Array, present: jax.Array | None, deterministic: bool = True) -> jax.Array:
+        """obs [B, N*O], act [B, N*2], present [B, N] or None -> q [B]."""
         del deterministic
-        n = present.shape[-1]
+        n = act.shape[-1] // 2
+        if present is None:
+            present = jnp.ones(act.shape[:-1] + (n,), bool)
         o = obs.reshape(obs.shape[:-1] + (n, obs.shape[-1] // n))
         a = act.reshape(act.shape[:-1] + (n, act.shape[-1] // n))
         each = MLP((self.hidden, self.hidden))((o, a))  # [B, N, H]

@@ -69,6 +69,4 @@ class RecurrentActor(TorsoActor):
         else:
             h, _ = StartGRUCell(self.hidden, name="core")(memory.h, (x, memory.start))
         mean, log_std = dense_heads(h, {"fc_u": self.action_dim, "fc_sigma": self.action_dim})
-        lead, d = obs.shape[:-1], self.action_dim
-        zeros = jnp.zeros(lead + (0, d))
-        return h, ActionDist(mean, log_std, zeros, zeros, jnp.zeros(lead + (0,)))
+        return h, ActionDist.gaussian(mean, log_std)

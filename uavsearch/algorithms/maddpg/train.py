@@ -57,14 +57,13 @@ def make_trainer(config: MADDPGConfig, spec) -> Trainer:
 
     def q(params, obs, actions, active=None):
         b = obs.shape[0]
-        third = (jnp.ones(obs.shape[:2], bool) if active is None else active) if pooled else None
-        return critic_mod.apply(params, obs.reshape(b, -1), masked_actions(actions, active).reshape(b, -1), third)
+        # the searchers present: the set critic's third input, unread by the MLP critic
+        return critic_mod.apply(params, obs.reshape(b, -1), masked_actions(actions, active).reshape(b, -1), active)
 
     def init_learner(key, obs, graph) -> MADDPGLearner:
         k_actor, k_critic = jax.random.split(key)
         actor = init_actors(actor_mod, k_actor, obs, shared)
-        critic = critic_mod.init(k_critic, obs.reshape(1, -1), jnp.zeros((1, obs.shape[0] * 2)),
-                                 jnp.ones((1, obs.shape[0]), bool) if pooled else None)
+        critic = critic_mod.init(k_critic, obs.reshape(1, -1), jnp.zeros((1, obs.shape[0] * 2)), None)
         return MADDPGLearner(actor, critic, actor, critic, opt_actor.init(actor), opt_critic.init(critic))
 
     def explore(key, ln: MADDPGLearner, obs):

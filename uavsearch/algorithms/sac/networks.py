@@ -40,7 +40,7 @@ class Networks(NamedTuple):
         n = obs.shape[0]
         actor = init_actors(self.actor, k_actor, obs, self.share_actor)
         joint_obs, joint_act = obs.reshape(1, -1), jnp.zeros((1, n * self.actor.action_dim))
-        graph1 = jnp.ones((1, n), bool) if self.pooled else jax.tree.map(lambda x: x[None], graph)
+        graph1 = None if self.pooled else jax.tree.map(lambda x: x[None], graph)  # a set critic: every searcher
         critic = self.critic.init({"params": k_critic, "dropout": k_drop}, joint_obs, joint_act, graph1)
         return actor, critic
 
@@ -63,7 +63,7 @@ class Networks(NamedTuple):
         """Twin soft Q values [2, B] of team obs [B, N, O] and actions [B, N, D] (an inactive searcher's, by
         `active` [B, N], read as zero); dropout only with a key."""
         b = obs.shape[0]
-        third = (jnp.ones(obs.shape[:2], bool) if active is None else active) if self.pooled else graph
+        third = active if self.pooled else graph
         args = (obs.reshape(b, -1), masked_actions(actions, active).reshape(b, -1), third)
         if key_dropout is None:
             return self.critic.apply(critic_params, *args, True)
