@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from uavsearch.experiments.reproduce import stats
+from uavsearch.experiments.reproduce.cells import Budget
 from uavsearch.experiments.reproduce.plan import Cell, cells
 from uavsearch.experiments.reproduce.tables import table3, table5
 
@@ -31,6 +32,13 @@ def test_plans_name_their_cells_and_reject_bad_input():
         cells("table9", 1)
     with pytest.raises(ValueError, match="seeds=0 must be > 0"):
         cells("table3", 0)
+    t4 = cells("table4", 2)  # the S0-trained and the family-trained NGASAC
+    assert [c.name for c in t4] == ["ngasac_evasive_s0", "ngasac_evasive_s1", "ngasac_family_s0", "ngasac_family_s1"]
+    family = t4[2]
+    assert family.in_table4 and family.eval_evader == "evasive" and not Cell("masac", "evasive", 0).in_table4
+    config = Budget(steps=1000, family_steps=3000).config(family)
+    assert (config.scenario, config.evader, config.actor, config.steps) == ("family:train", None, "entity", 3000)
+    assert Budget(steps=1000, family_steps=3000).config(t4[0]).steps == 1000
     named = cells("table5", 2, names=("masac_evasive_s0", "ablation2_evasive_s1"))
     assert [c.name for c in named] == ["ablation2_evasive_s1", "masac_evasive_s0"]  # the plan's order
     with pytest.raises(ValueError, match="cells item 'ablation2_evasive_s2' is not in the plan of which='table5', seeds=2"):
@@ -214,10 +222,21 @@ def test_table4_gives_each_scenario_beside_the_paper_and_the_heuristic(tmp_path)
     heuristic = {s: {"success_rate": 0.9} for s in TABLE4_SCENARIOS}
     (raw / "heuristic_evasive_table4.json").write_text(json.dumps({"identity": {}, "scenarios": heuristic}))
     text, _ = table4(raw)
-    assert "| S0 (ours, 2 seeds) | S0 (paper) | S0 heuristic |" in text
+    assert "| S0 (ours, 2 seeds) | S0 (paper) | S0 heuristic |" in text and "family-trained" not in text
     success = next(line for line in text.splitlines() if line.startswith("| success % |"))
     # S0: seeds 0.5, 0.6; S5: 1.0, 1.1 (rates as given); the paper's Table 4: 77.4 and 90
     assert success.startswith("| success % | 55.0 ± 7.1 | 77.4 | 90.0 |") and success.endswith("| 105.0 ± 7.1 | 90.0 | 90.0 |")
+    for seed in (0, 1, 2):  # the family-trained cells: a block of their own below
+        cell = dataclasses.asdict(Cell("ngasac", "mixed", seed, world="family:train"))
+        scenarios = {s: {"success_rate": 0.3 + 0.1 * seed} for s in TABLE4_SCENARIOS}
+        record = {"identity": {"of": {"cell": cell}, "table4_episodes": 100}, "scenarios": scenarios}
+        (raw / f"ngasac_family_s{seed}_table4.json").write_text(json.dumps(record))
+    text, rows = table4(raw)
+    first, family = text.split("### Table 4, the family-trained NGASAC")
+    assert "| S0 (ours, 2 seeds) |" in first and "| S0 (family, 3 seeds) | S0 (paper) | S0 heuristic |" in family
+    success = next(line for line in family.splitlines() if line.startswith("| success % |"))
+    assert success.startswith("| success % | 40.0 ± 10.0 | 77.4 | 90.0 |")  # seeds 0.3, 0.4, 0.5
+    assert {r["column"] for r in rows if r["setting"] == "S2"} == {"S2", "S2 heuristic", "S2 (family)"}
 
 
 def _full_record(raw, cell: Cell, shift: float):
@@ -278,7 +297,7 @@ def test_quick_plan_of_everything_writes_every_table_and_figure(tmp_path):
     expected = {f"fig{n}.{ext}" for n in range(8, 15) for ext in ("png", "pdf")} | {"episode_random.gif", "episode_evasive.gif"}
     assert set(json.loads((out / "figures" / "figures.json").read_text())) == expected
     assert all((out / "figures" / f).stat().st_size > 1000 for f in expected)
-    assert result["figures"]["fig13.png"].startswith(f"{tmp_path / 'runs'}/ngasac_evasive_s0:")
+    assert result["figures"]["fig13.png"].startswith(f"{tmp_path / 'runs'}/ngasac_family_s0:")  # the family-trained
 
 
 def _where(cell: Cell) -> dict:

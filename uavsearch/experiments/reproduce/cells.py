@@ -26,6 +26,8 @@ class Budget:
     """How much each cell trains and how many episodes evaluate it."""
 
     steps: int = 500_000
+    family_steps: int = 2_000_000
+    """training steps of a family cell (many worlds need more samples than S0's one)"""
     episodes: int = 1000
     """reporting episodes of each cell and of the heuristic (Tables 3 and 5)"""
     table4_episodes: int = 100
@@ -34,6 +36,10 @@ class Budget:
     """episodes per candidate checkpoint when choosing the reported one"""
     quick: bool = False
     """the tiny size and budget (`registry.TINY_FIELDS`, `plan.QUICK_BUDGET`) (a test of the pipeline)"""
+
+    def config(self, cell: Cell):
+        """The cell's config on this budget."""
+        return cell.config(self.family_steps if cell.family else self.steps, self.quick)
 
 
 def _write(path: pathlib.Path, record: dict) -> dict:
@@ -62,7 +68,7 @@ def recorded(cell: Cell, raw: pathlib.Path, budget: Budget, table4: bool = False
         return None
     record = json.loads(path.read_text())
     identity = record.get("identity", {})
-    wanted = {"cell": dataclasses.asdict(cell), "train_steps": cell.config(budget.steps, budget.quick).steps,
+    wanted = {"cell": dataclasses.asdict(cell), "train_steps": budget.config(cell).steps,
               "episodes": budget.episodes, "select_episodes": budget.select_episodes, "quick": budget.quick}
     if any(identity.get(k) != v for k, v in wanted.items()):
         return None
@@ -90,7 +96,7 @@ def train_cell(cell: Cell, runs: pathlib.Path, budget: Budget, progress: bool = 
     from uavsearch.algorithms.common.runner import train_unless_finished
     from uavsearch.algorithms.registry import TRAINERS
 
-    config = cell.config(budget.steps, budget.quick)
+    config = budget.config(cell)
     run_dir = runs / cell.name
     train_unless_finished(TRAINERS[config.algo][1](config), run_dir, cell.seed, progress=progress)  # TensorBoard as `train`
     return RunDir(run_dir).last_meta()
@@ -103,7 +109,7 @@ def train_together(group: SeedGroup, runs: pathlib.Path, budget: Budget, progres
     from uavsearch.algorithms.registry import TRAINERS
 
     t0 = time.perf_counter()
-    config = group.cells[0].config(budget.steps, budget.quick)
+    config = budget.config(group.cells[0])
     trainer = TRAINERS[config.algo][1](config)  # one trainer: the cells differ only by seed
     trained = train_missing([(trainer, c.seed, runs / c.name) for c in group.cells], progress=progress)
     return {"cell": group.name, "status": "done", "trained_together": [[d.name for d in g] for g in trained],
@@ -117,7 +123,8 @@ def _meta(t0: float, commit: str, **fields) -> dict:
 
 
 def evaluate_cell(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, commit: str) -> dict:
-    """The cell's raw record (raw/<name>.json): the checkpoint chosen among its top candidates, on S0."""
+    """The cell's raw record (raw/<name>.json): the checkpoint chosen among its top candidates (on S0, or a
+    family cell's on fresh worlds of its training split), on S0 against its `eval_evader`."""
     from uavsearch.algorithms.common.logger import read
     from uavsearch.episodes import select_checkpoint
 
@@ -131,8 +138,9 @@ def evaluate_cell(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
     if (record := _fresh(path, identity)) is not None:
         return record
     t0 = time.perf_counter()
-    selection = select_checkpoint(run_dir, "S0", cell.evader, budget.select_episodes, EVAL_SEED)
-    results = _both_readings(selection["chosen"], "S0", cell.evader, budget.episodes)
+    where = (cell.world, None) if cell.family else ("S0", cell.evader)
+    selection = select_checkpoint(run_dir, *where, budget.select_episodes, EVAL_SEED)
+    results = _both_readings(selection["chosen"], "S0", cell.eval_evader, budget.episodes)
     curve = [{k: r[k] for k in ("step", "eval/success_rate", "eval/reward_mean") if k in r}
              for r in read(run_dir) if "eval/success_rate" in r]  # fmt: skip
     meta = _meta(t0, commit, run=str(run_dir), train_wall_clock_s=last["wall_clock_s"], train_machine=last.get("machine"))
@@ -148,7 +156,7 @@ def evaluate_table4(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: B
         return record
     t0 = time.perf_counter()
     policy = chosen["selection"]["chosen"]
-    scenarios = {s: _both_readings(policy, s, cell.evader, budget.table4_episodes) for s in TABLE4_SCENARIOS}
+    scenarios = {s: _both_readings(policy, s, cell.eval_evader, budget.table4_episodes) for s in TABLE4_SCENARIOS}
     return _write(path, {"identity": identity, "scenarios": scenarios, "meta": _meta(t0, commit, policy=policy)})
 
 

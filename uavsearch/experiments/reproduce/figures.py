@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 
 from uavsearch.experiments import paper  # noqa: E402
 from uavsearch.experiments.reproduce import stats  # noqa: E402
-from uavsearch.experiments.reproduce.plan import EVADERS, TABLE3_ALGOS, TABLE4_SCENARIOS, TABLE5_ALGOS  # noqa: E402
+from uavsearch.experiments.reproduce.plan import EVADERS, MIXED, TABLE3_ALGOS, TABLE4_SCENARIOS, TABLE5_ALGOS  # noqa: E402
 from uavsearch.experiments.reproduce.tables import seed_records  # noqa: E402
 
 EPISODE_SEED = 0
@@ -153,10 +153,10 @@ def ablation_bars(algos: dict[str, list[dict]], out: pathlib.Path) -> list[str]:
     return _save(fig, out, "fig14")
 
 
-def _trajectory_policy(raw: pathlib.Path, evader: str) -> tuple[str, str, float] | None:
-    """(algo, chosen checkpoint, its mean task time in s) of seed 0 of NGASAC, else of the first Table 3
-    algorithm with a seed-0 record."""
-    for algo in TABLE3_ALGOS:
+def _trajectory_policy(raw: pathlib.Path, evader: str, algos=TABLE3_ALGOS) -> tuple[str, str, float] | None:
+    """(algo, chosen checkpoint, its mean task time in s) of seed 0 of NGASAC, else of the first of `algos`
+    with a seed-0 record (`evader` MIXED: the family-trained cells')."""
+    for algo in algos:
         records = seed_records(raw, algo, evader)
         if records and records[0]["identity"]["cell"]["seed"] == 0:
             return algo, records[0]["selection"]["chosen"], records[0]["results"]["task_time_mean"]
@@ -220,7 +220,9 @@ def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episod
             gif = fig_dir / f"episode_{evader}.gif"
             episode_gif(ep["states"], ep["params"], gif, every=2)
             note([gif], f"{policy} on S0 ({evader}), episode seed {ep['seed']}: {ep['outcome']}")
-    if "table4" in which and episodes and (p := _trajectory_policy(raw, "evasive")) and _here(p[1], "fig13"):
+    # Figure 13: the family-trained policy where it has records (it never trained on S1-S5), else the S0-trained
+    p = _trajectory_policy(raw, MIXED, ("ngasac",)) or _trajectory_policy(raw, "evasive")
+    if "table4" in which and episodes and p and _here(p[1], "fig13"):
         panels = [(p[1], s, "evasive", None) for s in TABLE4_SCENARIOS[1:]]
         paths, _ = trajectories(panels, fig_dir, "fig13", 3)
         note(paths, f"{p[1]} on S1-S5 (evasive), episode seed {EPISODE_SEED}")

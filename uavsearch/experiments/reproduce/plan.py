@@ -1,7 +1,8 @@
 """The experiment plan of `uavsearch reproduce`: which training cells each of the paper's tables needs.
 
 A cell is one training run (algorithm × evader × seed on S0, under the default reward reading or,
-for one NGASAC column per evader, the paper's). Its run directory is `<runs>/<cell name>`; the
+for one NGASAC column per evader, the paper's; for Table 4 also NGASAC × seed on the family's training
+split, whose worlds bring either evader). Its run directory is `<runs>/<cell name>`; the
 runner reuses a finished run and resumes an unfinished one (`runner.train_unless_finished`), so
 rerunning a plan after an interruption repeats no finished work. Evaluations of a cell go to
 `<out>/raw/<cell name>.json`.
@@ -16,6 +17,12 @@ EVADERS = ("random", "evasive")
 TABLE3_ALGOS = ("ngasac", "masac", "mappo", "maddpg")
 TABLE5_ALGOS = ("ngasac", "ablation1", "ablation2", "masac")
 TABLE4_SCENARIOS = ("S0", "S1", "S2", "S3", "S4", "S5")
+FAMILY = "family:train"
+MIXED = "mixed"  # a family cell's evader: each of its worlds brings its own
+# a family cell's settings beyond the defaults: the entity actor flies any team (S4's four searchers, the
+# family's two to six), and four environments per step with two updates each collect four times faster than
+# one environment per step at half the updates per transition (docs/training.md)
+FAMILY_FIELDS = {"actor": "entity", "num_envs": 4, "updates_per_step": 2}
 
 # --quick: the whole pipeline at the trainers' tiny size (`registry.TINY_FIELDS`) on a tiny budget
 QUICK_BUDGET = {"mappo": (800, 400)}  # algo -> (steps, eval_every); the others (216, 108)
@@ -30,17 +37,37 @@ class Cell:
     seed: int
     reading: str = "default"
     """the reward reading it trains under: the default, or the paper's as written (`reward=paper`)"""
+    world: str = "S0"
+    """where it trains: S0, or the family's training split (FAMILY, its evader then MIXED)"""
+
+    @property
+    def family(self) -> bool:
+        """Whether it trains on the family of worlds."""
+        return self.world == FAMILY
 
     @property
     def name(self) -> str:
         """Its run directory's and raw file's name."""
-        return f"{self.algo}_{self.evader}_s{self.seed}" + ("" if self.reading == "default" else f"_{self.reading}")
+        where = "family" if self.family else self.evader
+        return f"{self.algo}_{where}_s{self.seed}" + ("" if self.reading == "default" else f"_{self.reading}")
+
+    @property
+    def eval_evader(self) -> str:
+        """The evader its reported episodes fly against: its own, or a family cell's Table 4 one (evasive)."""
+        return "evasive" if self.family else self.evader
+
+    @property
+    def in_table4(self) -> bool:
+        """Whether Table 4 evaluates it on S0-S5: the evasive-trained and the family-trained NGASAC."""
+        return (self.algo, self.reading) == ("ngasac", "default") and self.evader in ("evasive", MIXED)
 
     def config(self, steps: int, quick: bool = False):
-        """The algorithm's validated config of this cell (S0; `quick`: the tiny budget, `steps` ignored)."""
+        """The algorithm's validated config of this cell (`quick`: the tiny budget, `steps` ignored)."""
         from uavsearch.algorithms.registry import make_config, tiny_fields
 
-        fields = {"scenario": "S0", "evader": self.evader, "steps": steps}
+        fields = {"scenario": self.world, "evader": None if self.family else self.evader, "steps": steps}
+        if self.family:
+            fields.update(FAMILY_FIELDS)
         if self.reading != "default":
             fields["env_set"] = (f"reward={self.reading}",)
         if quick:
@@ -66,7 +93,7 @@ def seed_groups(chosen: list[Cell]) -> list[SeedGroup]:
     """`chosen` grouped by everything but the seed, each group's seeds in order, groups in plan order."""
     groups: dict[tuple, list[Cell]] = {}
     for c in sorted(chosen):
-        groups.setdefault((c.algo, c.evader, c.reading), []).append(c)
+        groups.setdefault((c.algo, c.evader, c.reading, c.world), []).append(c)
     return [SeedGroup(tuple(g)) for g in groups.values()]
 
 
@@ -89,6 +116,7 @@ def cells(which: str, seeds: int, algos: tuple[str, ...] = (), names: tuple[str,
             out |= {Cell("ngasac", e, 0, "paper") for e in EVADERS}  # the paper's reading, one column of its own
         if table == "table4":
             out |= {Cell("ngasac", "evasive", s) for s in range(seeds)}
+            out |= {Cell("ngasac", MIXED, s, world=FAMILY) for s in range(seeds)}
         if table == "table5":
             out |= {Cell(a, "evasive", s) for a in TABLE5_ALGOS for s in range(seeds)}
     chosen = sorted(c for c in out if not algos or c.algo in algos)

@@ -51,7 +51,9 @@ class Args:
     cells: tuple[str, ...] = ()
     """only these cells, by name (e.g. ablation2_evasive_s0; default: every one the tables need)"""
     steps: int = 500_000
-    """environment steps per training"""
+    """environment steps per training on S0"""
+    family_steps: int = 2_000_000
+    """environment steps per training on the family (Table 4's family-trained NGASAC)"""
     episodes: int = 1000
     """reporting episodes per cell (Tables 3 and 5)"""
     table4_episodes: int = 100
@@ -97,7 +99,7 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
         out, runs = out.resolve(), runs.resolve()  # a Ray worker's working directory need not be ours
     raw = out / "raw"
     raw.mkdir(parents=True, exist_ok=True)
-    in_table4 = {c for c in cells if "table4" in wanted and (c.algo, c.evader, c.reading) == ("ngasac", "evasive", "default")}
+    in_table4 = {c for c in cells if "table4" in wanted and c.in_table4}
     groups = []
     if seeds_together and train:  # not a cell whose raw records stand for a run on another machine (see run_cell)
         todo = [c for c in cells if kept_elsewhere(c, runs, raw, budget, c in in_table4) is None]
@@ -105,7 +107,7 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
         groups = run_groups([(g, runs, budget, progress and jobs == 1) for g in together], jobs)
     tasks = [(c, runs, raw, budget, c in in_table4, progress and backend == "local" and jobs == 1, train, commit) for c in cells]
     statuses = run_local(tasks, jobs) if backend == "local" else run_ray(tasks, address, cpus_per_cell)
-    for evader in sorted({c.evader for c in cells}):
+    for evader in sorted({c.eval_evader for c in cells}):
         evaluate_heuristic(evader, raw, budget, commit)
     if "table4" in wanted:
         evaluate_heuristic("evasive", raw, budget, commit, table4=True)
@@ -120,12 +122,12 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
 def main(argv=None) -> dict:
     """Parse the arguments and reproduce."""
     a = tyro.cli(Args, args=argv, prog="uavsearch reproduce")
-    for name in ("seeds", "steps", "episodes", "table4_episodes", "select_episodes"):
+    for name in ("seeds", "steps", "family_steps", "episodes", "table4_episodes", "select_episodes"):
         if getattr(a, name) <= 0:
             raise SystemExit(f"error: {name}={getattr(a, name)!r} must be > 0")
     command = "uavsearch reproduce " + " ".join(sys.argv[1:] if argv is None else argv)
     sizes = QUICK_EPISODES if a.quick else {k: getattr(a, k) for k in QUICK_EPISODES}
-    budget = Budget(steps=a.steps, quick=a.quick, **sizes)
+    budget = Budget(steps=a.steps, family_steps=a.family_steps, quick=a.quick, **sizes)
     try:
         result = reproduce(a.which, pathlib.Path(a.out), pathlib.Path(a.runs), a.seeds, budget, a.progress, a.algos,
                            a.backend, a.address, a.cpus_per_cell, a.train, command, a.jobs, a.cells, a.seeds_together)  # fmt: skip

@@ -16,7 +16,7 @@ import pathlib
 
 from uavsearch.experiments import paper
 from uavsearch.experiments.reproduce import stats
-from uavsearch.experiments.reproduce.plan import EVADERS, TABLE3_ALGOS, TABLE4_SCENARIOS, TABLE5_ALGOS, Cell
+from uavsearch.experiments.reproduce.plan import EVADERS, MIXED, TABLE3_ALGOS, TABLE4_SCENARIOS, TABLE5_ALGOS, Cell
 
 # (row label, our metric key, the paper's metric name or None, scale: 100 for rates in %)
 ROWS = [("reward", "reward_mean", None, 1.0), ("reward (paper's reading)", "paper_reward_mean", "reward", 1.0),
@@ -171,25 +171,37 @@ def table3(raw: pathlib.Path) -> tuple[str, list[dict]]:
 
 
 def table4(raw: pathlib.Path) -> tuple[str, list[dict]]:
-    """Table 4: the evasive-trained NGASAC on S0-S5 beside the heuristic on the same episodes."""
-    records = seed_records(raw, "ngasac", "evasive", suffix="_table4")
+    """Table 4: the evasive-trained NGASAC on S0-S5 beside the heuristic on the same episodes, and the
+    family-trained NGASAC (never trained on S0-S5) likewise when its records exist."""
     heuristic = _load(raw, "heuristic_evasive_table4")
-    if not records:
-        return "", []
-    lines = ["### Table 4, the evasive-trained NGASAC on each scenario (evasive evader)", ""]
+    blocks = [("the evasive-trained NGASAC", "evasive", "ours"), ("the family-trained NGASAC", MIXED, "family")]
+    texts, rows = [], []
+    for title, evader, label in blocks:
+        records = seed_records(raw, "ngasac", evader, suffix="_table4")
+        if records:
+            text, block_rows = _table4_block(title, label, records, heuristic)
+            texts.append(text)
+            rows += block_rows
+    return "\n\n".join(texts), rows
+
+
+def _table4_block(title: str, label: str, records: list[dict], heuristic: dict | None) -> tuple[str, list[dict]]:
+    """One trained policy's Table 4: per scenario, ours (`label`, over seeds), the paper's and the heuristic's."""
+    lines = [f"### Table 4, {title} on each scenario (evasive evader)", ""]
     seeds = f"{len(records)} seed{'s' if len(records) != 1 else ''}"
-    heads = " | ".join(f"{s} (ours, {seeds}) | {s} (paper) | {s} heuristic" for s in TABLE4_SCENARIOS)
+    heads = " | ".join(f"{s} ({label}, {seeds}) | {s} (paper) | {s} heuristic" for s in TABLE4_SCENARIOS)
     lines += [f"| metric | {heads} |", "|---" * (3 * len(TABLE4_SCENARIOS) + 1) + "|"]
     rows = []
-    columns = {s: Column(s, _results(records, s), paper.table4(s)) for s in TABLE4_SCENARIOS}
+    columns = {s: Column(f"{s} ({label})" if label != "ours" else s, _results(records, s), paper.table4(s))
+               for s in TABLE4_SCENARIOS}  # fmt: skip
     baselines = {s: Column(f"{s} heuristic", [heuristic["scenarios"][s]] if heuristic else [], seeded=False)
                  for s in TABLE4_SCENARIOS}  # fmt: skip
-    for label, key, paper_name, scale in ROWS:
+    for row_label, key, paper_name, scale in ROWS:
         cells = [f"{columns[s].cell(key, scale)} | {columns[s].paper_cell(paper_name)} | {baselines[s].cell(key, scale)}"
                  for s in TABLE4_SCENARIOS]  # fmt: skip
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append(f"| {row_label} | " + " | ".join(cells) + " |")
     for s in TABLE4_SCENARIOS:
-        rows += _csv_rows("table4", s, [columns[s], baselines[s]])
+        rows += _csv_rows("table4", s, [columns[s], baselines[s]] if label == "ours" else [columns[s]])
     episodes = records[0]["identity"]["table4_episodes"]
     lines += ["", f"{episodes} episodes per scenario and seed (evaluation seed 0), the same episodes for the heuristic."]
     return "\n".join(lines), rows
