@@ -20,8 +20,8 @@ TABLE4_SCENARIOS = ("S0", "S1", "S2", "S3", "S4", "S5")
 FAMILY = "family:train"
 MIXED = "mixed"  # a family cell's evader: each of its worlds brings its own
 # a family cell's settings beyond the defaults: the entity actor flies any team (S4's four searchers, the
-# family's two to six), and four environments per step with two updates each collect four times faster than
-# one environment per step at half the updates per transition (docs/training.md)
+# family's two to six), and four environments per step with two updates each take half the updates per
+# transition of the default one and one, so a step costs about half as much where the updates dominate
 FAMILY_FIELDS = {"actor": "entity", "num_envs": 4, "updates_per_step": 2}
 
 # --quick: the whole pipeline at the trainers' tiny size (`registry.TINY_FIELDS`) on a tiny budget
