@@ -30,3 +30,29 @@ def test_a_run_directory_names_its_checkpoints_and_orders_its_tops_by_step(tmp_p
     run.last.mkdir(parents=True)
     (run.last / "meta.json").write_text('{"step": 5, "finished": true}')
     assert run.finished and run.last_meta()["step"] == 5
+
+
+def test_a_report_directory_reads_as_a_run_whose_best_is_the_checkpoint_it_chose(tmp_path):
+    report = RunDir(tmp_path)
+    report.reported.mkdir()
+    assert report.checkpoint("best") == tmp_path / "checkpoint"  # no checkpoints/: a report directory
+    assert report.checkpoint("last") == tmp_path / "checkpoints" / "last"  # a report keeps no other checkpoint
+    report.best.mkdir(parents=True)
+    assert report.checkpoint("best") == tmp_path / "checkpoints" / "best"  # a run directory's own best comes first
+
+
+def test_a_committed_report_evaluates_with_the_weights_of_the_policy_shipped_from_it():
+    import jax
+    import numpy as np
+
+    from uavsearch.algorithms.registry import load_run
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    def same(a, b) -> bool:
+        leaves = jax.tree.leaves(jax.tree.map(lambda x, y: np.array_equal(np.asarray(x), np.asarray(y)), a, b))
+        return bool(leaves) and all(leaves)
+
+    reports = root / "results" / "mappo_entity_family_2e6"
+    _, shipped = load_run("pretrained:mappo-family")  # shipped from seed 2's report's checkpoint
+    assert same(load_run(str(reports / "report_s2"))[1], shipped)
+    assert not same(load_run(str(reports / "report_s0"))[1], shipped)  # another seed's chosen checkpoint

@@ -3,7 +3,9 @@
 A run directory holds config.json, metrics.jsonl, tb/ and checkpoints/: last (the whole state),
 best (the best-evaluated actors), start (the imitated actors training began from) and top/step_N (the
 acting checkpoints kept by evaluation success). `RunDir` names each of them; `PolicySpec` reads
-`heuristic`, `random`, `pretrained:NAME` or `RUN[:best|last|start|step_N]`.
+`heuristic`, `random`, `pretrained:NAME` or `RUN[:best|last|start|step_N]`. A report directory
+(`report_run`'s output, committed under results/: config.json and checkpoint/, the checkpoint the report
+chose) reads as a run whose best is that checkpoint, so a clean clone evaluates every committed report.
 """
 
 from __future__ import annotations
@@ -79,8 +81,16 @@ class RunDir:
         """The top checkpoints' directories, oldest step first."""
         return sorted((d for d in self.top_dir.glob("step_*") if is_step(d.name)), key=lambda d: step_of(d.name))
 
+    @property
+    def reported(self) -> pathlib.Path:
+        """checkpoint/: a report directory's chosen checkpoint."""
+        return self.path / "checkpoint"
+
     def checkpoint(self, name: str) -> pathlib.Path:
-        """The directory of checkpoint `name`: best, last, start or step_N (ValueError otherwise)."""
+        """The directory of checkpoint `name`: best, last, start or step_N (ValueError otherwise); a report
+        directory's best is its chosen checkpoint."""
+        if name == "best" and not self.checkpoints.is_dir() and self.reported.is_dir():
+            return self.reported
         if is_step(name):
             return self.top(step_of(name))
         if name not in CHECKPOINTS:
