@@ -19,7 +19,7 @@ from tests.helpers import leaves_equal, tiny_trainer
 
 
 def test_the_package_ships_pretrained_policies():
-    assert {"mappo-evasive", "mappo-random", "ngasac-evasive", "ngasac-random", "mappo-family"} <= set(pretrained.names())
+    assert {"mappo-evasive", "mappo-random", "ngasac-evasive", "ngasac-random", "mappo-family", "ngasac-family"} <= set(pretrained.names())
 
 
 @pytest.mark.parametrize("name", pretrained.names())
