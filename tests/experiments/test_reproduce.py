@@ -169,6 +169,22 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     assert recorded(Cell("mappo", "random", 1), out / "raw", budget, table4=True) is None  # no Table 4 record
 
 
+def test_the_committed_reproductions_records_still_stand_for_their_cells():
+    """results/paper's raw records name their cells without `world` (made before the family cells): a fresh
+    clone's `reproduce` keeps them instead of training those cells again."""
+    import pathlib
+
+    from uavsearch.experiments.reproduce.cells import Budget, recorded
+
+    raw = pathlib.Path(__file__).resolve().parents[2] / "results" / "paper" / "raw"
+    if not (raw / "ngasac_evasive_s0.json").exists():
+        pytest.skip("no reproduction is committed under results/paper")
+    assert "world" not in json.loads((raw / "ngasac_evasive_s0.json").read_text())["identity"]["cell"]
+    assert recorded(Cell("ngasac", "evasive", 0), raw, Budget(), table4=True) is not None
+    assert recorded(Cell("ngasac", "evasive", 0), raw, Budget(steps=400_000)) is None  # another budget's
+    assert Cell("ngasac", "mixed", 0, world="family:train").identity()["world"] == "family:train"
+
+
 def test_seed_groups_join_the_cells_that_differ_only_by_seed():
     from uavsearch.experiments.reproduce.plan import seed_groups
 

@@ -68,7 +68,7 @@ def recorded(cell: Cell, raw: pathlib.Path, budget: Budget, table4: bool = False
         return None
     record = json.loads(path.read_text())
     identity = record.get("identity", {})
-    wanted = {"cell": dataclasses.asdict(cell), "train_steps": budget.config(cell).steps,
+    wanted = {"cell": cell.identity(), "train_steps": budget.config(cell).steps,
               "episodes": budget.episodes, "select_episodes": budget.select_episodes, "quick": budget.quick}
     if any(identity.get(k) != v for k, v in wanted.items()):
         return None
@@ -132,7 +132,7 @@ def evaluate_cell(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
     last = RunDir(run_dir).last_meta()
     if not last.get("finished"):
         raise RuntimeError(f"run {run_dir} is not finished (step {last['step']}); train it first")
-    identity = {"cell": dataclasses.asdict(cell), "train_steps": last["step"], "train_commits": last.get("commits"),
+    identity = {"cell": cell.identity(), "train_steps": last["step"], "train_commits": last.get("commits"),
                 "episodes": budget.episodes, "select_episodes": budget.select_episodes, "quick": budget.quick}  # fmt: skip
     path = raw / f"{cell.name}.json"
     if (record := _fresh(path, identity)) is not None:

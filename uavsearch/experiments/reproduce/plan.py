@@ -51,6 +51,14 @@ class Cell:
         where = "family" if self.family else self.evader
         return f"{self.algo}_{where}_s{self.seed}" + ("" if self.reading == "default" else f"_{self.reading}")
 
+    def identity(self) -> dict:
+        """The cell as its raw records name it: an S0 cell without `world`, as every record made before the
+        family cells had it, so that those records still stand for their cells."""
+        fields = dataclasses.asdict(self)
+        if not self.family:
+            del fields["world"]
+        return fields
+
     @property
     def eval_evader(self) -> str:
         """The evader its reported episodes fly against: its own, or a family cell's Table 4 one (evasive)."""
