@@ -221,8 +221,9 @@ def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episod
             episode_gif(ep["states"], ep["params"], gif, every=2)
             note([gif], f"{policy} on S0 ({evader}), episode seed {ep['seed']}: {ep['outcome']}")
     # Figure 13: the family-trained policy where it has records (it never trained on S1-S5), else the S0-trained
-    p = _trajectory_policy(raw, MIXED, ("ngasac",)) or _trajectory_policy(raw, "evasive")
-    if "table4" in which and episodes and p and _here(p[1], "fig13"):
+    wanted = "table4" in which and episodes
+    p = wanted and (_trajectory_policy(raw, MIXED, ("ngasac",)) or _trajectory_policy(raw, "evasive"))
+    if p and _here(p[1], "fig13"):
         panels = [(p[1], s, "evasive", None) for s in TABLE4_SCENARIOS[1:]]
         paths, _ = trajectories(panels, fig_dir, "fig13", 3)
         note(paths, f"{p[1]} on S1-S5 (evasive), episode seed {EPISODE_SEED}")
