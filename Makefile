@@ -16,13 +16,8 @@ demo: $(STAMP)
 # one pytest-xdist worker per core, each test file on one worker (its module fixtures made once)
 XDIST := -n auto --dist loadfile
 
-# XLA's -O0 compiles the suite's thousands of programs faster (1.7x on two files, benchmarks/results/test_flags.json)
-# and runs them alike up to rounding; the tests of recorded bits (marker exact) run apart at the default flags
-FAST_XLA := --xla_backend_optimization_level=0
-
 test: $(STAMP)
-	XLA_FLAGS="$(FAST_XLA) $$XLA_FLAGS" $(BIN)/python -m pytest -q $(XDIST) -m "not slow and not exact"
-	$(BIN)/python -m pytest -q $(XDIST) -m "exact and not slow"
+	$(BIN)/python -m pytest -q $(XDIST)
 
 test-slow: $(STAMP)
 	$(BIN)/pip install -q -e ".[dev,bench,ray]"

@@ -16,8 +16,6 @@ abort, at whichever test comes next; this was the crash of earlier full runs).
 
 from __future__ import annotations
 
-import os
-
 from uavsearch import stored
 from uavsearch.compiled import release_if_crowded, use_persistent_cache
 
@@ -27,18 +25,6 @@ import pytest  # noqa: E402
 
 from uavsearch.env import make  # noqa: E402
 from uavsearch.env.params import EnvParams  # noqa: E402
-
-
-def pytest_collection_modifyitems(config, items):
-    """Under other XLA flags than the defaults (`make test`'s -O0 run) the tests marked `exact`, which
-    compare with bits recorded at the defaults, are skipped saying so; `make test` runs them apart."""
-    flags = os.environ.get("XLA_FLAGS", "").strip()
-    if not flags:
-        return
-    skip = pytest.mark.skip(reason=f"compares with bits recorded at XLA's default flags; XLA_FLAGS={flags!r} here")
-    for item in items:
-        if item.get_closest_marker("exact"):
-            item.add_marker(skip)
 
 
 @pytest.fixture(scope="session")

@@ -1,7 +1,7 @@
 """The trainer contract over every registered algorithm, at the tiny size of tests/helpers.py.
 
 Same seed -> same state (in another process: the recorded digests,
-tests/test_bitwise.py; after a resume: bitwise where an uninterrupted run ends), another seed ->
+tests/bitwise.py; after a resume: bitwise where an uninterrupted run ends), another seed ->
 another state, the run loop compiles once, and `jax.vmap` over seeds gives each seed's run. A new
 algorithm is covered by registering it (and, if needed, giving it a tiny budget in helpers.py).
 """
@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from jax._src import monitoring
 
+from tests import bitwise
 from tests.helpers import leaves_equal, tiny_trainer
 from uavsearch.algorithms.common import checkpoint
 from uavsearch.algorithms.common.checkpoint import saved_tree
@@ -86,6 +87,12 @@ def test_resume_continues_exactly(runs):
     assert all(np.array_equal(extra_a[k], extra_b[k]) for k in extra_a)
     strip = lambda rows: [{k: v for k, v in r.items() if k != "train/steps_per_s"} for r in rows]  # noqa: E731
     assert strip(read(root / "straight")) == strip(read(root / "split"))
+
+
+def test_final_state_is_bitwise_the_recorded_one(runs):
+    algo, trainer, root, _ = runs
+    now = bitwise.training_digests(trainer, root / "straight", read(root / "straight"))
+    assert now == {k: bitwise.expect(f"train/{algo}/{k}") for k in now}
 
 
 @pytest.mark.slow

@@ -22,7 +22,6 @@ def test_the_package_ships_pretrained_policies():
     assert {"mappo-evasive", "mappo-random", "ngasac-evasive", "ngasac-random", "mappo-family", "ngasac-family"} <= set(pretrained.names())
 
 
-@pytest.mark.exact  # recorded at XLA's default flags (tests/test_bitwise.py)
 @pytest.mark.parametrize("name", pretrained.names())
 def test_a_shipped_policy_gives_its_reported_success_exactly(name):
     """Offline, from the package alone: the report's own episodes (count and seed) give its success rate."""

@@ -19,7 +19,6 @@ from uavsearch.algorithms.registry import resolve_builder
 from uavsearch.env.make import make
 from uavsearch.env.world import group_by_spec
 
-pytestmark = pytest.mark.exact  # recorded at XLA's default flags (tests/test_bitwise.py)
 RECORDED = T.load()
 FIRST_STEPS = 5
 
