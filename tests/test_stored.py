@@ -154,3 +154,14 @@ def test_a_later_process_runs_the_kept_executable_even_where_the_persistent_cach
     second = run("kept")
     assert cached["traced"] == 1 and first["traced"] == 2 and second["traced"] == 0
     assert cached["plain"] == first["plain"] == first["kept"] == second["kept"]
+
+
+def test_xla_flags_are_part_of_what_a_kept_result_depends_on(monkeypatch):
+    """XLA's flags change the compiled code (an -O0 build rounds otherwise): a result kept under other flags
+    is not read back."""
+    monkeypatch.delenv("XLA_FLAGS", raising=False)
+    plain = stored.fingerprint.__wrapped__()
+    monkeypatch.setenv("XLA_FLAGS", "--xla_backend_optimization_level=0")
+    assert stored.fingerprint.__wrapped__() != plain
+    monkeypatch.delenv("XLA_FLAGS")
+    assert stored.fingerprint.__wrapped__() == plain

@@ -63,12 +63,13 @@ def directory() -> pathlib.Path | None:
 @functools.lru_cache(maxsize=1)
 def fingerprint() -> str:
     """A digest of everything a kept result depends on besides its own key: every source file of the
-    package, the versions of the libraries that trace and compile, and the CPU's instruction sets."""
+    package, the versions of the libraries that trace and compile, XLA's flags and the CPU's instruction sets."""
     from importlib import metadata
 
     from uavsearch.compiled import host_key
 
     h = hashlib.sha256(host_key().encode())
+    h.update(f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')};".encode())  # they change the compiled code
     for name in _LIBRARIES:
         try:
             h.update(f"{name}={metadata.version(name)};".encode())
