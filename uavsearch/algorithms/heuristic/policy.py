@@ -38,46 +38,41 @@ class HeuristicConfig:
     teammate_radius: float = 40.0  # teammates closer than this repel
 
 
-def _fan(starts: np.ndarray, size: float, cfg: HeuristicConfig):
-    """(origin [2], rays [N, 2], ray exits [N], ring directions [N], fan offsets [N]) of the starts [N, 2], in float64."""
-    starts = np.asarray(starts, dtype=np.float64)
-    c0 = starts.mean(axis=0)
-    centre = np.full(2, size / 2)
-    toward = math.atan2(*(centre - c0)[::-1]) if np.linalg.norm(centre - c0) > 1 else math.pi / 4
-    n = len(starts)
-    spread = math.radians(cfg.fan_degrees)
-    offsets = np.zeros(1) if n == 1 else np.linspace(-spread / 2, spread / 2, n)
-    # the searcher furthest to the left of the fan axis takes the leftmost ray: paths never cross
-    left = (starts - c0) @ np.array([-math.sin(toward), math.cos(toward)])
-    rank = np.argsort(np.argsort(left + 1e-9 * np.arange(n)))
-    angles = toward + offsets[rank]
-    ring_dir = np.where(offsets[rank] >= 0, 1.0, -1.0)  # left half counter-clockwise
-    rays = np.stack([np.cos(angles), np.sin(angles)], -1)
-    far = size - cfg.ring_inset  # leave the ray where it crosses the far sides of the ring
-    with np.errstate(divide="ignore"):
-        exits = np.min(np.where(rays > 1e-9, (far - c0) / rays, np.inf), axis=-1)
-    return c0, rays, exits, ring_dir, offsets[rank]
+def _fan(params, cfg: HeuristicConfig):
+    """(origin [2], rays [N, 2], ray exits [N], ring directions [N], fan offsets [N]) of a world's active
+    searchers' starts as float32, zeros in an inactive searcher's slot; computed in the program (a world's
+    starts may be traced), in float64 as numpy would (`jax.enable_x64` for these few operations alone).
 
-
-def _fan_of(params, cfg: HeuristicConfig):
-    """`_fan` of a world's active searchers as float32 arrays over every slot (zeros for an inactive one):
-    constants where the starts are known while tracing, else computed on the host from the traced starts
-    (a callback, once per rollout: the plan is float64 numpy)."""
-    n = params.n_agents
-
-    def host(starts, active):
-        active = np.asarray(active, bool)
-        c0, *per_searcher = _fan(np.asarray(starts)[active], params.size, cfg)
-        slots = [np.zeros((n,) + x.shape[1:], np.float32) for x in per_searcher]
-        for slot, x in zip(slots, per_searcher):
-            slot[active] = x
-        return (np.asarray(c0, np.float32), *slots)
-
-    active = getattr(params, "active", np.ones(n, bool))  # EnvParams: every searcher flies
-    if not isinstance(params.starts, jax.core.Tracer):
-        return tuple(jnp.asarray(x) for x in host(np.asarray(params.starts), np.asarray(active)))
-    shapes = tuple(jax.ShapeDtypeStruct(s, jnp.float32) for s in ((2,), (n, 2), (n,), (n,), (n,)))
-    return jax.pure_callback(host, shapes, params.starts, active, vmap_method="sequential")
+    The rays spread over `fan_degrees` around the line from the starts' centre towards the area's; the
+    searcher furthest to the left of that line takes the leftmost ray, so paths never cross. In the program
+    rather than a host callback: XLA never keeps a program with a callback in its persistent cache, so every
+    heuristic rollout compiled anew in every process; in float64 because the episodes of the evasive evader
+    part ways over a last-bit change of the plan (float32 moved one of 8 recorded S0 episodes' outcomes)."""
+    n, size = params.n_agents, float(params.size)
+    active = jnp.asarray(getattr(params, "active", np.ones(n, bool)), bool)  # EnvParams: every searcher flies
+    with jax.enable_x64(True):
+        f64 = jnp.float64
+        starts = jnp.asarray(params.starts).astype(f64)
+        k = jnp.sum(active.astype(f64))
+        c0 = jnp.sum(jnp.where(active[:, None], starts, 0.0), 0) / k
+        gap = size / 2 - c0
+        toward = jnp.where(jnp.sqrt(jnp.sum(gap * gap)) > 1, jnp.arctan2(gap[1], gap[0]), math.pi / 4)
+        spread = math.radians(cfg.fan_degrees)
+        d = starts - c0
+        index = jnp.cumsum(active) - 1  # a searcher's place among the active ones
+        left = d[:, 0] * -jnp.sin(toward) + d[:, 1] * jnp.cos(toward) + 1e-9 * index.astype(f64)
+        rank = jnp.sum((left[None, :] < left[:, None]) & active[None, :], 1)  # ties: the 1e-9 steps part them
+        step = spread / jnp.maximum(k - 1, 1)  # np.linspace: start + j * step, the last one exactly the end
+        offsets = jnp.where(k > 1, jnp.where(rank == k - 1, spread / 2, rank.astype(f64) * step - spread / 2), 0.0)
+        angles = toward + offsets
+        rays = jnp.stack([jnp.cos(angles), jnp.sin(angles)], -1)
+        far = size - cfg.ring_inset  # leave the ray where it crosses the far sides of the ring
+        ahead = rays > 1e-9
+        exits = jnp.min(jnp.where(ahead, (far - c0) / jnp.where(ahead, rays, 1.0), jnp.inf), -1)
+        ring_dir = jnp.where(offsets >= 0, 1.0, -1.0)  # left half counter-clockwise
+        plan = [x.astype(jnp.float32) for x in (c0, rays, exits, ring_dir, offsets)]
+    here = lambda x: jnp.where(active.reshape((n,) + (1,) * (x.ndim - 1)), x, 0.0)  # noqa: E731
+    return plan[0], *(here(x) for x in plan[1:])
 
 
 def _ring_target(pos: jax.Array, direction: jax.Array, size: float, cfg: HeuristicConfig):
@@ -134,7 +129,7 @@ def make_heuristic(params, cfg: HeuristicConfig = HeuristicConfig()) -> Policy:
     The carry is each searcher's search mode."""
     n, size = params.n_agents, params.size
     layout = ObsLayout.of(params)
-    c0, rays, exits, ring_dir, offsets = _fan_of(params, cfg)
+    c0, rays, exits, ring_dir, offsets = _fan(params, cfg)
     cone = offsets * cfg.focus_cone_degrees / max(cfg.fan_degrees, 1e-9)
     focus_max = params.evader_speed * params.focus_timeout
     half = cfg.teammate_radius
