@@ -55,6 +55,22 @@ def test_iqm_and_probability_of_improvement_by_hand():
     assert stats.iqm_ci([0.7, 0.7, 0.7]) == pytest.approx((0.7, 0.7, 0.7))
 
 
+def test_the_statistics_are_rliables_own_bit_for_bit():
+    """`stats.iqm` and `stats.improvement` stand in for rliable's functions inside the bootstraps: on runs of
+    1-12 seeds, ties and repeated runs among them (as a bootstrap resample has), they give the same float."""
+    from rliable import metrics
+
+    rng = np.random.default_rng(0)
+    for n in range(1, 13):
+        for _ in range(40):
+            x = rng.choice(np.round(rng.uniform(0.5, 1.0, 6), 2), (n, 1))  # few values: ties and repeats
+            y = rng.choice(np.round(rng.uniform(0.5, 1.0, 6), 2), (int(rng.integers(1, 13)), 1))
+            assert stats.iqm(x) == metrics.aggregate_iqm(x) and stats.improvement(x, y) == metrics.probability_of_improvement(x, y)
+            assert stats.improvement(x, x) == metrics.probability_of_improvement(x, x) == 0.5
+    u = rng.uniform(size=(11, 1))
+    assert stats.iqm(u) == metrics.aggregate_iqm(u) != u.mean()
+
+
 def test_iqm_interval_matches_an_independent_percentile_bootstrap():
     values = np.array([0.62, 0.71, 0.74, 0.78, 0.80, 0.83, 0.85, 0.88, 0.9, 0.97])
     rng = np.random.default_rng(1)
