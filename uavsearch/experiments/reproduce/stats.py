@@ -1,4 +1,4 @@
-"""Figures across seeds, by rliable's conventions (Agarwal et al. 2021), through rliable itself.
+"""Figures across seeds, by rliable's conventions (Agarwal et al. 2021), through rliable's bootstrap.
 
 Each seed's figure is one run's evaluation (one task, so the stratified bootstrap resamples runs).
 The interquartile mean trims a quarter at each end (scipy's trim_mean, as rliable), so with fewer
