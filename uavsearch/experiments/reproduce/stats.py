@@ -61,7 +61,7 @@ def improvement(x: np.ndarray, y: np.ndarray) -> float:
     over Y, the pairs X wins and half the ties, over all pairs; identical runs 0.5, as the count gives too)."""
     x, y = np.asarray(x, float)[:, 0], np.asarray(y, float)[:, 0]
     wins = np.sum(x[:, None] > y[None, :]) + 0.5 * np.sum(x[:, None] == y[None, :])
-    return np.mean([wins / (x.size * y.size)])
+    return wins / (x.size * y.size)
 
 
 def iqm_ci(values) -> tuple[float, float, float]:
