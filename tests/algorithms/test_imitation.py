@@ -35,18 +35,17 @@ def _trainer(algo: str, **fields):
     return TRAINERS[algo][1](cfg)
 
 
-def heuristic_samples(params, steps: int = 150, reset=RESET, step=STEP):
-    """(observations [S, N, O], the heuristic's unit actions [S, N, 2]) along one heuristic episode (`reset` and
-    `step` take the world as given: EnvParams for the helpers' own, an Env for jitted `env.core` ones)."""
+def heuristic_samples(params, steps: int = 150):
+    """(observations [S, N, O], the heuristic's unit actions [S, N, 2]) along one heuristic episode."""
     policy = make_heuristic(params)
-    obs, state = reset(jax.random.PRNGKey(11), params)
+    obs, state = RESET(jax.random.PRNGKey(11), params)
     carry, act = policy.init(None), jax.jit(policy.act)
     out_obs, out_act = [], []
     for t in range(steps):
         actions, carry = act(None, obs, carry)
         out_obs.append(np.asarray(obs))
         out_act.append(np.asarray(unscale_actions(actions, params)))
-        obs, state, _, term, trunc, _ = step(jax.random.PRNGKey(t), state, actions, params)
+        obs, state, _, term, trunc, _ = STEP(jax.random.PRNGKey(t), state, actions, params)
         if bool(term | trunc):
             break
     return jnp.asarray(np.stack(out_obs)), jnp.asarray(np.stack(out_act))
@@ -149,8 +148,8 @@ def test_dagger_on_a_family_imitates_each_worlds_heuristic_over_its_own_searcher
     by hand from its key: the pooled reset's observations, each labelled by the heuristic of the world it was
     drawn in. Fitted on those 16 observations alone, the imitated actor must land on those labels over each
     world's searchers, far nearer than the untrained actor and than the labels of one world's heuristic for all.
-    (A learning check on fresh episodes of 6-searcher worlds was tried at this size: its error ratio to the
-    untrained actor's ranged 0.1-0.6 over init keys and CPUs, a test of luck.)"""
+    (A learning check on fresh episodes of the pool's smallest and largest team was tried at this size: its error
+    ratio to the untrained actor's ranged 0.10-0.59 over init keys 0-3 on one machine, a test of luck.)"""
     from uavsearch.algorithms.common import imitation
     from uavsearch.algorithms.common.imitation import imitation_loss
     from uavsearch.algorithms.common.trainer import pick_worlds, pooled_reset
