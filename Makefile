@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
-	$(BIN)/pip install -q --no-compile -e ".[dev,bench]"  # bytecode is written on first import, of what is imported
+	$(BIN)/pip install -q -e ".[dev,bench]"
 	touch $(STAMP)
 
 demo: $(STAMP)

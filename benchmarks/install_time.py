@@ -1,17 +1,19 @@
 """Seconds to install this checkout into a fresh virtual environment, as `make test` and `make demo` do, with pip
-byte-compiling every installed module and with `--no-compile` (bytecode then written on first import), interleaved.
+byte-compiling every installed module and with `--no-compile`, interleaved, and then what importing costs there.
 
     python benchmarks/install_time.py --repeats 2 --out benchmarks/results/install_time.json
 
 Each install is `python3.11 -m venv DIR` and `DIR/bin/pip install -q [--no-compile] -e ".[dev,bench]"` from the
-repository root (pip's download cache as the machine has it). After each `--no-compile` install, the seconds of a
-first and a second `pytest --collect-only` in that environment (which imports every test module and what they
-import) give what the first import pays for the bytecode pip did not write.
+repository root (pip's download cache as the machine has it), followed by one `pytest --collect-only` in that
+environment, which imports every test module and what they import: without pip's bytecode, every import compiles
+its modules from source, and where PYTHONDONTWRITEBYTECODE is set (as on the machine this was measured on) it does
+so again in every process, so the saving at install time is paid back by every worker and subprocess.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import platform
 import shutil
@@ -33,16 +35,15 @@ def _timed(cmd: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def install(mode: str, first_imports: list[float]) -> float:
-    """Seconds of one fresh install in `mode`; for no-compile, appends the first collection's extra seconds."""
+def install(mode: str, collections: dict[str, list[float]]) -> float:
+    """Seconds of one fresh install in `mode`; appends the seconds of a collection there to collections[mode]."""
     where = pathlib.Path(tempfile.mkdtemp(prefix="install-time-"))
     try:
         subprocess.run([sys.executable, "-m", "venv", str(where)], check=True)
         seconds = _timed([str(where / "bin" / "pip"), "install", "-q", *MODES[mode], "-e", ".[dev,bench]"])
-        if mode == "no-compile":
-            collect = [str(where / "bin" / "python"), "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"]
-            first_imports.append(_timed(collect) - _timed(collect))
-        print(f"{mode}: {seconds:.1f} s", flush=True)
+        collect = [str(where / "bin" / "python"), "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"]
+        collections.setdefault(mode, []).append(_timed(collect))
+        print(f"{mode}: install {seconds:.1f} s, a collection {collections[mode][-1]:.1f} s", flush=True)
         return seconds
     finally:
         shutil.rmtree(where, ignore_errors=True)
@@ -53,13 +54,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--out")
     a = ap.parse_args(argv)
-    t0, first_imports = time.perf_counter(), []
-    samples = interleaved({m: (lambda m=m: install(m, first_imports)) for m in MODES}, a.repeats)
+    t0, collections = time.perf_counter(), {}
+    samples = interleaved({m: (lambda m=m: install(m, collections)) for m in MODES}, a.repeats)
     medians = {m: statistics.median(t) for m, t in samples.items()}
-    result = {"machine": f"{platform.machine()}, {platform.system()}, {platform.python_version()}", "repeats": samples,
+    result = {"machine": f"{platform.machine()}, {platform.system()}, {platform.python_version()}",
+              "pythondontwritebytecode": os.environ.get("PYTHONDONTWRITEBYTECODE", ""), "repeats": samples,
               "median_s": {m: round(s, 1) for m, s in medians.items()},
               "ratio_to_compile": {m: round(s / medians["compile"], 3) for m, s in medians.items()},
-              "first_collection_extra_s": [round(s, 1) for s in first_imports]}  # fmt: skip
+              "collection_s": collections,
+              "collection_median_s": {m: round(statistics.median(t), 1) for m, t in collections.items()}}  # fmt: skip
     emit(result, "benchmarks.install_time", argv, t0, False, a.out)
 
 
