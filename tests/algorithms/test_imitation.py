@@ -51,11 +51,13 @@ def heuristic_samples(params, steps: int = 150):
     return jnp.asarray(np.stack(out_obs)), jnp.asarray(np.stack(out_act))
 
 
-def _action_error(trainer, weights, obs, target) -> float:
+def _action_error(trainer, weights, obs, target, active=None) -> float:
+    """(mean squared error of the actors' mode against target, over the `active` [B, N] searchers if given; dist)."""
     x = weights.norm(obs) if normalises_actor_inputs(trainer.config) else obs
     module = trainer.policy.make_actor(trainer.config, trainer.env_params)
     dist = apply_actors(module, weights.actor, x, shares_actor(trainer.config))
-    return float(jnp.mean((dist.mode() - target) ** 2)), dist
+    squared = np.asarray((dist.mode() - target) ** 2)
+    return float(np.mean(squared if active is None else squared[active])), dist
 
 
 def check_imitation(algo: str, tmp_path=None):
@@ -165,7 +167,8 @@ def test_dagger_on_a_family_imitates_each_worlds_heuristic_over_its_own_searcher
     obs, _, idx, worlds_of = jax.jit(pooled_reset, static_argnums=2)(k_env, pool, imitation.ENVS)
 
     def labels(world, o):  # the heuristic of `world` at a fresh episode's first observation, in the actors' units
-        actions, _ = make_heuristic(world).act(None, o, make_heuristic(world).init(None))
+        heuristic = make_heuristic(world)
+        actions, _ = heuristic.act(None, o, heuristic.init(None))
         return unscale_actions(actions, world)
 
     own = jax.jit(jax.vmap(labels))(worlds_of, obs)
@@ -175,14 +178,9 @@ def test_dagger_on_a_family_imitates_each_worlds_heuristic_over_its_own_searcher
     sizes = active.sum(-1)
     assert len(set(sizes.tolist())) > 1 and len(set(np.asarray(idx).tolist())) > 2  # several worlds and teams
 
+    untrained, imitated, to_other = (_action_error(plain, w, obs, target, active)[0]  # over each world's own searchers
+                                     for w, target in ((weights[0], own), (weights[1], own), (weights[1], other)))
     module = plain.policy.make_actor(plain.config, plain.env_params)
-
-    def error(w, target):  # mean squared error over each world's own searchers, by hand
-        x = w.norm(obs) if normalises_actor_inputs(plain.config) else obs
-        mode = np.asarray(apply_actors(module, w.actor, x, True).mode())
-        return float(np.mean(((mode - np.asarray(target)) ** 2)[active]))
-
-    untrained, imitated, to_other = error(weights[0], own), error(weights[1], own), error(weights[1], other)
     assert imitated < 0.1 * untrained and imitated < 0.1 * to_other, (untrained, imitated, to_other)
     # the loss's mask by hand: an absent searcher's error does not count
     o = jnp.zeros((3, 2, obs.shape[-1])).at[:, 0].set(obs[:3, 0])
