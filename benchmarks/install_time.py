@@ -1,10 +1,13 @@
-"""Seconds to install this checkout into a fresh virtual environment, as `make test` and `make demo` do, with pip
-byte-compiling every installed module and with `--no-compile`, interleaved, and then what importing costs there.
+"""Seconds to install this checkout into a fresh virtual environment, as `make test` and `make demo` do: pip
+byte-compiling every installed module, `--no-compile`, and `--no-compile` followed by `compileall` on every core,
+interleaved, and then what importing costs there.
 
     python benchmarks/install_time.py --repeats 2 --out benchmarks/results/install_time.json
 
 Each install is `python3.11 -m venv DIR` and `DIR/bin/pip install -q [--no-compile] -e ".[dev,bench]"` from the
-repository root (pip's download cache as the machine has it), followed by one `pytest --collect-only` in that
+repository root (pip's download cache as the machine has it), in mode "compileall" then
+`DIR/bin/python -m compileall -q -j 0 SITE-PACKAGES` (pip compiles module by module in one process; compileall
+with -j 0 spreads the files over every core), followed by one `pytest --collect-only` in that
 environment, which imports every test module and what they import: without pip's bytecode, every import compiles
 its modules from source, and where PYTHONDONTWRITEBYTECODE is set (as on the machine this was measured on) it does
 so again in every process, so the saving at install time is paid back by every worker and subprocess.
@@ -26,7 +29,7 @@ import time
 from uavsearch.bench.report import emit, interleaved
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-MODES = {"compile": [], "no-compile": ["--no-compile"]}
+MODES = {"compile": [], "no-compile": ["--no-compile"], "compileall": ["--no-compile"]}
 
 
 def _timed(cmd: list[str]) -> float:
@@ -41,6 +44,9 @@ def install(mode: str, collections: dict[str, list[float]]) -> float:
     try:
         subprocess.run([sys.executable, "-m", "venv", str(where)], check=True)
         seconds = _timed([str(where / "bin" / "pip"), "install", "-q", *MODES[mode], "-e", ".[dev,bench]"])
+        if mode == "compileall":
+            site = next((where / "lib").glob("python*/site-packages"))
+            seconds += _timed([str(where / "bin" / "python"), "-m", "compileall", "-q", "-j", "0", str(site)])
         collect = [str(where / "bin" / "python"), "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"]
         collections.setdefault(mode, []).append(_timed(collect))
         print(f"{mode}: install {seconds:.1f} s, a collection {collections[mode][-1]:.1f} s", flush=True)
