@@ -43,10 +43,16 @@ def over_spec(build):
     `build` sees the config without its world (`RunConfig.without_world`) and the spec only, and is
     cached on them: every world of one spec and algorithm config gets the same functions, the same
     Python objects, so jax.jit compiles each once per process however many worlds, runs, resumes or
-    evaluations use it. The Trainer returned binds `init` to this config's world and holds the config
-    and parameters themselves (what a run directory records), cached on its arguments too.
+    evaluations use it. `init` is jitted too (the world a traced argument): run op by op, its reset and
+    network inits were hundreds of small programs, each traced, lowered and looked up again in every
+    process. The Trainer returned binds `init` to this config's world and holds the config and parameters
+    themselves (what a run directory records), cached on its arguments too.
     """
-    core = functools.cache(build)
+
+    @functools.cache
+    def core(config, spec) -> Trainer:
+        t = build(config, spec)
+        return t._replace(init=jax.jit(t.init))
 
     @functools.cache
     def make_trainer(config, env_params=None) -> Trainer:
