@@ -164,14 +164,14 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     assert set(figures) == expected and all((out / "figures" / f).stat().st_size > 1000 for f in expected)
     assert figures["episode_evasive.gif"].startswith(f"{runs}/mappo_evasive_s0:")  # no NGASAC in this plan: the first algorithm
 
-    # A fresh clone of the reproduction: the raw records and figures, not the runs. Nothing is trained
-    # or evaluated again, the trajectory figures are kept, and the tables are the same.
+    # A fresh clone of the reproduction: the raw records and figures, not the runs. Nothing is trained,
+    # evaluated or drawn again (the trajectory figures kept without their runs, the others from the same
+    # records), and the tables are the same.
     from uavsearch.experiments.reproduce.cells import Budget, recorded
     from uavsearch.experiments.reproduce.run import QUICK_EPISODES
 
     shutil.move(runs, tmp_path / "elsewhere")
-    episodes = ("fig12.png", "episode_random.gif", "episode_evasive.gif")
-    kept = [*out.glob("raw/*.json"), *(out / "figures" / f for f in episodes)]
+    kept = [*out.glob("raw/*.json"), *(out / "figures" / f for f in expected)]
     stamps = {p: p.stat().st_mtime_ns for p in kept}
     for flags in (["--no-train"], []):
         clone = main([*args, "--seeds", "2", *flags])
@@ -311,10 +311,21 @@ def test_every_figure_of_the_raw_records_is_written_from_hand_made_ones(tmp_path
         assert (out / "figures" / name).stat().st_size > 1000, name
     assert json.loads((out / "figures" / "figures.json").read_text()) == dict(sorted(sources.items()))
     drawn = {name: (out / "figures" / name).read_bytes() for name in names}
+    stamps = {name: (out / "figures" / name).stat().st_mtime_ns for name in names}
+    assert write_figures(raw, out, ["table3"], episodes=False) == {k: v for k, v in sources.items() if "14" not in k}
+    assert {name: (out / "figures" / name).stat().st_mtime_ns for name in names} == stamps  # the same inputs: kept
+    assert set(json.loads((out / "figures" / "figures.json").read_text())) == names  # the index never drops one
     time.sleep(1.1)  # a PDF's creation date counts seconds: a later second must not change the bytes
-    write_figures(raw, out, ["table3"], episodes=False)  # a later call adds to the index, never drops from it
-    assert set(json.loads((out / "figures" / "figures.json").read_text())) == names
+    for name in names - {"fig8.png"}:
+        (out / "figures" / name).unlink()
+    write_figures(raw, out, ["table3", "table5"], episodes=False)  # each figure short of a file is drawn again
     assert all((out / "figures" / name).read_bytes() == drawn[name] for name in names)  # the same records, the same files
+    assert (out / "figures" / "fig8.png").stat().st_mtime_ns != stamps["fig8.png"]  # fig8.pdf was gone: both drawn
+    stamps = {name: (out / "figures" / name).stat().st_mtime_ns for name in names}
+    _full_record(raw, Cell("ablation1", "evasive", 1), 0.2)  # a record of Table 5 alone changes
+    write_figures(raw, out, ["table3", "table5"], episodes=False)
+    moved = {name for name in names if (out / "figures" / name).stat().st_mtime_ns != stamps[name]}
+    assert moved == {"fig14.png", "fig14.pdf"} and (out / "figures" / "fig14.png").read_bytes() != drawn["fig14.png"]
 
 
 @pytest.mark.slow

@@ -11,15 +11,20 @@
 
 Trajectories show NGASAC's seed-0 chosen checkpoint (the first algorithm of the plan when it has no
 NGASAC) on evaluation episode `EPISODE_SEED`, whatever its outcome, which each title states.
-`figures.json` names the source of every file.
+`figures.json` names the source of every file; `inputs.json` holds a digest of what each figure was drawn
+from (its records, or its chosen checkpoints' files, and the code that draws it), and a figure whose files
+are there with the same digest is not drawn again: the same inputs draw the same bytes (tested), so a
+rerun of `reproduce` that trained and evaluated nothing new spends no time on its figures.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import pathlib
 import sys
 import textwrap
+from importlib import metadata
 
 import matplotlib
 
@@ -191,46 +196,94 @@ def trajectories(panels: list[tuple], out: pathlib.Path, name: str, cols: int) -
     return _save(fig, out, name), episodes
 
 
+def _code() -> str:
+    """What draws a figure besides its inputs: the package's code and libraries (`stored.fingerprint`, which
+    names the CPU, as an episode's rounding does) and the versions of the libraries that plot and encode."""
+    from uavsearch import stored
+
+    versions = [f"{name}={metadata.version(name)}" for name in ("matplotlib", "imageio", "pillow")]
+    return ";".join([stored.fingerprint(), *versions])
+
+
+def _digest(*parts) -> str:
+    """SHA-256 of JSON-able parts and the drawing code (`_code`)."""
+    return hashlib.sha256(json.dumps([_code(), *parts], sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _checkpoint_files(policy: str) -> list[str]:
+    """A run checkpoint's files (and its run's config) as digests, in path order: what an episode of it depends on."""
+    from uavsearch.algorithms.common.rundir import PolicySpec
+
+    spec = PolicySpec.parse(policy)
+    run = spec.run
+    files = [run.config, *sorted(p for p in run.checkpoint(spec.checkpoint).rglob("*") if p.is_file())]
+    return [f"{p.name}:{hashlib.sha256(p.read_bytes()).hexdigest()}" for p in files if p.is_file()]
+
+
 def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episodes: bool = True) -> dict:
     """Write the figures of each table in `which` under out/figures from whatever raw records exist; returns
-    {file: its source}, also written to figures.json. `episodes=False` leaves out the trajectory figures
+    {file: its source} of those figures, also written to figures.json. A figure whose files are there, drawn
+    from the same inputs (`inputs.json`), is kept as it is. `episodes=False` leaves out the trajectory figures
     and GIFs, the only ones that need the chosen checkpoints (the run directories) beside the raw records."""
     from uavsearch.plotting.trajectories import episode_gif
 
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
+    index, inputs_path = fig_dir / "figures.json", fig_dir / "inputs.json"
+    before = json.loads(index.read_text()) if index.exists() else {}
+    inputs = json.loads(inputs_path.read_text()) if inputs_path.exists() else {}
     sources: dict[str, str] = {}
 
-    def note(paths, source):
-        sources.update({pathlib.Path(p).name: source for p in paths})
+    def draw(name: str, files: list[str], key: str, make) -> None:
+        """make() -> {file: source} draws figure `name` (its files), unless they are there from inputs `key`."""
+        if inputs.get(name) == key and all(f in before and (fig_dir / f).exists() for f in files):
+            sources.update({f: before[f] for f in files})
+            return
+        inputs.pop(name, None)  # until its files are all written
+        sources.update(make())
+        inputs[name] = key
+
+    def named(paths, source) -> dict:
+        return {pathlib.Path(p).name: source for p in paths}
+
+    def both(name: str) -> list[str]:
+        return [f"{name}.png", f"{name}.pdf"]
 
     groups = _by_evader(raw, TABLE3_ALGOS)
     if "table3" in which and groups:
-        note(learning_curves(groups, fig_dir, "fig8", "eval/reward_mean", "evaluation reward (mean)", 1.0), "raw/*.json curves")
-        note(learning_curves(groups, fig_dir, "fig9", "eval/success_rate", "evaluation success %", 100.0), "raw/*.json curves")
-        note(metric_lines(groups, fig_dir), "raw/*.json results")
-        note(time_bars(groups, fig_dir), "raw/*.json results")
+        for name, key, label, scale in (("fig8", "eval/reward_mean", "evaluation reward (mean)", 1.0),
+                                        ("fig9", "eval/success_rate", "evaluation success %", 100.0)):  # fmt: skip
+            draw(name, both(name), _digest(name, groups),
+                 lambda n=name, k=key, lb=label, sc=scale: named(learning_curves(groups, fig_dir, n, k, lb, sc), "raw/*.json curves"))
+        draw("fig10", both("fig10"), _digest("fig10", groups), lambda: named(metric_lines(groups, fig_dir), "raw/*.json results"))
+        draw("fig11", both("fig11"), _digest("fig11", groups), lambda: named(time_bars(groups, fig_dir), "raw/*.json results"))
     # Figure 12 and the GIFs: a typical success, the first one at least as long as the policy's mean task time
     panels = [(p[1], "S0", e, p[2]) for e in groups if (p := _trajectory_policy(raw, e))]
     if "table3" in which and episodes and panels and all(_here(p[0], "fig12 and the GIFs") for p in panels):
-        paths, recorded = trajectories(panels, fig_dir, "fig12", len(panels))
-        shown = zip(panels, recorded)
-        note(paths, "; ".join(f"{p[0]} on S0 ({p[2]}), episode seed {e['seed']}" for p, e in shown))
-        for (policy, _, evader, _), ep in zip(panels, recorded):
-            gif = fig_dir / f"episode_{evader}.gif"
-            episode_gif(ep["states"], ep["params"], gif, every=2)
-            note([gif], f"{policy} on S0 ({evader}), episode seed {ep['seed']}: {ep['outcome']}")
+
+        def fig12() -> dict:
+            paths, recorded = trajectories(panels, fig_dir, "fig12", len(panels))
+            shown = zip(panels, recorded)
+            drawn = named(paths, "; ".join(f"{p[0]} on S0 ({p[2]}), episode seed {e['seed']}" for p, e in shown))
+            for (policy, _, evader, _), ep in zip(panels, recorded):
+                gif = fig_dir / f"episode_{evader}.gif"
+                episode_gif(ep["states"], ep["params"], gif, every=2)
+                drawn.update(named([gif], f"{policy} on S0 ({evader}), episode seed {ep['seed']}: {ep['outcome']}"))
+            return drawn
+
+        files = [*both("fig12"), *(f"episode_{p[2]}.gif" for p in panels)]
+        draw("fig12", files, _digest("fig12", panels, [_checkpoint_files(p[0]) for p in panels]), fig12)
     # Figure 13: the family-trained policy where it has records (it never trained on S1-S5), else the S0-trained
     wanted = "table4" in which and episodes
     p = wanted and (_trajectory_policy(raw, MIXED, ("ngasac",)) or _trajectory_policy(raw, "evasive"))
     if p and _here(p[1], "fig13"):
-        panels = [(p[1], s, "evasive", None) for s in TABLE4_SCENARIOS[1:]]
-        paths, _ = trajectories(panels, fig_dir, "fig13", 3)
-        note(paths, f"{p[1]} on S1-S5 (evasive), episode seed {EPISODE_SEED}")
+        panels13 = [(p[1], s, "evasive", None) for s in TABLE4_SCENARIOS[1:]]
+        draw("fig13", both("fig13"), _digest("fig13", panels13, _checkpoint_files(p[1])),
+             lambda: named(trajectories(panels13, fig_dir, "fig13", 3)[0], f"{p[1]} on S1-S5 (evasive), episode seed {EPISODE_SEED}"))
     ablations = {a: r for a in TABLE5_ALGOS if (r := seed_records(raw, a, "evasive"))}
     if "table5" in which and ablations:
-        note(ablation_bars(ablations, fig_dir), "raw/*.json results")
-    index = fig_dir / "figures.json"  # every figure written so far, by this table's call or an earlier one's
-    written = {**(json.loads(index.read_text()) if index.exists() else {}), **sources}
-    index.write_text(json.dumps(dict(sorted(written.items())), indent=2) + "\n")
+        draw("fig14", both("fig14"), _digest("fig14", ablations), lambda: named(ablation_bars(ablations, fig_dir), "raw/*.json results"))
+    # every figure written so far, by this table's call or an earlier one's
+    index.write_text(json.dumps(dict(sorted({**before, **sources}.items())), indent=2) + "\n")
+    inputs_path.write_text(json.dumps(dict(sorted(inputs.items())), indent=2) + "\n")
     return sources
