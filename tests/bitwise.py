@@ -11,8 +11,10 @@ machine that recorded it (`host`, by `host_key()`) with its digests and the ship
 on their reports' episodes, and, under `hosts`, those of other machines recorded at the same code.
 `recorded()` gives this machine's; on a machine with no entry only the environment rollouts
 (the same on every machine recorded so far) are checked, and the rest is skipped saying how to
-record an entry: `python -m tests.bitwise --record` rewrites the reference (and drops the other
-machines' entries, which belonged to the old numbers); `--record-host` adds this machine's.
+record an entry: `python -m tests.bitwise --record` makes this machine the reference with its numbers
+at the code as it is, and keeps of the other machines' entries the numbers this machine computes
+unchanged (the same program gives each CPU its own old bits; a changed one is dropped there until that
+machine records again); `--record-host` adds this machine's.
 """
 
 from __future__ import annotations
@@ -160,6 +162,21 @@ def all_digests() -> dict:
     return out
 
 
+def others_kept(data: dict, entry: dict) -> dict:
+    """The other machines' entries of `data` (the reference's among them) with only the numbers that this
+    machine's new `entry` leaves as this machine had them."""
+    here = recorded() if data else {"digests": {}, "pretrained_success": None}
+    others = dict(data.get("hosts", {}))
+    if data.get("host") not in (None, host_key()):
+        others[data["host"]] = {k: data.get(k) for k in ("commit", "digests", "pretrained_success")}
+    others.pop(host_key(), None)
+    same = {k for k, v in entry["digests"].items() if here["digests"].get(k) == v}
+    succ = {k for k, v in (entry["pretrained_success"] or {}).items() if (here["pretrained_success"] or {}).get(k) == v}
+    return {h: {"commit": e["commit"], "digests": {k: v for k, v in e["digests"].items() if k in same},
+                "pretrained_success": {k: v for k, v in (e["pretrained_success"] or {}).items() if k in succ}}
+            for h, e in others.items()}  # fmt: skip
+
+
 if __name__ == "__main__":
     if sys.argv[1:] not in (["--record"], ["--record-host"]):
         raise SystemExit("usage: python -m tests.bitwise --record | --record-host")
@@ -168,7 +185,7 @@ if __name__ == "__main__":
     data = json.loads(PATH.read_text()) if PATH.exists() else {}
     entry = {"commit": git_commit(), "digests": all_digests(), "pretrained_success": pretrained_success()}
     if sys.argv[1:] == ["--record"]:
-        data = {"host": host_key(), **entry, "hosts": {}}
+        data = {"host": host_key(), **entry, "hosts": others_kept(data, entry)}
     else:
         data.setdefault("hosts", {})[host_key()] = entry
     PATH.parent.mkdir(exist_ok=True)
