@@ -89,7 +89,8 @@ def check_imitation(algo: str, tmp_path=None):
         assert steps == [0, imitating.config.eval_every]
 
 
-@pytest.mark.parametrize("algo", ["mappo", "ngasac"])
+# NGASAC's is slow (the same imitation as MAPPO's through `with_imitation`, with the flow actor): 20-26 s
+@pytest.mark.parametrize("algo", ["mappo", pytest.param("ngasac", marks=pytest.mark.slow)])
 def test_dagger_actors_act_like_the_heuristic(algo, tmp_path):
     check_imitation(algo, tmp_path if algo == "mappo" else None)
 

@@ -212,6 +212,7 @@ def test_seed_groups_join_the_cells_that_differ_only_by_seed():
     assert sorted(c for g in seed_groups(cells("all", 3)) for c in g.cells) == cells("all", 3)  # each cell once
 
 
+@pytest.mark.slow  # 20-40 s; the seed groups themselves are `train --num-seeds`' (tests/test_cli.py)
 def test_seeds_together_train_each_group_in_one_program_then_evaluate_every_cell(tmp_path):
     from uavsearch.algorithms.common.runner import group_size
     from uavsearch.experiments.reproduce.cells import Budget
