@@ -217,7 +217,7 @@ def _checkpoint_files(policy: str) -> list[str]:
     spec = PolicySpec.parse(policy)
     run = spec.run
     files = [run.config, *sorted(p for p in run.checkpoint(spec.checkpoint).rglob("*") if p.is_file())]
-    return [f"{p.name}:{hashlib.sha256(p.read_bytes()).hexdigest()}" for p in files if p.is_file()]
+    return [f"{p.relative_to(run.path)}:{hashlib.sha256(p.read_bytes()).hexdigest()}" for p in files if p.is_file()]
 
 
 def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episodes: bool = True) -> dict:
