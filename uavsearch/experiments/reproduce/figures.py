@@ -19,6 +19,7 @@ rerun of `reproduce` that trained and evaluated nothing new spends no time on it
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import pathlib
@@ -196,9 +197,11 @@ def trajectories(panels: list[tuple], out: pathlib.Path, name: str, cols: int) -
     return _save(fig, out, name), episodes
 
 
+@functools.lru_cache(maxsize=1)
 def _code() -> str:
     """What draws a figure besides its inputs: the package's code and libraries (`stored.fingerprint`, which
-    names the CPU, as an episode's rounding does) and the versions of the libraries that plot and encode."""
+    names the CPU, as an episode's rounding does) and the versions of the libraries that plot and encode
+    (fixed for a process, as the fingerprint is)."""
     from uavsearch import stored
 
     versions = [f"{name}={metadata.version(name)}" for name in ("matplotlib", "imageio", "pillow")]
@@ -216,8 +219,8 @@ def _checkpoint_files(policy: str) -> list[str]:
 
     spec = PolicySpec.parse(policy)
     run = spec.run
-    files = [run.config, *sorted(p for p in run.checkpoint(spec.checkpoint).rglob("*") if p.is_file())]
-    return [f"{p.relative_to(run.path)}:{hashlib.sha256(p.read_bytes()).hexdigest()}" for p in files if p.is_file()]
+    files = [p for p in (run.config, *sorted(run.checkpoint(spec.checkpoint).rglob("*"))) if p.is_file()]
+    return [f"{p.relative_to(run.path)}:{hashlib.sha256(p.read_bytes()).hexdigest()}" for p in files]
 
 
 def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episodes: bool = True) -> dict:
@@ -239,7 +242,6 @@ def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episod
         if inputs.get(name) == key and all(f in before and (fig_dir / f).exists() for f in files):
             sources.update({f: before[f] for f in files})
             return
-        inputs.pop(name, None)  # until its files are all written
         sources.update(make())
         inputs[name] = key
 
