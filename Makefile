@@ -5,9 +5,14 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test test-slow bench clean
 
+# uv installs what pip would, a few times faster (benchmarks/results/install_time_uv.json); pip where uv
+# cannot be had
+INSTALL = $(BIN)/pip install -q uv && $(BIN)/uv pip install -q --python $(BIN)/python --compile-bytecode -e
+PIP_INSTALL = $(BIN)/pip install -q -e
+
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
-	$(BIN)/pip install -q -e ".[dev,bench]"
+	$(INSTALL) ".[dev,bench]" || $(PIP_INSTALL) ".[dev,bench]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -20,7 +25,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q $(XDIST)
 
 test-slow: $(STAMP)
-	$(BIN)/pip install -q -e ".[dev,bench,ray]"
+	$(INSTALL) ".[dev,bench,ray]" || $(PIP_INSTALL) ".[dev,bench,ray]"
 	$(BIN)/python -m pytest -q -m slow $(XDIST)
 
 bench: $(STAMP)

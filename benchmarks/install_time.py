@@ -1,8 +1,9 @@
-"""Seconds to install this checkout into a fresh virtual environment, as `make test` and `make demo` do: pip
-byte-compiling every installed module, `--no-compile`, and `--no-compile` followed by `compileall` on every core,
-interleaved, and then what importing costs there.
+"""Seconds to install this checkout into a fresh virtual environment: pip byte-compiling every installed module,
+`--no-compile`, `--no-compile` followed by `compileall` on every core, and uv (installed by pip, then installing
+the package with `--compile-bytecode`, as `make test` and `make demo` do), interleaved, and then what importing
+costs there.
 
-    python benchmarks/install_time.py --repeats 2 --out benchmarks/results/install_time.json
+    python benchmarks/install_time.py --repeats 2 --modes compile uv --out benchmarks/results/install_time_uv.json
 
 Each install is `python3.11 -m venv DIR` and `DIR/bin/pip install -q [--no-compile] -e ".[dev,bench]"` from the
 repository root (pip's download cache as the machine has it), in mode "compileall" then
@@ -29,7 +30,8 @@ import time
 from uavsearch.bench.report import emit, interleaved
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-MODES = {"compile": [], "no-compile": ["--no-compile"], "compileall": ["--no-compile"]}
+MODES = {"compile": [], "no-compile": ["--no-compile"], "compileall": ["--no-compile"], "uv": []}
+UV = ["pip", "install", "-q", "--compile-bytecode"]  # uv's pip interface; it compiles on every core
 
 
 def _timed(cmd: list[str]) -> float:
@@ -43,7 +45,12 @@ def install(mode: str, collections: dict[str, list[float]]) -> float:
     where = pathlib.Path(tempfile.mkdtemp(prefix="install-time-"))
     try:
         subprocess.run([sys.executable, "-m", "venv", str(where)], check=True)
-        seconds = _timed([str(where / "bin" / "pip"), "install", "-q", *MODES[mode], "-e", ".[dev,bench]"])
+        if mode == "uv":  # as the Makefile: uv installed by pip, then the package by uv
+            seconds = _timed([str(where / "bin" / "pip"), "install", "-q", "uv"])
+            python = ["--python", str(where / "bin" / "python")]
+            seconds += _timed([str(where / "bin" / "uv"), *UV, *python, "-e", ".[dev,bench]"])
+        else:
+            seconds = _timed([str(where / "bin" / "pip"), "install", "-q", *MODES[mode], "-e", ".[dev,bench]"])
         if mode == "compileall":
             site = next((where / "lib").glob("python*/site-packages"))
             seconds += _timed([str(where / "bin" / "python"), "-m", "compileall", "-q", "-j", "0", str(site)])
@@ -58,15 +65,16 @@ def install(mode: str, collections: dict[str, list[float]]) -> float:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--modes", nargs="+", choices=list(MODES), default=list(MODES))
     ap.add_argument("--out")
     a = ap.parse_args(argv)
     t0, collections = time.perf_counter(), {}
-    samples = interleaved({m: (lambda m=m: install(m, collections)) for m in MODES}, a.repeats)
+    samples = interleaved({m: (lambda m=m: install(m, collections)) for m in a.modes}, a.repeats)
     medians = {m: statistics.median(t) for m, t in samples.items()}
     result = {"machine": f"{platform.machine()}, {platform.system()}, {platform.python_version()}",
               "pythondontwritebytecode": os.environ.get("PYTHONDONTWRITEBYTECODE", ""), "repeats": samples,
               "median_s": {m: round(s, 1) for m, s in medians.items()},
-              "ratio_to_compile": {m: round(s / medians["compile"], 3) for m, s in medians.items()},
+              "ratio_to_first": {m: round(s / medians[a.modes[0]], 3) for m, s in medians.items()},
               "collection_s": collections,
               "collection_median_s": {m: round(statistics.median(t), 1) for m, t in collections.items()}}  # fmt: skip
     emit(result, "benchmarks.install_time", argv, t0, False, a.out)
