@@ -2,7 +2,7 @@
 
     python benchmarks/update_batch.py --batch-sizes 256 512 1024 --out benchmarks/results/update_batch.json
 
-Each size's update is timed as `uavsearch.bench.update_latency` times it (a jitted scan of `--updates`
+Each size's update is timed by `uavsearch.bench.update_latency.update_timer`, as that benchmark times it (a jitted scan of `--updates`
 updates on a replay filled by warm-up steps, the trainer's compiler options, S0, Table 2 otherwise). If an
 update cost the same at any batch, the machine would be idle most of each update, and K seeds vmapped into
 one program (a K-fold batch for every kernel) or a larger batch with fewer updates would come almost free;
@@ -28,11 +28,11 @@ def main() -> None:
     from uavsearch.algorithms.sac.config import SACConfig
     from uavsearch.algorithms.sac.train import make_trainer
     from uavsearch.bench.report import emit, interleaved
-    from uavsearch.bench.update_latency import _timers
+    from uavsearch.bench.update_latency import update_timer
 
     t0 = time.perf_counter()
-    timers = {str(b): _timers(make_trainer(SACConfig(buffer_size=10_000, batch_size=b)), a.updates, 1)[0]
-              for b in a.batch_sizes}  # fmt: skip
+    timers = {str(b): update_timer(make_trainer(SACConfig(buffer_size=10_000, batch_size=b)), a.updates)
+              for b in a.batch_sizes}
     samples = interleaved(timers, a.repeats)
     first = str(a.batch_sizes[0])
     out = {"update_ms": {b: statistics.median(s) for b, s in samples.items()},

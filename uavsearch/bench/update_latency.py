@@ -41,10 +41,10 @@ def filled_run(trainer):
     return run, state
 
 
-def _timers(trainer, updates: int, steps: int):
-    """(update timer, train-step timer) of an off-policy trainer, jitted with its compiler options;
-    each returns ms per update / per step."""
-    run, state = filled_run(trainer)
+def update_timer(trainer, updates: int, state=None):
+    """A timer of an off-policy trainer's update, jitted with its compiler options (a scan of `updates` updates
+    from `state`, by default one after WARMUP_STEPS), compiled by one call; it returns ms per update."""
+    state = filled_run(trainer)[1] if state is None else state
 
     @partial(jax.jit, compiler_options=trainer.compiler_options or None)
     def many_updates(state, key):
@@ -55,12 +55,22 @@ def _timers(trainer, updates: int, steps: int):
         jax.block_until_ready(many_updates(state, jax.random.PRNGKey(1)))
         return (time.perf_counter() - t) / updates * 1e3
 
+    time_updates()  # compile
+    return time_updates
+
+
+def _timers(trainer, updates: int, steps: int):
+    """(update timer, train-step timer) of an off-policy trainer, jitted with its compiler options;
+    each returns ms per update / per step."""
+    run, state = filled_run(trainer)
+
     def time_steps():
         t = time.perf_counter()
         jax.block_until_ready(run(state, steps))
         return (time.perf_counter() - t) / steps * 1e3
 
-    time_updates(), time_steps()  # compile
+    time_updates = update_timer(trainer, updates, state)
+    time_steps()  # compile
     return time_updates, time_steps
 
 
