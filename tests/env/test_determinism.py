@@ -1,7 +1,8 @@
 """Determinism: same key, same trajectory bit for bit; vmapped equals one by one; step compiles once.
 
 A vmapped program and a single-env program are compiled separately, so they may differ in the
-last bit of a float (seen: 1.2e-7 after 200 steps); the same program is bitwise reproducible.
+last bits of a float (seen: 1.2e-7 relative after 200 steps, on a return of -129.4 an absolute 1.5e-5), so
+they are compared to a few ulps; the same program is bitwise reproducible.
 """
 
 import jax
@@ -52,7 +53,7 @@ def test_vmapped_equals_one_by_one():
         solo = RUN(keys[i], 200)
         got = jax.tree.map(lambda x: x[i], batched)
         for x, y in zip(jax.tree.leaves(got), jax.tree.leaves(solo)):
-            np.testing.assert_allclose(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64), rtol=0, atol=1e-5)
+            np.testing.assert_allclose(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64), rtol=1e-6, atol=1e-5)
         np.testing.assert_array_equal(np.asarray(got[0].phase), np.asarray(solo[0].phase))
         np.testing.assert_array_equal(np.asarray(got[3]), np.asarray(solo[3]))
 

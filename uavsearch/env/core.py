@@ -197,12 +197,19 @@ def step(key: jax.Array, state: EnvState, actions: jax.Array, params):
     state and those of the step's end: those computed from the picked state, within one float32 ulp, but
     a reset state's are nearly free under vmap (all but the fresh evader is the world's, one value for the
     whole batch), and the step's end's are needed for `final_obs` anyway (benchmarks/step_outputs.py).
+    A world of a fixed layout keeps its obstacles and free cells through the reset: a state must be stepped
+    in the world it was reset in (`algorithms.common.trainer.pooled_step` resets in a new world itself).
     """
     params = as_env(params)
     k_step, k_reset = rng.split(key)
     obs, new_state, reward, terminated, truncated, info = step_env(k_step, state, actions, params)
     done = terminated | truncated
     obs_reset, state_reset = reset(k_reset, params)
+    if not params.spec.random_layout:
+        # a fixed layout: the state holds the world's obstacles and free cells already, so they are not picked
+        # (the same values either way; picking the free-cell grid cost about 6% of a vmapped step:
+        # benchmarks/results/world_throughput_fixed_layout.json)
+        state_reset = state_reset._replace(obstacles=new_state.obstacles, free=new_state.free)
 
     def pick(fresh, ended):
         return jax.tree.map(lambda r, s: jnp.where(done, r, s), fresh, ended)
