@@ -168,3 +168,47 @@ def test_the_evader_speed_curriculum_rises_from_0_8_to_1_2_of_the_worlds_own_ove
         start = state._replace(step=jnp.int32(step))
         moved = run(start, 1)[0].env.target_pos[0, 0] - start.env.target_pos[0, 0]
         assert float(jnp.linalg.norm(moved)) == pytest.approx(12.0 * factor, rel=1e-5)
+
+
+@pytest.mark.slow  # two family programs compiled: about 40 s from an empty cache on one core
+def test_a_pooled_step_equals_the_environments_own_auto_reset_followed_by_one_in_the_new_world():
+    """pooled_step steps without env.core.step's auto-reset and resets an ended episode once, in its new world:
+    the same outputs as core.step (auto-reset in the old world) whose ended episodes are then replaced."""
+    from uavsearch import rng
+    from uavsearch.algorithms.common.trainer import pick_worlds, pooled_reset, pooled_step
+    from uavsearch.env.core import critic_inputs, reset, step
+
+    config = make_config("mappo", **TINY)
+    pool = training_env(config, config.make_env_params())
+    e = 6
+    _, states, idx, _ = pooled_reset(jax.random.PRNGKey(0), pool, e)
+    states = states._replace(t=jnp.where(jnp.arange(e) % 2 == 0, 139, 5).astype(jnp.int32))  # half of them end now
+    actions = jax.random.uniform(jax.random.PRNGKey(1), (e, 6, 2), minval=-1.0, maxval=1.0)
+    key = jax.random.PRNGKey(2)
+
+    def former(key, states, actions, idx):
+        from uavsearch.env.dynamics import scale_actions
+
+        k_env, k_pick, k_reset = rng.split(key, 3)
+        envs = pick_worlds(pool, idx)
+        obs, st, reward, term, trunc, info = jax.vmap(step)(rng.split(k_env, e), states,
+                                                            jax.vmap(scale_actions)(actions, envs), envs)
+        done = term | trunc
+        idx2 = jnp.where(done, jax.random.randint(k_pick, (e,), 0, 8), idx)
+        fresh = pick_worlds(pool, idx2)
+        obs0, st0 = jax.vmap(reset)(rng.split(k_reset, e), fresh)
+        g0, graph0 = jax.vmap(critic_inputs)(st0, fresh)
+        at_end = lambda a, b: jnp.where(done.reshape(done.shape + (1,) * (a.ndim - 1)), a, b)  # noqa: E731
+        info = {**info, "global_state": at_end(g0, info["global_state"]),
+                "graph": jax.tree.map(at_end, graph0, info["graph"])}
+        return at_end(obs0, obs), jax.tree.map(at_end, st0, st), reward, term, trunc, info, idx2
+
+    want = jax.jit(former)(key, states, actions, idx)
+    got = jax.jit(lambda *a: pooled_step(*a)[:7])(key, states, actions, pool, idx)
+    assert np.asarray(want[3] | want[4]).sum() == 3  # the three that ended
+    for g, w in zip(jax.tree.leaves(got), jax.tree.leaves(want)):
+        if np.issubdtype(np.asarray(w).dtype, np.floating):
+            np.testing.assert_allclose(np.asarray(g), np.asarray(w), rtol=1e-6, atol=1e-5)
+        else:
+            np.testing.assert_array_equal(np.asarray(g), np.asarray(w))
+    assert set(got[5]) == set(want[5])

@@ -84,3 +84,23 @@ def test_true_final_observation_survives_auto_reset():
     assert np.abs(np.asarray(obs_end) - np.asarray(obs_new)).max() > 0.1
     assert int(s_out.t) == 0 and int(info["final_state"].t) == 140
     np.testing.assert_array_equal(np.asarray(s_out.target_pos), np.asarray(s_new.target_pos))
+
+
+def test_auto_reset_layout_drawn_or_kept():
+    """A reset in S3 draws new obstacles and the state's free cells follow them; a fixed layout (S0) keeps the
+    world's, which `step` leaves unpicked."""
+    from uavsearch.env import grid, make
+    from uavsearch.env.world import bind
+
+    for name, drawn in (("S3", True), ("S0", False)):
+        p = make(name, "random")
+        _, s = reset(jax.random.PRNGKey(1), p)
+        s = s._replace(t=jnp.int32(p.max_steps - 1))
+        _, s_out, _, _, trunc, _ = STEP(jax.random.PRNGKey(2), s, jnp.zeros((p.n_agents, 2)), p)
+        assert bool(trunc) and int(s_out.t) == 0
+        want_free = grid.free_bits(s_out.obstacles, p.grid_cells, p.cell_size)
+        np.testing.assert_array_equal(np.asarray(s_out.free), np.asarray(want_free))
+        moved = not np.array_equal(np.asarray(s_out.obstacles), np.asarray(s.obstacles))
+        assert moved == drawn, name
+        if not drawn:
+            np.testing.assert_array_equal(np.asarray(s_out.free), np.asarray(bind(p).world.free))

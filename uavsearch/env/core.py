@@ -214,11 +214,17 @@ def step(key: jax.Array, state: EnvState, actions: jax.Array, params):
     def pick(fresh, ended):
         return jax.tree.map(lambda r, s: jnp.where(done, r, s), fresh, ended)
 
-    out = dict(info, final_obs=obs, final_global_state=info["global_state"], final_graph=info["graph"],
-               final_state=new_state)  # fmt: skip
+    out = with_final(obs, new_state, info)
     fresh = critic_inputs(state_reset, params)
     out["global_state"], out["graph"] = pick(fresh, (info["global_state"], info["graph"]))
     return pick(obs_reset, obs), pick(state_reset, new_state), reward, terminated, truncated, out
+
+
+def with_final(obs: jax.Array, state: EnvState, info: dict) -> dict:
+    """`step_env`'s info with the step's end kept under final_* (obs, global state, graph, state), as `step`
+    returns it before an auto-reset replaces the rest."""
+    return dict(info, final_obs=obs, final_global_state=info["global_state"], final_graph=info["graph"],
+                final_state=state)
 
 
 def critic_inputs(state: EnvState, params):

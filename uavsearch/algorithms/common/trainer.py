@@ -132,16 +132,19 @@ def pooled_step(key: jax.Array, env_state, actions_unit: jax.Array, pool, idx: j
     sampling) by `learnability_weights`. (obs, states, reward, terminated, truncated, info, new idx [E], the stepped
     worlds' active searchers [E, N], the success averages after this step or None); info's global state and graph
     are those of the fresh episode where one began, as `env.core.step` gives them, and its final_* those of the
-    step's end."""
+    step's end. The environments step without `env.core.step`'s own auto-reset (`step_env`, with the step key
+    `step` would give it): an ended episode is reset once, in its new world."""
     from uavsearch import rng
-    from uavsearch.env.core import critic_inputs, reset, step
+    from uavsearch.env.core import critic_inputs, reset, step_env, with_final
     from uavsearch.env.dynamics import scale_actions
 
     e, n_pool = idx.shape[0], jax.tree.leaves(pool)[0].shape[0]
     k_env, k_pick, k_reset = rng.split(key, 3)
     envs = pick_worlds(pool, idx)
     actions = jax.vmap(scale_actions)(actions_unit, envs)
-    obs, env_state, reward, term, trunc, info = jax.vmap(step)(rng.split(k_env, e), env_state, actions, envs)
+    k_steps = jax.vmap(lambda k: rng.split(k)[0])(rng.split(k_env, e))
+    obs, env_state, reward, term, trunc, info = jax.vmap(step_env)(k_steps, env_state, actions, envs)
+    info = with_final(obs, env_state, info)
     done = term | trunc
     if success is None:
         picked = jax.random.randint(k_pick, (e,), 0, n_pool)
