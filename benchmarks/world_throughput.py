@@ -23,7 +23,8 @@ and the ratios to it are reported too.
 
     python benchmarks/world_throughput.py --base a3830cf --algos mappo ngasac --out benchmarks/results/trainer_world.json
 
-With `--algos`, the workers time training instead: each algorithm's default config on S0 (evasive), its
+With `--algos`, the workers time training instead: each algorithm's default config on S0 (evasive; another
+scenario, or family:train, with `--train-scenario`), its
 run loop (`trainer.jit_run`) over `--train-steps` environment steps per call, on one device (as `uavsearch
 train` runs), from a state warmed by one call; the new code's trainers step the world they hold in their
 state (traced), the old ones closed over it.
@@ -50,7 +51,7 @@ def _xla_flags() -> str:
     return DEVICES_FLAG + (" " + WIDE_FLAG if _has_avx512() else "")
 
 
-def train_worker(algos: list[str], steps: dict) -> None:
+def train_worker(algos: list[str], steps: dict, scenario: str = "S0") -> None:
     """Compile each algorithm's run loop (in the checkout this process imports), run it once, then answer
     each stdin line (an algorithm) with the environment steps per second of one more call."""
     import jax
@@ -62,7 +63,8 @@ def train_worker(algos: list[str], steps: dict) -> None:
     timers = {}
     for algo in algos:
         cls, make_trainer = TRAINERS[algo]
-        trainer = make_trainer(cls(algo=algo, scenario="S0", evader="evasive"))
+        evader = None if ":" in scenario else "evasive"  # a family draws each world's evader
+        trainer = make_trainer(cls(algo=algo, scenario=scenario, evader=evader))
         run, n = jit_run(trainer, donate=True), steps[algo]
         box = [jax.block_until_ready(run(jax.tree.map(jnp.copy, trainer.init(jax.random.PRNGKey(0))), n)[0])]
 
@@ -189,7 +191,7 @@ class Worker:
         cmd = [python, str(pathlib.Path(__file__).resolve()), role, "--num-envs", str(a.num_envs),
                "--steps", str(a.steps), "--scenarios", *a.scenarios] + (["--traced"] if traced else [])  # fmt: skip
         if a.algos:
-            cmd += ["--algos", *a.algos, "--train-steps", *map(str, a.train_steps)]
+            cmd += ["--algos", *a.algos, "--train-steps", *map(str, a.train_steps), "--train-scenario", a.train_scenario]
         else:
             env["XLA_FLAGS"] = _xla_flags()
         self.proc = subprocess.Popen(cmd, cwd=checkout, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -231,6 +233,7 @@ def main() -> None:
     ap.add_argument("--out", default=None)
     ap.add_argument("--algos", nargs="*", default=[], help="time these algorithms' training instead")
     ap.add_argument("--train-steps", nargs="*", type=int, default=[], help="environment steps per call, one per algo")
+    ap.add_argument("--train-scenario", default="S0", help="the scenario (or family:train) the trainings run on")
     ap.add_argument("--jaxmarl-python", default=None, help="an interpreter with jaxmarl: also time its MPE simple_tag")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--jaxmarl-worker", action="store_true", help=argparse.SUPPRESS)
@@ -242,7 +245,7 @@ def main() -> None:
         return jaxmarl_worker(a.num_envs, a.steps)
     if a.worker:
         if a.algos:
-            return train_worker(a.algos, dict(zip(a.algos, a.train_steps)))
+            return train_worker(a.algos, dict(zip(a.algos, a.train_steps)), a.train_scenario)
         return worker(a.scenarios, a.num_envs, a.steps, a.traced)
     if a.algos:
         return compare_training(a)
@@ -309,7 +312,7 @@ def compare_training(a) -> None:
                             "new_over_old": med([n / o for n, o in zip(rates[algo, "new"], rates[algo, "old"])]),
                             "steps_per_call": steps, "repeats": {k: rates[algo, k] for k in workers}}
                      for algo, steps in zip(a.algos, a.train_steps)},
-           "repeats": a.repeats, "base": a.base,
+           "repeats": a.repeats, "base": a.base, "scenario": a.train_scenario,
            "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"}  # fmt: skip
     emit(out, "benchmarks/world_throughput.py", None, t0, False, a.out)
 
