@@ -6,6 +6,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import pytest
 
 from uavsearch.algorithms.sac import losses
@@ -57,3 +58,18 @@ def test_alpha_loss_and_its_gradient_by_hand():
     # entropy below the target (logp high) raises alpha
     assert float(jax.grad(losses.alpha_loss)(log_alpha, jnp.array([8.0, 8.0]), target)) < 0
     assert math.isclose(float(losses.alpha_loss(0.0, jnp.array([6.0]), target)), 0.0, abs_tol=1e-7)
+
+
+def test_anchor_pull_by_hand_over_the_active_searchers():
+    q = jnp.array([[-2.0, 4.0], [-3.0, 1.0]])  # min over twin -3, 1: mean |.| = 2
+    start = jnp.zeros((2, 2, 2))  # [B, N, D]
+    mode = jnp.array([[[0.1, 0.2], [0.5, 0.0]], [[0.0, -0.3], [1.0, 1.0]]])
+    # squared distances per searcher: 0.05, 0.25 | 0.09, 2.0
+    assert float(losses.anchor_pull(q, mode, start)) == pytest.approx(2.0 * (0.05 + 0.25 + 0.09 + 2.0) / 4)
+    active = jnp.array([[True, False], [True, False]])  # the second searcher absent from both worlds
+    assert float(losses.anchor_pull(q, mode, start, active)) == pytest.approx(2.0 * (0.05 + 0.09) / 2)
+    # the start and the critics are held fixed; the actions are pulled back towards the start
+    g_mode, g_start, g_q = jax.grad(losses.anchor_pull, argnums=(1, 2, 0))(q, mode, start, active)
+    assert float(jnp.abs(g_start).max()) == 0.0 and float(jnp.abs(g_q).max()) == 0.0
+    np.testing.assert_allclose(g_mode[:, 0], 2.0 * 2.0 * mode[:, 0] / 2, rtol=1e-6)
+    assert float(jnp.abs(g_mode[:, 1]).max()) == 0.0

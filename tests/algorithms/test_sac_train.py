@@ -13,8 +13,10 @@ import numpy as np
 import pytest
 
 from uavsearch.algorithms.common.runner import RunDirError, train_run
+from uavsearch.algorithms.common.team import normalises_actor_inputs
 from uavsearch.algorithms.common.trainer import jit_run, library_dots_only
 from uavsearch.algorithms.sac.config import SACConfig
+from uavsearch.algorithms.sac.networks import make_networks
 from uavsearch.algorithms.sac.train import make_trainer
 from uavsearch.env.make import make
 from tests.helpers import leaves_equal, tiny_config
@@ -186,3 +188,39 @@ def test_a_finished_run_extends_to_the_run_trained_straight(tmp_path):
     assert json.loads((tmp_path / "extended" / "config.json").read_text())["steps"] == TINY.steps + CHUNK
     with pytest.raises(RunDirError, match="would shorten it"):
         train_run(short, tmp_path / "extended", 0, **quiet)
+
+
+def _anchored(weight: float):
+    return make_trainer(SACConfig(**{**TINY.__dict__, "anchor_weight": weight}))
+
+
+def test_the_anchor_is_a_copy_of_the_start_actors_and_absent_at_weight_zero():
+    """Traced only: the default learner has no anchor leaves (its checkpoints are unchanged); an anchored one
+    holds one more copy of the actors, equal to them at the start."""
+    key = jax.random.PRNGKey(0)
+    plain, anchored = jax.eval_shape(make_trainer(TINY).init, key), jax.eval_shape(_anchored(0.4).init, key)
+    assert plain.learner.anchor is None
+    n_actor = len(jax.tree.leaves(plain.learner.actor))
+    assert len(jax.tree.leaves(anchored.learner)) == len(jax.tree.leaves(plain.learner)) + n_actor
+    assert jax.tree.structure(anchored.learner.anchor) == jax.tree.structure(anchored.learner.actor)
+
+
+@pytest.mark.slow
+def test_an_anchored_actor_stays_nearer_its_start_and_the_anchor_never_moves():
+    key = jax.random.PRNGKey(0)
+    trainer, plain = _anchored(100.0), make_trainer(TINY)
+    start = trainer.init(key)
+    assert leaves_equal(start.learner.anchor, start.learner.actor)
+    ts, metrics = jit_run(trainer, donate=True)(jax.tree.map(jnp.copy, start), CHUNK)
+    free, _ = jit_run(plain, donate=True)(jax.tree.map(jnp.copy, plain.init(key)), CHUNK)
+    assert leaves_equal(ts.learner.anchor, start.learner.actor)
+    assert not leaves_equal(ts.learner.actor, start.learner.actor)
+    pull = np.asarray(metrics["losses/anchor"])
+    assert np.all(pull[: TINY.batch_size - 1] == 0) and np.all(np.isfinite(pull)) and pull.max() > 0
+    nets = make_networks(TINY, TINY.make_env_params())
+    obs = ts.norm(start.obs) if normalises_actor_inputs(TINY) else start.obs  # as the actors read them
+
+    def drift(actor):
+        return float(jnp.mean((nets.mode(actor, obs) - nets.mode(start.learner.actor, obs)) ** 2))
+
+    assert drift(ts.learner.actor) < 0.5 * drift(free.learner.actor)

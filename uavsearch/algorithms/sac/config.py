@@ -22,7 +22,7 @@ class SACConfig(OffPolicyConfig):
     """NGASAC and its variants (by default one gradient update per environment step once a batch is stored)."""
 
     POSITIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.POSITIVE, "heads", "gat_features", "lr_alpha", "init_alpha")
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.NONNEGATIVE, "flows")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.NONNEGATIVE, "flows", "anchor_weight")
     UNIT: ClassVar[tuple[str, ...]] = (*OffPolicyConfig.UNIT, "dropout")
 
     algo: Algo = "ngasac"
@@ -39,6 +39,10 @@ class SACConfig(OffPolicyConfig):
     """dropout rate in the critics (Table 2)"""
     init_alpha: float = 1.0
     """initial temperature (choice)"""
+    anchor_weight: float = 0.0
+    """a pull of the actors' deterministic actions towards their start's (the imitated actors with --imitation
+    dagger), in units of the critics' mean |Q| as TD3+BC scales its behaviour term (0.4 is its alpha of 2.5);
+    0: the paper's actor loss, eq. 45 (choice, beyond the paper)"""
 
     @property
     def use_flows(self) -> bool:

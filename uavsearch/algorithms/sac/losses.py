@@ -28,6 +28,18 @@ def actor_loss(q: jax.Array, logp: jax.Array, alpha) -> jax.Array:
     return jnp.mean(jax.lax.stop_gradient(alpha) * logp - jnp.min(q, 0))
 
 
+def anchor_pull(q: jax.Array, mode: jax.Array, start_mode: jax.Array, active=None) -> jax.Array:
+    """The mean squared distance of the actors' deterministic actions [B, N, D] from their start's (held fixed),
+    over the active searchers (`active` [B, N]; None: all), times the critics' mean |min_k Q| (q [2, B], held
+    fixed): TD3+BC's scaling (Fujimoto & Gu 2021), so that a weight reads the same whatever the rewards' scale."""
+    sq = jnp.sum((mode - jax.lax.stop_gradient(start_mode)) ** 2, -1)
+    if active is None:
+        mean_sq = jnp.mean(sq)
+    else:
+        mean_sq = jnp.sum(jnp.where(active, sq, 0.0)) / jnp.maximum(jnp.sum(active), 1)
+    return jax.lax.stop_gradient(jnp.mean(jnp.abs(jnp.min(q, 0)))) * mean_sq
+
+
 def target_entropy(n_agents: int, active=None):
     """H_target = -N dim(a) of the joint action (dim(a) = 2), with N the team's searchers, or on a family each
     transition's active ones (`active` [B, N] -> [B])."""

@@ -59,6 +59,10 @@ class Networks(NamedTuple):
             logp = jnp.where(jnp.moveaxis(active, -1, 0), logp, 0.0)
         return jnp.moveaxis(actions, 0, -2), jnp.sum(logp, 0)
 
+    def mode(self, actor_params, obs: jax.Array) -> jax.Array:
+        """The team's deterministic actions [..., N, D] in [-1, 1] (the mean through the flows and the squash)."""
+        return apply_actors(self.actor, actor_params, obs, self.share_actor).mode()
+
     def q(self, critic_params, obs, actions, graph, key_dropout=None, active=None) -> jax.Array:
         """Twin soft Q values [2, B] of team obs [B, N, O] and actions [B, N, D] (an inactive searcher's, by
         `active` [B, N], read as zero); dropout only with a key."""

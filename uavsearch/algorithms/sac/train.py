@@ -27,7 +27,8 @@ from uavsearch.algorithms.sac.networks import make_actor, make_networks
 
 
 class SACLearner(NamedTuple):
-    """Actors, twin critic and its target, the log-temperature, and their optimiser states."""
+    """Actors, twin critic and its target, the log-temperature, their optimiser states, and with
+    `config.anchor_weight` the actors the run started from (else None: no leaves, the same checkpoints)."""
 
     actor: Any
     critic: Any
@@ -36,6 +37,7 @@ class SACLearner(NamedTuple):
     opt_actor: Any
     opt_critic: Any
     opt_alpha: Any
+    anchor: Any = None
 
 
 @over_spec
@@ -46,12 +48,13 @@ def make_trainer(config: SACConfig, spec) -> Trainer:
     opt_actor = adam(config.lr_actor, config, updates)
     opt_critic = adam(config.lr_critic, config, updates)
     opt_alpha = adam(config.lr_alpha, config, updates)
+    anchored = config.anchor_weight > 0
 
     def init_learner(key, obs, graph) -> SACLearner:
         actor, critic = nets.init(key, obs, graph)
         log_alpha = jnp.log(jnp.asarray(config.init_alpha, jnp.float32))
         return SACLearner(actor, critic, critic, log_alpha, opt_actor.init(actor), opt_critic.init(critic),
-                          opt_alpha.init(log_alpha))  # fmt: skip
+                          opt_alpha.init(log_alpha), actor if anchored else None)  # fmt: skip
 
     def explore(key, learner: SACLearner, obs):
         return nets.sample(key, learner.actor, obs)[0]
@@ -74,9 +77,16 @@ def make_trainer(config: SACConfig, spec) -> Trainer:
 
         def actor_fn(params):
             act, logp = nets.sample(k_new, params, batch.actor_obs, active)
-            return losses.actor_loss(nets.q(critic, batch.obs, act, batch.graph, active=active), logp, alpha), logp
+            q_new = nets.q(critic, batch.obs, act, batch.graph, active=active)
+            loss = losses.actor_loss(q_new, logp, alpha)
+            if not anchored:
+                return loss, (logp,)
+            start = nets.mode(ln.anchor, batch.actor_obs)
+            pull = losses.anchor_pull(q_new, nets.mode(params, batch.actor_obs), start, active)
+            return loss + config.anchor_weight * pull, (logp, pull)
 
-        (pi_loss, logp), g = jax.value_and_grad(actor_fn, has_aux=True)(ln.actor)
+        (pi_loss, aux), g = jax.value_and_grad(actor_fn, has_aux=True)(ln.actor)
+        logp = aux[0]
         upd, opt_actor_state = opt_actor.update(g, ln.opt_actor, ln.actor)
         actor = optax.apply_updates(ln.actor, gated(upd, live))
 
@@ -87,15 +97,19 @@ def make_trainer(config: SACConfig, spec) -> Trainer:
         log_alpha = optax.apply_updates(ln.log_alpha, gated(upd, live))
 
         target = optax.incremental_update(critic, ln.target, config.tau)  # eq. 44
-        ln = SACLearner(actor, critic, target, log_alpha, opt_actor_state, opt_critic_state, opt_alpha_state)
+        ln = SACLearner(actor, critic, target, log_alpha, opt_actor_state, opt_critic_state, opt_alpha_state,
+                        ln.anchor)  # fmt: skip
         metrics = {"losses/q": q_loss, "losses/actor": pi_loss, "losses/alpha": a_loss, "losses/q_mean": jnp.mean(q),
                    "losses/alpha_value": alpha, "losses/entropy": -jnp.mean(logp)}  # fmt: skip
+        if anchored:
+            metrics["losses/anchor"] = aux[1]
         return ln, metrics
 
     init, run, update = make_offpolicy(config, spec, init_learner, explore, learn, uses_graph=config.use_graph)
     policy = TeamPolicy(make_actor, config, None, spec.n_agents)
     trainer = Trainer(init, run, update, actor_weights, policy, config, None, library_dots_only())
-    return with_imitation(trainer, set_actor_weights)
+    # set actors (the imitated ones, or a checkpoint's on a restart) become the anchor too: the run's start
+    return with_imitation(trainer, lambda ts, w: set_actor_weights(ts, w, *(("anchor",) if anchored else ())))
 
 
 def make_train(config: SACConfig, env_params=None):
