@@ -105,3 +105,26 @@ def test_train_missing_trains_what_is_missing_together(together, tmp_path):
                       for d in (root, tmp_path)]  # fmt: skip
         assert steps_free[0] == steps_free[1]
     assert train_missing(runs, **QUIET) == []  # all finished: nothing trains
+
+
+def test_the_runs_name_the_commit_they_started_at_not_one_read_after_a_start(tmp_path, monkeypatch):
+    """A start (with imitation, minutes of DAgger) may see the checkout edited meanwhile: every run of the
+    group names the commit read before the first start, the code that was imported and runs."""
+    from uavsearch.algorithms.common import runner
+
+    now = ["abc1234"]
+    monkeypatch.setattr(runner, "git_commit", lambda: now[0])
+
+    def edited_during(trainer):
+        def init(key, *args):
+            now[0] = "abc1234+dirty"  # a tracked file changed while this run started
+            return trainer.init(key, *args)
+
+        return trainer._replace(init=init)
+
+    trainers = [edited_during(make_trainer(c)) for c in WORLDS]
+    dirs = [tmp_path / "a", tmp_path / "b"]
+    train_runs(trainers, dirs, SEEDS, stop_after=TINY.eval_every, **QUIET)
+    assert [RunDir(d).last_meta()["commits"] for d in dirs] == [["abc1234"], ["abc1234"]]
+    train_runs(trainers, dirs, SEEDS, **QUIET)  # resumed at the edited checkout: a second entry
+    assert [RunDir(d).last_meta()["commits"] for d in dirs] == [["abc1234", "abc1234+dirty"]] * 2

@@ -213,7 +213,8 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     A finished run of the same config with fewer steps is extended from its last checkpoint; `start_from`
     (a checkpoint name) goes on from an acting checkpoint when last is damaged (`restart_state`).
     """
-    run = _Run(trainer, pathlib.Path(run_dir), seed, tensorboard, start_from)
+    commit = git_commit()  # the code that runs: read before the start, which with imitation takes minutes
+    run = _Run(trainer, pathlib.Path(run_dir), seed, tensorboard, start_from, commit)
     return _loop([run], jit_run(trainer, donate=True), progress, stop_after)[0]
 
 
@@ -229,6 +230,7 @@ def train_runs(trainers, run_dirs, seeds, progress: bool = True, tensorboard: bo
     another size), so a run's floats differ from its solo run's by rounding, and the episodes drift apart
     as under any rounding change: a run's meta `history` names the group size it trained in.
     """
+    commit = git_commit()  # the code that runs, read once before any run starts (`train_run`)
     trainers, run_dirs, seeds = list(trainers), [pathlib.Path(d) for d in run_dirs], list(seeds)
     if not len(trainers) == len(run_dirs) == len(seeds) or not trainers:
         raise ValueError(f"train_runs needs as many trainers, run dirs and seeds, at least one: got {len(trainers)}, "
@@ -242,7 +244,7 @@ def train_runs(trainers, run_dirs, seeds, progress: bool = True, tensorboard: bo
     if len(set(at.values())) != 1:
         shown = ", ".join(f"{d}: {step}" for d, step in at.items())
         raise RunDirError(f"train_runs: these runs stand at different steps ({shown}); train them apart")
-    runs = [_Run(t, d, s, tensorboard, None) for t, d, s in zip(trainers, run_dirs, seeds)]
+    runs = [_Run(t, d, s, tensorboard, None, commit) for t, d, s in zip(trainers, run_dirs, seeds)]
     if len(runs) > 1:  # the numbers are this program's: say so where the run's history is kept
         for r in runs:
             r.history.append(group_event(r.step, len(runs)))
@@ -281,7 +283,8 @@ def train_missing(runs, progress: bool = True, tensorboard: bool = True) -> list
 class _Run:
     """One run directory in the loop: its start (new, resumed or extended), evaluations, logs and checkpoints."""
 
-    def __init__(self, trainer, run_dir: pathlib.Path, seed: int, tensorboard: bool, start_from: str | None):
+    def __init__(self, trainer, run_dir: pathlib.Path, seed: int, tensorboard: bool, start_from: str | None,
+                 commit: str):  # fmt: skip
         cfg, config = trainer.config, run_config(trainer, seed)
         try:
             mode = check_run_dir(run_dir, config, config_defaults(trainer))
@@ -318,9 +321,9 @@ class _Run:
         self.logger.truncate_after(-1 if mode == "new" else meta["step"])  # a new start keeps no earlier record
         self.key_eval = jax.random.fold_in(jax.random.PRNGKey(seed), 0x5EED)
         self.step, self.wall, self.best = meta["step"], meta["wall_clock_s"], meta["best_success"]
-        # the code that runs is the code at start: one entry per (re)start whose commit differs
-        commits, now = meta.get("commits", []), git_commit()
-        self.commits = commits if commits[-1:] == [now] else commits + [now]
+        # the code that runs is the code at start (`commit`): one entry per (re)start whose commit differs
+        commits = meta.get("commits", [])
+        self.commits = commits if commits[-1:] == [commit] else commits + [commit]
         if mode == "new" and cfg.imitation != "none":  # the imitated actors are where training starts: keep and log them
             record = self.evaluate(state, 0)
             checkpoint.save(RunDir(run_dir).start, trainer.weights(state),
