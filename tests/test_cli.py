@@ -23,6 +23,15 @@ def test_list(capsys):
         assert word in out
 
 
+def test_the_worlds_table_prints_n_a_where_a_world_defines_no_value(capsys):
+    from uavsearch.cli import SIX_METRICS, _worlds_table
+
+    never_lost = {k: 0.5 for _, k, _ in SIX_METRICS} | {"evader": "random", "disappearance_time_mean": None}
+    _worlds_table({"S0": never_lost}, "t")
+    row = next(line for line in capsys.readouterr().out.splitlines() if "S0" in line)
+    assert [cell.strip() for cell in row.split("│")[1:-1]] == ["S0", "random", "50", "0.5", "0.5", "50", "0.5", "n/a"]
+
+
 @pytest.mark.parametrize("policy", ["heuristic", "random"])
 def test_evaluate_writes_the_documented_keys(tmp_path, capsys, policy):
     out = tmp_path / "m.json"

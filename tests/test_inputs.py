@@ -123,6 +123,12 @@ def test_an_override_of_another_reading_warns_that_it_changes_nothing(tmp_path):
     path = tmp_path / "m.yaml"
     path.write_text(S0_STARTS + "c4: 3\nmax_steps: 40\n")
     assert unread_changes(str(path)) == ["c4 only matters under reward=paper (here reward=aligned): it changes nothing"]
+    # a family's overrides are read against the rules its worlds share (its reading is S0's)
+    assert unread_changes("family:train", None, obs_obstacles=4) == []
+    assert unread_changes("family:train", None, c2=1e30) == [
+        "c2 only matters under reward=paper (here reward=aligned): it changes nothing"]
+    with pytest.raises(ValueError, match="size_m=1.0: 'size_m' is not an EnvParams field"):
+        unread_changes("family:train", None, size_m=1.0)
 
 
 def test_evaluate_prints_the_warning_and_goes_on(tmp_path, capsys):

@@ -178,7 +178,8 @@ SIX_METRICS = (("success %", "success_rate", 100), ("reward", "reward_mean", 1),
 
 
 def _worlds_table(results: dict, title: str) -> None:
-    """Print the six metrics of each world as one rich table."""
+    """Print the six metrics of each world as one rich table ("n/a" where a world's episodes define none, as the lost
+    time of episodes that never lost the evader)."""
     from rich.console import Console
     from rich.table import Table
 
@@ -188,7 +189,7 @@ def _worlds_table(results: dict, title: str) -> None:
     for heading, _, _ in SIX_METRICS:
         table.add_column(heading, justify="right")
     for name, m in results.items():
-        table.add_row(name, m["evader"], *(f"{m[k] * s:.4g}" for _, k, s in SIX_METRICS))
+        table.add_row(name, m["evader"], *("n/a" if m[k] is None else f"{m[k] * s:.4g}" for _, k, s in SIX_METRICS))
     Console().print(table)
 
 

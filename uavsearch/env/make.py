@@ -27,10 +27,7 @@ def make(scenario: str = "S0", evader: str | None = None, **overrides) -> EnvPar
     """
     if evader is not None and evader not in EVADERS:
         raise ValueError(f"evader={evader!r} is unknown; valid: {', '.join(EVADERS)}")
-    fields = {f.name for f in dataclasses.fields(EnvParams)}
-    for key, value in overrides.items():
-        if key not in fields:
-            raise ValueError(f"{key}={value!r}: {key!r} is not an EnvParams field")
+    _check_keys(overrides)
     if scenario in SCENARIOS:
         params = SCENARIOS[scenario]() if evader is None else SCENARIOS[scenario](evader)
     elif family_of(scenario) is not None:
@@ -47,8 +44,19 @@ def make(scenario: str = "S0", evader: str | None = None, **overrides) -> EnvPar
     return params.replace(**overrides) if overrides else params
 
 
+def _check_keys(overrides: dict) -> None:
+    """A ValueError naming the first override that is not an EnvParams field."""
+    fields = {f.name for f in dataclasses.fields(EnvParams)}
+    for key, value in overrides.items():
+        if key not in fields:
+            raise ValueError(f"{key}={value!r}: {key!r} is not an EnvParams field")
+
+
 def unread_changes(scenario: str = "S0", evader: str | None = None, **overrides) -> list[str]:
-    """Why each change a user made (a map file's key, an override) changes nothing in these parameters, if any does."""
-    if family_of(scenario) is not None and not overrides:
-        return []
-    return unread(make(scenario, evader, **overrides), map_keys(scenario) + list(overrides))
+    """Why each change a user made (a map file's key, an override) changes nothing in these parameters, if any does.
+    For a family the overrides are read against the rules its worlds share (`Family.base`)."""
+    family = family_of(scenario)
+    if family is None:
+        return unread(make(scenario, evader, **overrides), map_keys(scenario) + list(overrides))
+    _check_keys(overrides)
+    return unread(family[0].base().replace(**overrides), list(overrides))
