@@ -57,12 +57,12 @@ def main(argv: list[str] | None = None) -> None:
     from uavsearch.compiled import host_key
 
     t0 = time.perf_counter()
+    tested = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True).strip()
     with tempfile.TemporaryDirectory(prefix="clean-clone-") as tmp:
         base = pathlib.Path(tmp)
         runs = {"cold": make_test(base / "cold", base / "cache", a.slowest)}
         if a.warm:
             runs["warm"] = make_test(base / "warm", base / "cache", a.slowest)
-    tested = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True).strip()
     result = {"tested_commit": tested, "runs": runs, "machine": f"{platform.machine()}, {os.cpu_count()} cores", "host_key": host_key()}
     emit(result, "benchmarks.clean_clone_suite", argv, t0, False, a.out)
 
