@@ -4,7 +4,9 @@ the same selection on a checkout of REV too, interleaved with this one's.
     python benchmarks/test_workers.py tests/env tests/evaluation --workers 0 2 --repeats 1
     python benchmarks/test_workers.py tests --workers 2 --base 2e64fa5 --repeats 2
 
-Each run is a fresh `python -m pytest` process (so a fresh compilation cache, as on a clean clone);
+Each run is a fresh `python -m pytest` process (nothing compiled in memory; the persistent compilation cache
+is the user's unless UAVSEARCH_JAX_CACHE names another, so a run after one at the same code mostly reads its
+programs back: for a clean clone from an empty cache, see `clean_clone_suite.py`);
 worker count 0 is the serial run, N > 0 is `-n N --dist loadfile` as `make test` uses. The runs
 alternate between the worker counts, so a machine whose speed drifts slows each alike. Prints the
 median wall-clock per worker count and its ratio to the first count's, with the command, commit and
