@@ -183,7 +183,7 @@ def _recorder(policy: str, scenario: str, evader: str | None):
     """(env params, seed -> (record, initial state, trajectory) of one episode) of a policy in a scenario; in a
     family's split, episode seed s flies the world that split gives its first episode under seed s."""
     from uavsearch.env import worlds
-    from uavsearch.evaluation.rollout import WORLD_STREAM, record_episode, record_in
+    from uavsearch.evaluation.rollout import family_worlds, record_episode, record_in
 
     family = worlds.parse(scenario)
     if family is None:
@@ -191,11 +191,10 @@ def _recorder(policy: str, scenario: str, evader: str | None):
         return params, lambda s: record_episode(jax.random.PRNGKey(s), pol, params)
     (_, params, build, weights), = worlds_of(policy, [scenario], evader)
     fam, split = family
-    base = fam.env(params)
 
     def one(s):
         key = jax.random.PRNGKey(s)
-        env = worlds.draw_many(worlds.split_seeds(split, jax.random.fold_in(key, WORLD_STREAM), 1), fam, base)
+        env = family_worlds(key, fam, split, params, 1)
         rec, (s0, traj) = record_in(key, build, weights, env, 1, batched=True)
         return jax.tree.map(lambda x: x[0], (rec, s0, traj))
 

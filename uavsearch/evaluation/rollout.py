@@ -113,13 +113,19 @@ def _evaluate_many(key, build, weights, envs, n_episodes):
 WORLD_STREAM = 0x3F1D  # folded into the key: a family's world draws apart from the episodes' own keys
 
 
-def evaluate_family(key: jax.Array, build, weights, family, split: str, params, n_episodes: int) -> EpisodeRecord:
-    """Like `evaluate_in` with each episode in a world of a family's split (`env/worlds.py`): fresh training
-    draws, or the held-out worlds in turn; `params` the rules every world shares (`Family.base`, or adjusted)."""
+def family_worlds(key: jax.Array, family, split: str, params, n_episodes: int):
+    """The worlds (an Env with a leading [E] axis on the world's leaves) that `evaluate_family` flies under `key`:
+    fresh training draws, or the held-out worlds in turn; `params` the rules every world shares."""
     from uavsearch.env import worlds
 
     seeds = worlds.split_seeds(split, jax.random.fold_in(key, WORLD_STREAM), n_episodes)
-    return evaluate_many(key, build, weights, worlds.draw_many(seeds, family, family.env(params)), n_episodes)
+    return worlds.draw_many(seeds, family, family.env(params))
+
+
+def evaluate_family(key: jax.Array, build, weights, family, split: str, params, n_episodes: int) -> EpisodeRecord:
+    """Like `evaluate_in` with each episode in a world of a family's split (`env/worlds.py`, `family_worlds`);
+    `params` the rules every world shares (`Family.base`, or adjusted)."""
+    return evaluate_many(key, build, weights, family_worlds(key, family, split, params, n_episodes), n_episodes)
 
 
 def evaluate_many(key: jax.Array, build, weights, envs, n_episodes: int) -> EpisodeRecord:
