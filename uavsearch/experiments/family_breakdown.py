@@ -16,16 +16,12 @@ every group and policy, with the command, commit, machine and wall-clock) and ta
 from __future__ import annotations
 
 import dataclasses
-import json
-import pathlib
-import platform
-import statistics
-import sys
 import time
 
 import numpy as np
 import tyro
 
+from uavsearch.experiments.labelled import LabelledPolicies, cell, parse, write
 from uavsearch.provenance import git_commit
 
 OUTCOMES = ("success", "collision_departure", "never_found", "lost_at_end", "other_timeout")
@@ -88,12 +84,6 @@ def breakdown(policy: str, name: str, episodes: int, seed: int) -> dict:
     return counts(outcomes(per_episode(rec, params)), world_groups(envs))
 
 
-def _cell(values: list[float]) -> str:
-    """'mean' or 'mean ± sd' in percent."""
-    m = 100.0 * statistics.fmean(values)
-    return f"{m:.1f}" if len(values) < 2 else f"{m:.1f} ± {100.0 * statistics.stdev(values):.1f}"
-
-
 def tables(results: dict[str, list[dict]]) -> str:
     """One markdown table per grouping: a row per group and label, the share of each outcome."""
     first = next(iter(results.values()))[0]
@@ -105,21 +95,16 @@ def tables(results: dict[str, list[dict]]) -> str:
             for label, runs in results.items():
                 rows = [r[grouping][group] for r in runs]
                 shares = [[c / sum(row) for c in row] for row in rows]
-                cells = [_cell([s[i] for s in shares]) for i in range(len(OUTCOMES))]
+                cells = [cell([s[i] for s in shares], 100.0) for i in range(len(OUTCOMES))]
                 lines.append(f"| {group} | {label} ({len(runs)}) | {sum(rows[0])} | {' | '.join(cells)} |")
         lines.append("")
     return "\n".join(lines)
 
 
 @dataclasses.dataclass(frozen=True)
-class Args:
+class Args(LabelledPolicies):
     """Outcomes of policies by world attribute in a family of worlds."""
 
-    policies: tuple[str, ...]
-    """LABEL=POLICY each (a run directory with its checkpoint, pretrained:NAME, heuristic); a label given to
-    several policies (seeds) gets mean ± sd"""
-    out: str
-    """directory for metrics.json and table.md"""
     family: str = "family:train"
     """the family's split (family:train: fresh training draws; family:test is the held-out split)"""
     episodes: int = 1000
@@ -138,27 +123,16 @@ def main(argv: list[str] | None = None) -> None:
     if a.episodes < 1:
         raise SystemExit(f"episodes={a.episodes} must be at least 1")
     t0, commit = time.perf_counter(), git_commit()  # the code that runs is the code at the start
-    labelled = []
-    for item in a.policies:
-        label, sep, policy = item.partition("=")
-        if not sep or not label or not policy:
-            raise SystemExit(f"policies={item!r} must be LABEL=POLICY")
-        labelled.append((label, policy))
+    named = parse(a.policies)
     results: dict[str, list[dict]] = {}
-    for label, policy in labelled:
+    for label, policy in named:
         results.setdefault(label, []).append(breakdown(policy, a.family, a.episodes, a.seed))
-    out = pathlib.Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    command = " ".join(["python -m uavsearch.experiments.family_breakdown", *(sys.argv[1:] if argv is None else argv)])
-    meta = {"command": command, "commit": commit, "machine": f"{platform.processor() or platform.machine()}",
-            "wall_clock_s": round(time.perf_counter() - t0, 1), "episodes": a.episodes, "seed": a.seed,
-            "family": a.family, "outcomes": list(OUTCOMES), "policies": [f"{l}={p}" for l, p in labelled]}  # fmt: skip
-    (out / "metrics.json").write_text(json.dumps({"counts": results, "meta": meta}, indent=2) + "\n")
+    meta = {"commit": commit, "wall_clock_s": round(time.perf_counter() - t0, 1), "episodes": a.episodes,
+            "seed": a.seed, "family": a.family, "outcomes": list(OUTCOMES),
+            "policies": [f"{label}={policy}" for label, policy in named]}  # fmt: skip
     note = (f"{a.episodes} episodes of {a.family}, one world each, seed {a.seed}, the same for every policy; "
-            f"shares of each outcome in percent, mean ± sd over the policies of a label (their count in brackets). "
-            f"Written by `{command}` at {commit} in {meta['wall_clock_s']} s.")
-    (out / "table.md").write_text(tables(results) + "\n" + note + "\n")
-    print((out / "table.md").read_text())
+            f"shares of each outcome in percent, mean ± sd over the policies of a label (their count in brackets).")
+    write(a.out, "uavsearch.experiments.family_breakdown", argv, {"counts": results}, meta, tables(results), note)
 
 
 if __name__ == "__main__":

@@ -16,16 +16,12 @@ command, commit, machine and wall-clock) and table.md.
 from __future__ import annotations
 
 import dataclasses
-import json
-import pathlib
-import platform
-import statistics
-import sys
 import time
 
 import numpy as np
 import tyro
 
+from uavsearch.experiments.labelled import LabelledPolicies, cell, parse, write
 from uavsearch.provenance import git_commit
 
 FIGURES = [("success %", "success_rate", 100.0), ("collision departure %", "collision_departure_rate", 100.0),
@@ -77,14 +73,6 @@ def evaluate_policy_everywhere(policy: str, worlds: tuple[str, ...], family: tup
     return out
 
 
-def _cell(values: list, scale: float) -> str:
-    """'mean ± sd' over a label's policies ('n/a' where a value is missing: a team the policy cannot fly)."""
-    if any(v is None for v in values):
-        return "n/a"
-    m = scale * statistics.fmean(values)
-    return f"{m:.1f}" if len(values) < 2 else f"{m:.1f} ± {scale * statistics.stdev(values):.1f}"
-
-
 def tables(results: dict[str, list[dict]], columns: list[str]) -> str:
     """One markdown table per figure: rows the labels, columns the worlds (and the family's worst decile)."""
     lines = []
@@ -94,22 +82,17 @@ def tables(results: dict[str, list[dict]], columns: list[str]) -> str:
         heads = columns + [f"{c} worst 10%" for c in extra]
         lines += [f"**{label}**", "", f"| policy | {' | '.join(heads)} |", "|---" * (len(heads) + 1) + "|"]
         for name, runs in results.items():
-            cells = [_cell([r[c].get(key) for r in runs], scale) for c in columns]
-            cells += [_cell([r[c].get("worst_decile_success") for r in runs], scale) for c in extra]
+            cells = [cell([r[c].get(key) for r in runs], scale) for c in columns]
+            cells += [cell([r[c].get("worst_decile_success") for r in runs], scale) for c in extra]
             lines.append(f"| {name} ({len(runs)}) | {' | '.join(cells)} |")
         lines.append("")
     return "\n".join(lines)
 
 
 @dataclasses.dataclass(frozen=True)
-class Args:
+class Args(LabelledPolicies):
     """Policies across worlds and team sizes."""
 
-    policies: tuple[str, ...]
-    """LABEL=POLICY each (a run directory with its checkpoint, pretrained:NAME, heuristic); a label given to
-    several policies (seeds) gets mean ± sd"""
-    out: str
-    """directory for metrics.json and table.md"""
     worlds: tuple[str, ...] = ("S0", "S1", "S2", "S3", "S4", "S5")
     """scenarios or map files"""
     family: tuple[str, ...] = ()
@@ -127,28 +110,17 @@ class Args:
 def main(argv: list[str] | None = None) -> None:
     a = tyro.cli(Args, args=argv)
     t0, commit = time.perf_counter(), git_commit()  # the code that runs is the code at the start
-    labelled = []
-    for item in a.policies:
-        label, sep, policy = item.partition("=")
-        if not sep or not label or not policy:
-            raise SystemExit(f"policies={item!r} must be LABEL=POLICY")
-        labelled.append((label, policy))
+    named = parse(a.policies)
     results: dict[str, list[dict]] = {}
-    for label, policy in labelled:
+    for label, policy in named:
         results.setdefault(label, []).append(
             evaluate_policy_everywhere(policy, a.worlds, a.family, a.teams, a.evader, a.episodes, a.seed))
     columns = [*a.worlds, *a.family, *(f"S0 n={n}" for n in a.teams)]
-    out = pathlib.Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    command = " ".join(["python -m uavsearch.experiments.generalist", *(sys.argv[1:] if argv is None else argv)])
-    meta = {"command": command, "commit": commit, "machine": f"{platform.processor() or platform.machine()}",
-            "wall_clock_s": round(time.perf_counter() - t0, 1), "episodes": a.episodes, "seed": a.seed,
-            "policies": [f"{label}={policy}" for label, policy in labelled]}  # fmt: skip
-    (out / "metrics.json").write_text(json.dumps({"results": results, "meta": meta}, indent=2) + "\n")
+    meta = {"commit": commit, "wall_clock_s": round(time.perf_counter() - t0, 1), "episodes": a.episodes,
+            "seed": a.seed, "policies": [f"{label}={policy}" for label, policy in named]}  # fmt: skip
     note = (f"{a.episodes} episodes per world and policy, seed {a.seed}, zero-shot; mean ± sd over the policies of "
-            f"a label (their count in brackets). Written by `{command}` at {meta['commit']} in {meta['wall_clock_s']} s.")
-    (out / "table.md").write_text(tables(results, columns) + "\n" + note + "\n")
-    print((out / "table.md").read_text())
+            f"a label (their count in brackets).")
+    write(a.out, "uavsearch.experiments.generalist", argv, {"results": results}, meta, tables(results, columns), note)
 
 
 if __name__ == "__main__":
