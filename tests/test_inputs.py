@@ -43,7 +43,7 @@ MAPS = [  # (map text, what the message must hold besides the file)
     ("accel_max: -1\n", "accel_max=-1.0 must be > 0"),
     ("sensing_radius: .inf\n", "sensing_radius=inf must be a finite number"),
     ("max_steps: 0\n", "max_steps=0 must be >= 1"),
-    ("visit_count_bits: 17\n", "visit_count_bits=17 must be >= 1 and <= 16"),
+    ("visit_count_bits: 17\n", "visit_count_bits=17 must be >= 0 and <= 16"),
     ("speed_min: 12\n", "speed_min=12.0 must be < speed_max=11.0"),
     ("random_obstacles: {count: 0}\n", "random_obstacles.count=0 must be >= 1"),
     ("max_steps: 50\nevader: random\nmax_steps: 60\n", "line 3, column 1: key 'max_steps' is given twice (first on line 1)"),

@@ -89,3 +89,38 @@ def test_discs_union_equals_the_brute_force_union(centres):
     x_, y_ = np.meshgrid(CENTRES, CENTRES)
     rim = np.any([np.abs(np.hypot(x_ - c[0], y_ - c[1]) - 200.0) < 1e-3 for c in cs], axis=0)
     assert np.array_equal(got[~rim], want[~rim])
+
+
+def test_without_visit_counts_every_other_output_and_state_field_is_the_same():
+    """visit_count_bits=0 keeps no counters; nothing else reads them, so an auto-resetting rollout (S3: obstacles
+    drawn per episode, an episode ending within it) gives the same observations, rewards, ends and state."""
+    import dataclasses
+
+    import jax
+
+    from uavsearch.env import make
+    from uavsearch.env.core import reset, step
+
+    def rollout(params, n_steps=160):
+        bound = jnp.array([params.accel_max, params.turn_rate_max])
+        _, s = reset(jax.random.PRNGKey(3), params)
+
+        def body(s, k):
+            k_a, k_s = jax.random.split(k)
+            a = jax.random.uniform(k_a, (params.n_agents, 2), minval=-0.5, maxval=0.5) * bound
+            obs, s, r, term, trunc, _ = step(k_s, s, a, params)
+            return s, (s, obs, r, term, trunc)
+
+        return jax.jit(lambda: jax.lax.scan(body, s, jax.random.split(jax.random.PRNGKey(4), n_steps))[1])()
+
+    counted = make("S3", "random")
+    assert counted.visit_count_bits == 4
+    (s4, *out4), (s0, *out0) = rollout(counted), rollout(dataclasses.replace(counted, visit_count_bits=0))
+    assert len(s4.visits) == 4 and s0.visits == ()
+    assert np.any(np.asarray(s4.visits[1]) != 0)  # some cell entered view twice: the counters did count
+    assert np.asarray(out4[2] | out4[3]).any()  # an episode ended and the environment reset within the rollout
+    for a, b in zip(jax.tree.leaves((s4._replace(visits=()), *out4)), jax.tree.leaves((s0, *out0))):
+        if np.issubdtype(np.asarray(a).dtype, np.floating):  # two programs: XLA may round them apart (bitwise here)
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-6, atol=1e-5)
+        else:
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

@@ -73,7 +73,9 @@ class EnvParams:
     random_obstacles: RandomObstacles | None = None
     # --- coverage grid (choice) ---
     cell_size: Positive = 10.0  # m
-    visit_count_bits: Annotated[int, Range(ge=1, le=16)] = 4  # a visit = a cell entering the field of view; saturates at 2**bits - 1
+    # a visit = a cell entering the field of view; saturates at 2**bits - 1. Nothing the package computes reads
+    # the counts (reward, observation, metrics): 0 keeps none and steps faster (benchmarks/visit_counts.py)
+    visit_count_bits: Annotated[int, Range(ge=0, le=16)] = 4
     area_unit: Literal["cell", "m2"] = "cell"
     # --- rewards ---
     # which reading pays the team: "aligned" (the default: terminal outcomes plus potential-based

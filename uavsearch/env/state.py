@@ -28,7 +28,7 @@ class EnvState(NamedTuple):
     free: jax.Array  # [W, G] uint32, cells not inside obstacles
     explored: jax.Array  # [W, G] uint32, cells ever inside a sensing disc
     in_view: jax.Array  # [W, G] uint32, free cells inside some sensing disc now
-    visits: tuple  # B arrays [W, G] uint32: bit-sliced saturating counts of entries into view
+    visits: tuple  # B arrays [W, G] uint32: bit-sliced saturating counts of entries into view (none for B = 0)
     covered_since_loss: jax.Array  # [W, G] uint32, cells seen since the last loss
     union_area: jax.Array  # [] S_c of this step, in area units
     suspected_area: jax.Array  # [] S_s of this step, in area units
