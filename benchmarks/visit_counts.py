@@ -6,19 +6,26 @@ The coverage grid keeps bit-sliced saturating visit counts (`EnvParams.visit_cou
 default) that no reward, observation or metric reads; `visit_count_bits=0` keeps none. Each setting is
 timed as `benchmarks/env_throughput.py` times the vmapped environments (auto-resetting, random actions drawn
 before the clock, split over one XLA CPU device per core, the last state returned as a training loop carries
-it), the settings interleaved round by round. Reports each setting's median and the median of the per-round
-ratios to the first setting.
+it), the settings interleaved round by round with MPE2's simple_tag (`env_throughput.mpe2_timer`) and, with
+`--jaxmarl-python` (an interpreter with `jaxmarl`, as `world_throughput.py` takes it), JaxMARL's MPE
+simple_tag timed by `world_throughput.py`'s worker in the "kept" mode. Reports each setting's median and the
+medians of the per-round ratios to the first setting, to MPE2 and to JaxMARL.
+
+    python benchmarks/visit_counts.py --bits 4 0 --jaxmarl-python /tmp/jm/bin/python --out benchmarks/results/visit_counts.json
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import pathlib
 import platform
 import statistics
+import sys
 import time
+import types
 
-from uavsearch.bench.env_throughput import vmapped_timer  # first: it sets the device count before JAX starts
+from uavsearch.bench.env_throughput import mpe2_timer, vmapped_timer  # first: it sets the device count before JAX starts
 from uavsearch.bench.report import emit, interleaved
 from uavsearch.env.make import make
 
@@ -31,6 +38,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--num-envs", type=int, default=1024)
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--mpe-steps", type=int, default=10000)
+    ap.add_argument("--jaxmarl-python", default=None, help="an interpreter with jaxmarl: also time its MPE simple_tag")
     ap.add_argument("--out")
     a = ap.parse_args(argv)
     import jax
@@ -38,14 +47,29 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     base = make(a.scenario, a.evader)
     timers = {b: vmapped_timer(dataclasses.replace(base, visit_count_bits=b), a.num_envs, a.steps) for b in a.bits}
-    samples = interleaved(timers, a.repeats)
+    mpe = mpe2_timer(a.mpe_steps)
+    others = {"mpe2": mpe} if mpe is not None else {}
+    jaxmarl = None
+    if a.jaxmarl_python:
+        sys.path.insert(0, str(pathlib.Path(__file__).parent))
+        from world_throughput import ROOT, Worker
+
+        shape = types.SimpleNamespace(num_envs=a.num_envs, steps=a.steps, scenarios=[a.scenario], algos=[])
+        jaxmarl = Worker(ROOT, shape, python=a.jaxmarl_python, role="--jaxmarl-worker")
+        others["jaxmarl"] = lambda: jaxmarl.rate("simple_tag kept")
+    samples = interleaved({**timers, **others}, a.repeats)
+    if jaxmarl is not None:
+        jaxmarl.close()
     first = a.bits[0]
+    ours = {b: samples[b] for b in a.bits}
     result = {
         "scenario": a.scenario, "evader": a.evader, "num_envs": a.num_envs, "steps": a.steps, "repeats": a.repeats,
         "devices": jax.local_device_count(),
         "env_steps_per_s": {str(b): statistics.median(s) for b, s in samples.items()},
         f"ratio_to_{first}_bits": {str(b): statistics.median(x / y for x, y in zip(s, samples[first]))
-                                   for b, s in samples.items()},
+                                   for b, s in ours.items()},
+        **{f"ratio_to_{k}": {str(b): statistics.median(x / y for x, y in zip(s, samples[k])) for b, s in ours.items()}
+           for k in others},
         "repeats_env_steps_per_s": {str(b): s for b, s in samples.items()},
         "machine": f"{platform.machine()}, {jax.local_device_count()} devices",
     }  # fmt: skip
