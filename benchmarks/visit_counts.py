@@ -12,6 +12,12 @@ simple_tag timed by `world_throughput.py`'s worker in the "kept" mode. Reports e
 medians of the per-round ratios to the first setting, to MPE2 and to JaxMARL.
 
     python benchmarks/visit_counts.py --bits 4 0 --jaxmarl-python /tmp/jm/bin/python --out benchmarks/results/visit_counts.json
+
+With `--train ALGO`, each setting is an algorithm's default config instead (`--train-scenario`, S0 or
+family:train; `--env-set visit_count_bits=B`), its run loop (`trainer.jit_run`) timed over `--train-steps`
+environment steps per call on one device, as `uavsearch train` runs it, from a state warmed by one call.
+
+    python benchmarks/visit_counts.py --train mappo --train-scenario family:train --out benchmarks/results/visit_counts_mappo_family.json
 """
 
 from __future__ import annotations
@@ -30,6 +36,29 @@ from uavsearch.bench.report import emit, interleaved
 from uavsearch.env.make import make
 
 
+def training_timer(algo: str, scenario: str, bits: int, steps: int):
+    """A timer of `algo`'s default config on `scenario` with `visit_count_bits=bits`: environment steps per second
+    of its run loop, one device, from a state warmed by one call."""
+    import jax
+    import jax.numpy as jnp
+
+    from uavsearch.algorithms.common.trainer import jit_run
+    from uavsearch.algorithms.registry import TRAINERS, make_config
+
+    evader = None if ":" in scenario else "evasive"  # a family draws each world's evader
+    config = make_config(algo, scenario=scenario, evader=evader, env_set=(f"visit_count_bits={bits}",))
+    trainer = TRAINERS[algo][1](config)
+    run = jit_run(trainer, donate=True)
+    box = [jax.block_until_ready(run(jax.tree.map(jnp.copy, trainer.init(jax.random.PRNGKey(0))), steps)[0])]
+
+    def rate() -> float:
+        t = time.perf_counter()
+        box[0] = jax.block_until_ready(run(box[0], steps)[0])
+        return steps / (time.perf_counter() - t)
+
+    return rate
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--bits", type=int, nargs="+", default=[4, 0], help="visit_count_bits settings; the first is the baseline")
@@ -40,17 +69,23 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--mpe-steps", type=int, default=10000)
     ap.add_argument("--jaxmarl-python", default=None, help="an interpreter with jaxmarl: also time its MPE simple_tag")
+    ap.add_argument("--train", default=None, help="time this algorithm's training instead")
+    ap.add_argument("--train-scenario", default="S0", help="S0 (evasive) or family:train")
+    ap.add_argument("--train-steps", type=int, default=8000, help="environment steps per timed call")
     ap.add_argument("--out")
     a = ap.parse_args(argv)
     import jax
 
     t0 = time.perf_counter()
-    base = make(a.scenario, a.evader)
-    timers = {b: vmapped_timer(dataclasses.replace(base, visit_count_bits=b), a.num_envs, a.steps) for b in a.bits}
-    mpe = mpe2_timer(a.mpe_steps)
+    if a.train:
+        timers = {b: training_timer(a.train, a.train_scenario, b, a.train_steps) for b in a.bits}
+    else:
+        base = make(a.scenario, a.evader)
+        timers = {b: vmapped_timer(dataclasses.replace(base, visit_count_bits=b), a.num_envs, a.steps) for b in a.bits}
+    mpe = None if a.train else mpe2_timer(a.mpe_steps)  # environment figures only
     others = {"mpe2": mpe} if mpe is not None else {}
     jaxmarl = None
-    if a.jaxmarl_python:
+    if a.jaxmarl_python and not a.train:
         sys.path.insert(0, str(pathlib.Path(__file__).parent))
         from world_throughput import ROOT, Worker
 
@@ -62,8 +97,10 @@ def main(argv: list[str] | None = None) -> None:
         jaxmarl.close()
     first = a.bits[0]
     ours = {b: samples[b] for b in a.bits}
+    what = ({"train": a.train, "train_scenario": a.train_scenario, "train_steps": a.train_steps} if a.train else
+            {"scenario": a.scenario, "evader": a.evader, "num_envs": a.num_envs, "steps": a.steps})
     result = {
-        "scenario": a.scenario, "evader": a.evader, "num_envs": a.num_envs, "steps": a.steps, "repeats": a.repeats,
+        **what, "repeats": a.repeats,
         "devices": jax.local_device_count(),
         "env_steps_per_s": {str(b): statistics.median(s) for b, s in samples.items()},
         f"ratio_to_{first}_bits": {str(b): statistics.median(x / y for x, y in zip(s, samples[first]))
