@@ -67,27 +67,3 @@ def test_randint_with_a_traced_bound_equals_jax():
     ref = jax.jit(lambda k, m: jax.random.randint(k, (64,), 0, m))
     for m in (0, 1, 300, 10_000):
         np.testing.assert_array_equal(ours(jax.random.PRNGKey(1), jnp.int32(m)), ref(jax.random.PRNGKey(1), jnp.int32(m)))
-
-
-# Random123's known answers for Threefry-2x32 with 20 rounds: (key, counter) -> output
-KNOWN = [((0x0, 0x0), (0x0, 0x0), (0x6B200159, 0x99BA4EFE)),
-         ((0xFFFFFFFF, 0xFFFFFFFF), (0xFFFFFFFF, 0xFFFFFFFF), (0x1CB996FC, 0xBB002BE7)),
-         ((0x13198A2E, 0x03707344), (0x243F6A88, 0x85A308D3), (0xC4923A9C, 0x483DF7A0))]  # fmt: skip
-
-
-@pytest.mark.parametrize("key,count,want", KNOWN)
-def test_threefry_gives_the_known_answers_in_the_package_and_through_jax_random(key, count, want):
-    """The package's rounds, and jax.random's primitive lowered with them (`rng.unroll_jax_threefry`)."""
-    from jax.extend.random import threefry2x32_p
-
-    words = [jnp.asarray(v, jnp.uint32) for v in (*key, *count)]
-    assert [int(x) for x in rng.threefry2x32(*words)] == list(want)
-    assert [int(x) for x in jax.jit(lambda *a: threefry2x32_p.bind(*a))(*words)] == list(want)
-
-
-def test_jax_random_lowers_threefry_without_its_rolled_loop_on_the_cpu():
-    if jax.default_backend() != "cpu":
-        pytest.skip("the rounds replace the CPU lowering only")
-    assert rng.UNROLLED
-    lowered = jax.jit(lambda k: jax.random.normal(k, (8,))).lower(jax.random.PRNGKey(0)).as_text()
-    assert "stablehlo.while" not in lowered  # JAX's own CPU lowering is a loop of five iterations

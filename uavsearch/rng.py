@@ -9,10 +9,6 @@ the actors' noise, the off-policy loop and the replay's batch indices draw with 
 These functions return exactly the bits jax.random returns for the default key implementation
 with `jax_threefry_partitionable` on (tested bitwise), so a seed gives the same episodes either
 way. Any other key implementation or setting falls back to jax.random itself.
-
-Importing this module also has jax.random itself lower its Threefry on the CPU with `threefry2x32` below
-(`unroll_jax_threefry`): the same bits, and programs that draw with jax.random (Flax's initialisers,
-key splits in loops) compile faster.
 """
 
 from __future__ import annotations
@@ -37,26 +33,6 @@ def threefry2x32(k1, k2, x1, x2):
         x1 = x1 + ks[(i + 1) % 3]
         x2 = x2 + ks[(i + 2) % 3] + np.uint32(i + 1)
     return x1, x2
-
-
-def unroll_jax_threefry() -> bool:
-    """Register `threefry2x32` as the CPU lowering of jax.random's Threefry-2x32 primitive, in place of JAX's
-    rolled loop: integer arithmetic, so the bits are the same (Random123's known answers and the recorded
-    digests are tested), and XLA:CPU compiles the straight rounds faster than the loop's separate kernels
-    (a tiny NGASAC trainer's `init`, mostly Flax's initialisers, in 5.0 s instead of 11.6 s on one core;
-    `benchmarks/threefry_lowering.py`). Other backends keep their own lowering. Returns whether it is
-    registered (False where this JAX has no public Threefry primitive: jax.random then lowers as it does)."""
-    try:
-        from jax.extend.random import threefry2x32_p
-        from jax.interpreters import mlir
-    except ImportError:
-        return False
-    rounds = mlir.lower_fun(lambda k1, k2, x1, x2: list(threefry2x32(k1, k2, x1, x2)), multiple_results=True)
-    mlir.register_lowering(threefry2x32_p, rounds, platform="cpu", inline=False)  # one function, as JAX's GPU one
-    return True
-
-
-UNROLLED = unroll_jax_threefry()
 
 
 def _words(key: jax.Array):
