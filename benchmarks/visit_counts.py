@@ -17,7 +17,7 @@ With `--train ALGO`, each setting is an algorithm's default config instead (`--t
 family:train; `--env-set visit_count_bits=B`), its run loop (`trainer.jit_run`) timed over `--train-steps`
 environment steps per call on one device, as `uavsearch train` runs it, from a state warmed by one call.
 
-    python benchmarks/visit_counts.py --train mappo --train-scenario family:train --out benchmarks/results/visit_counts_mappo_family.json
+    python benchmarks/visit_counts.py --train mappo --train-scenario family:train --train-steps 16000 --repeats 5 --out benchmarks/results/visit_counts_mappo_familytrain.json
 """
 
 from __future__ import annotations
