@@ -38,12 +38,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", default=None)
     a = ap.parse_args()
-    import jax
-    import jax.numpy as jnp
-
-    from uavsearch.algorithms.common.trainer import jit_run
     from uavsearch.algorithms.registry import TRAINERS
-    from uavsearch.bench.report import emit, interleaved
+    from uavsearch.bench.report import emit, interleaved, run_loop_timer
 
     t0, n = time.perf_counter(), a.train_steps
     cls, make_trainer = TRAINERS[a.algo]
@@ -52,18 +48,8 @@ def main() -> None:
         envs, updates = _setting(text)
         config = dataclasses.replace(cls(algo=a.algo, scenario="S0", evader="evasive"), num_envs=envs,
                                      updates_per_step=updates)  # fmt: skip
-        trainer = make_trainer(config)
-        run = jit_run(trainer, donate=True)
         fill = -(-config.batch_size // envs) * envs  # the steps that store one batch: every later call updates
-        box = [jax.block_until_ready(run(jax.tree.map(jnp.copy, trainer.init(jax.random.PRNGKey(0))), fill)[0])]
-        box[0] = jax.block_until_ready(run(box[0], n)[0])
-
-        def timed(run=run, box=box):
-            start = time.perf_counter()
-            box[0] = jax.block_until_ready(run(box[0], n)[0])
-            return n / (time.perf_counter() - start)
-
-        timers[text] = timed
+        timers[text] = run_loop_timer(make_trainer(config), n, warm=(fill, n))
     rates = interleaved(timers, a.repeats)
     med, first = statistics.median, a.settings[0]
     out = {"algo": a.algo, "settings": {}}

@@ -32,31 +32,17 @@ import time
 import types
 
 from uavsearch.bench.env_throughput import mpe2_timer, vmapped_timer  # first: it sets the device count before JAX starts
-from uavsearch.bench.report import emit, interleaved
+from uavsearch.bench.report import emit, interleaved, run_loop_timer
 from uavsearch.env.make import make
 
 
 def training_timer(algo: str, scenario: str, bits: int, steps: int):
-    """A timer of `algo`'s default config on `scenario` with `visit_count_bits=bits`: environment steps per second
-    of its run loop, one device, from a state warmed by one call."""
-    import jax
-    import jax.numpy as jnp
-
-    from uavsearch.algorithms.common.trainer import jit_run
+    """A timer of `algo`'s default config on `scenario` with `visit_count_bits=bits` (`run_loop_timer`)."""
     from uavsearch.algorithms.registry import TRAINERS, make_config
 
     evader = None if ":" in scenario else "evasive"  # a family draws each world's evader
     config = make_config(algo, scenario=scenario, evader=evader, env_set=(f"visit_count_bits={bits}",))
-    trainer = TRAINERS[algo][1](config)
-    run = jit_run(trainer, donate=True)
-    box = [jax.block_until_ready(run(jax.tree.map(jnp.copy, trainer.init(jax.random.PRNGKey(0))), steps)[0])]
-
-    def rate() -> float:
-        t = time.perf_counter()
-        box[0] = jax.block_until_ready(run(box[0], steps)[0])
-        return steps / (time.perf_counter() - t)
-
-    return rate
+    return run_loop_timer(TRAINERS[algo][1](config), steps)
 
 
 def main(argv: list[str] | None = None) -> None:

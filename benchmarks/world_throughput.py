@@ -64,7 +64,7 @@ def train_worker(algos: list[str], steps: dict, scenario: str = "S0") -> None:
     from uavsearch.algorithms.common.trainer import jit_run
     from uavsearch.algorithms.registry import TRAINERS
 
-    timers = {}
+    timers = {}  # timed here, not by bench.report.run_loop_timer: the base checkout this worker imports predates it
     for algo in algos:
         cls, make_trainer = TRAINERS[algo]
         evader = None if ":" in scenario else "evasive"  # a family draws each world's evader

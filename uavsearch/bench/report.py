@@ -21,6 +21,28 @@ def interleaved(timers: dict[str, Callable[[], float]], repeats: int) -> dict[st
     return samples
 
 
+def run_loop_timer(trainer, steps: int, warm: tuple[int, ...] | None = None) -> Callable[[], float]:
+    """A timer of a trainer's run loop, jitted as `uavsearch train` runs it (`trainer.jit_run`, the state donated):
+    environment steps per second of one call of `steps`, each call going on from the state the last one left.
+    The untimed calls of `warm` (step counts; one of `steps` when None) run first, from the seed-0 state."""
+    import jax
+    import jax.numpy as jnp
+
+    from uavsearch.algorithms.common.trainer import jit_run
+
+    run = jit_run(trainer, donate=True)
+    box = [jax.tree.map(jnp.copy, trainer.init(jax.random.PRNGKey(0)))]
+    for n in (steps,) if warm is None else warm:
+        box[0] = jax.block_until_ready(run(box[0], n)[0])
+
+    def rate() -> float:
+        t0 = time.perf_counter()
+        box[0] = jax.block_until_ready(run(box[0], steps)[0])
+        return steps / (time.perf_counter() - t0)
+
+    return rate
+
+
 def emit(result: dict, module: str, argv: list[str] | None, t0: float, as_json: bool, out: str | None) -> None:
     """Add command, commit and wall-clock to `result`, print it, and write it to `out` if given."""
     if argv is None:  # the command line as typed, interpreter shown as `python`
