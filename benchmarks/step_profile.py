@@ -1,0 +1,176 @@
+"""Where a vmapped environment step's time goes: XLA:CPU's kernels timed one by one, by source line.
+
+    python benchmarks/step_profile.py --scenario S0 --out benchmarks/results/step_profile_S0.md
+    python benchmarks/step_profile.py --scenario S0 --env-set visit_count_bits=0
+
+Runs `--num-envs` auto-resetting environments for `--steps` random-action steps on one device, as
+`env_throughput.py` times them (the last state kept), once to compile and once under JAX's profiler
+with XLA's per-kernel trace events on (`--xla_cpu_enable_xprof_traceme`). Each kernel is an
+instruction of the optimised program, whose metadata names the Python line that made it; a kernel's
+time goes to the innermost line outside `env/batched.py` (the loop around the step) that made its
+root instruction (a fusion's last), and to "(copy)" for the copies XLA inserts on its own; the
+kernel table also names the lines whose instructions were fused into it. The tables list the share of the kernels'
+summed time by line and the slowest kernels. Kernel times are wall-clock inside the traced call,
+so other work on the core counts: pause it, and compare shares rather than milliseconds across runs.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+if "jax" not in sys.modules:  # XLA reads its flags when JAX starts
+    from uavsearch.bench.env_throughput import WIDE_FLAG, _has_avx512
+
+    os.environ["XLA_FLAGS"] = " ".join(
+        [os.environ.get("XLA_FLAGS", ""), "--xla_cpu_enable_xprof_traceme=true", WIDE_FLAG if _has_avx512() else ""]
+    ).strip()
+
+import argparse  # noqa: E402
+import collections  # noqa: E402
+import glob  # noqa: E402
+import gzip  # noqa: E402
+import json  # noqa: E402
+import re  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import jax  # noqa: E402
+
+from uavsearch.bench.env_throughput import _actions, _rollout  # noqa: E402
+from uavsearch.compiled import host_key  # noqa: E402
+from uavsearch.env.make import make  # noqa: E402
+from uavsearch.env.params import parse_overrides  # noqa: E402
+from uavsearch.provenance import git_commit  # noqa: E402
+
+LOOP_FILES = ("batched.py", "env_throughput.py")  # the rollout around the step: a kernel's site is inside the step
+
+
+def _sections(hlo: str) -> dict[int, str]:
+    """stack_frame_id -> "file:function:line" of the frame's innermost line outside LOOP_FILES ("" if none)."""
+    files, funcs, locs, frames, section = {}, {}, {}, {}, None
+    for line in hlo.splitlines():
+        s = line.strip()
+        if s in ("FileNames", "FunctionNames", "FileLocations", "StackFrames"):
+            section = s
+            continue
+        if s.startswith(("%", "ENTRY", "HloModule")):
+            if frames:
+                break
+            section = None
+            continue
+        if section == "FileNames" and s:
+            i, name = s.split(" ", 1)
+            files[int(i)] = name.strip('"').rsplit("/", 1)[-1]
+        elif section == "FunctionNames" and s:
+            i, name = s.split(" ", 1)
+            funcs[int(i)] = name.strip('"')
+        elif section == "FileLocations" and (m := re.match(r"(\d+) \{file_name_id=(\d+) function_name_id=(\d+) line=(\d+)", s)):
+            locs[int(m[1])] = (files[int(m[2])], funcs[int(m[3])], int(m[4]))
+        elif section == "StackFrames" and (m := re.match(r"(\d+) \{file_location_id=(\d+) parent_frame_id=(\d+)", s)):
+            frames[int(m[1])] = (int(m[2]), int(m[3]))
+
+    def site(frame: int) -> str:
+        seen = set()
+        while frame in frames and frame not in seen:  # innermost first, then the callers
+            seen.add(frame)
+            loc, frame = frames[frame]
+            if loc in locs and locs[loc][0] not in LOOP_FILES:
+                return "{}:{}:{}".format(*locs[loc])
+        return ""
+
+    return {f: site(f) for f in frames}
+
+
+def kernel_sites(hlo: str) -> tuple[dict[str, str], dict[str, list[str]]]:
+    """(instruction name -> its source line, fusion name -> the lines of the instructions fused into it, most
+    frequent first). An instruction without a line is "(copy)" for XLA's copies and "(no source)" otherwise."""
+    sites = _sections(hlo)
+    out, calls, inside, body = {}, {}, collections.defaultdict(collections.Counter), None
+    for line in hlo.splitlines():
+        if m := re.match(r"%([\w.\-]+) \(", line):  # a computation's header: its instructions follow
+            body = m[1]
+            continue
+        m = re.match(r"\s*(?:ROOT )?%([\w.\-]+) = .*? ([a-z][\w-]*)\(", line)
+        if not m:
+            continue
+        frame = re.search(r"stack_frame_id=(\d+)", line)
+        where = sites.get(int(frame[1]), "") if frame else ""
+        if body:
+            if where:
+                inside[body][where] += 1
+        if callee := re.search(r"calls=%([\w.\-]+)", line):
+            calls[m[1]] = callee[1]
+        out[m[1]] = where or ("(copy)" if m[2] == "copy" else "(no source)")
+    fused = {name: [w for w, _ in inside[c].most_common()] for name, c in calls.items()}
+    return out, fused
+
+
+def kernel_times(trace_dir: str, names) -> collections.Counter:
+    """instruction name -> summed microseconds of its trace events (events of other names are left out)."""
+    path = glob.glob(f"{trace_dir}/**/perfetto_trace.json.gz", recursive=True)[0]
+    with gzip.open(path) as f:
+        trace = json.load(f)
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    total = collections.Counter()
+    for e in events:
+        if e.get("ph") == "X" and e.get("name") in names:
+            total[e["name"]] += e.get("dur", 0)
+    return total
+
+
+def _others(lines: list[str], root: str, n: int = 3) -> str:
+    """The first n lines other than the root's, as a table cell."""
+    rest = [w for w in lines if w != root][:n]
+    return ", ".join(f"`{w}`" for w in rest)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="S0")
+    ap.add_argument("--evader", default="evasive")
+    ap.add_argument("--env-set", nargs="*", default=[], metavar="KEY=VALUE", help="overrides, as `--env-set` takes them")
+    ap.add_argument("--num-envs", type=int, default=512)
+    ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--top", type=int, default=25, help="how many lines and kernels to list")
+    ap.add_argument("--out", help="also write the tables here (markdown)")
+    a = ap.parse_args()
+    t_start = time.perf_counter()
+    params = make(a.scenario, a.evader, **parse_overrides(a.env_set))
+    acts = jax.jit(_actions(params, a.num_envs, a.steps))(jax.random.PRNGKey(1))
+    compiled = jax.jit(_rollout(params)).lower(jax.random.PRNGKey(0), acts).compile()
+    sites, fused = kernel_sites(compiled.as_text())
+    jax.block_until_ready(compiled(jax.random.PRNGKey(0), acts))
+    t0 = time.perf_counter()
+    jax.block_until_ready(compiled(jax.random.PRNGKey(0), acts))
+    rate = a.num_envs * a.steps / (time.perf_counter() - t0)
+    with tempfile.TemporaryDirectory() as trace_dir:
+        jax.profiler.start_trace(trace_dir, create_perfetto_trace=True)
+        jax.block_until_ready(compiled(jax.random.PRNGKey(0), acts))
+        jax.profiler.stop_trace()
+        times = kernel_times(trace_dir, sites)
+    total = sum(times.values())
+    by_site = collections.Counter()
+    for name, us in times.items():
+        by_site[sites[name]] += us
+    lines = [
+        f"`python benchmarks/step_profile.py {' '.join(sys.argv[1:])}` at {git_commit()}: {a.scenario} ({a.evader} evader"
+        f"{', ' + ' '.join(a.env_set) if a.env_set else ''}), {a.num_envs} environments x {a.steps} steps on one device,"
+        f" host {host_key()}; {rate:,.0f} env steps/s untraced; kernels {total / 1e3:.1f} ms traced;"
+        f" {time.perf_counter() - t_start:.0f} s.",
+        "", "| share | ms | source line |", "|---|---|---|",
+        *(f"| {100 * us / total:.1f}% | {us / 1e3:.1f} | `{where}` |" for where, us in by_site.most_common(a.top)),
+        "", "| share | kernel | source line | also fused from |", "|---|---|---|---|",
+        *(f"| {100 * us / total:.1f}% | `{name}` | `{sites[name]}` | {_others(fused.get(name, []), sites[name])} |"
+          for name, us in times.most_common(a.top)),
+    ]  # fmt: skip
+    text = "\n".join(lines)
+    print(text)
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
