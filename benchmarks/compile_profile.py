@@ -10,8 +10,9 @@ prints the wall-clock, the summed duration and count of each compile event, and 
 whose backend compilations took longest; with `--by-file`, each test file's summed test durations
 (setup, call and teardown, so its module fixtures count), its trace, lowering and backend compile
 seconds, and its backend compilations; with `--by-test NAME...`, every backend compilation of the
-programs of those names (jit(NAME)) with the test that made it and its seconds. A persistent-cache hit still counts as a backend
-compilation (JAX times the lookup under the same event), so compare cold runs with cold runs.
+programs of those names (jit(NAME)) with the test that made it and its seconds. A persistent-cache
+hit still counts as a backend compilation (JAX times the lookup under the same event), so compare
+cold runs with cold runs.
 JAX is imported here before the suite's conftest, so its per-run compilation cache is not in
 effect: set JAX_COMPILATION_CACHE_DIR (and JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=0) to
 profile a run with one. Options this script does not know go to pytest.

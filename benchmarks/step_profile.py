@@ -44,6 +44,8 @@ from uavsearch.env.params import parse_overrides  # noqa: E402
 from uavsearch.provenance import git_commit  # noqa: E402
 
 LOOP_FILES = ("batched.py", "env_throughput.py")  # the rollout around the step: a kernel's site is inside the step
+LOCATION = re.compile(r"(\d+) \{file_name_id=(\d+) function_name_id=(\d+) line=(\d+)")
+FRAME = re.compile(r"(\d+) \{file_location_id=(\d+) parent_frame_id=(\d+)")
 
 
 def _sections(hlo: str) -> dict[int, str]:
@@ -65,10 +67,12 @@ def _sections(hlo: str) -> dict[int, str]:
         elif section == "FunctionNames" and s:
             i, name = s.split(" ", 1)
             funcs[int(i)] = name.strip('"')
-        elif section == "FileLocations" and (m := re.match(r"(\d+) \{file_name_id=(\d+) function_name_id=(\d+) line=(\d+)", s)):
+        elif section == "FileLocations" and (m := LOCATION.match(s)):
             locs[int(m[1])] = (files[int(m[2])], funcs[int(m[3])], int(m[4]))
-        elif section == "StackFrames" and (m := re.match(r"(\d+) \{file_location_id=(\d+) parent_frame_id=(\d+)", s)):
-            frames[int(m[1])] = (int(m[2]), int(m[3]))
+        elif section == "StackFrames" and (m := FRAME.match(s)):
+            # the text prints a frame's caller as its id + 1, and 1 for none (frame 3's caller is frame 2 when
+            # it reads parent_frame_id=3): the chains read this way follow the Python calls
+            frames[int(m[1])] = (int(m[2]), int(m[3]) - 1)
 
     def site(frame: int) -> str:
         seen = set()
@@ -88,7 +92,7 @@ def kernel_sites(hlo: str) -> tuple[dict[str, str], dict[str, list[str]]]:
     sites = _sections(hlo)
     out, calls, inside, body = {}, {}, collections.defaultdict(collections.Counter), None
     for line in hlo.splitlines():
-        if m := re.match(r"%([\w.\-]+) \(", line):  # a computation's header: its instructions follow
+        if m := re.match(r"(?:ENTRY )?%([\w.\-]+) \(", line):  # a computation's header: its instructions follow
             body = m[1]
             continue
         m = re.match(r"\s*(?:ROOT )?%([\w.\-]+) = .*? ([a-z][\w-]*)\(", line)

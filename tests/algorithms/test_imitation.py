@@ -108,7 +108,8 @@ def _critic(state):
     return state.critic if hasattr(state, "critic") else state.learner.critic
 
 
-@pytest.mark.parametrize("algo, warmup, after", [("mappo", 2000, 4000), ("masac", 108, 216)])  # two equal chunks: one compilation
+# held, then moved, in two equal chunks of the run loop: one compilation of it
+@pytest.mark.parametrize("algo, warmup, after", [("mappo", 2000, 4000), ("masac", 108, 216)])
 def test_actor_warmup_holds_the_actors_while_the_critic_learns(algo, warmup, after):
     trainer = _trainer(algo, actor_warmup=warmup)
     run = jax.jit(trainer.run, static_argnums=1)
