@@ -48,8 +48,8 @@ LOCATION = re.compile(r"(\d+) \{file_name_id=(\d+) function_name_id=(\d+) line=(
 FRAME = re.compile(r"(\d+) \{file_location_id=(\d+) parent_frame_id=(\d+)")
 
 
-def _sections(hlo: str) -> dict[int, str]:
-    """stack_frame_id -> "file:function:line" of the frame's innermost line outside LOOP_FILES ("" if none)."""
+def call_chains(hlo: str) -> dict[int, list[tuple[str, str, int]]]:
+    """stack_frame_id -> the Python calls that made an instruction, innermost first: (file name, function, line)."""
     files, funcs, locs, frames, section = {}, {}, {}, {}, None
     for line in hlo.splitlines():
         s = line.strip()
@@ -71,25 +71,30 @@ def _sections(hlo: str) -> dict[int, str]:
             locs[int(m[1])] = (files[int(m[2])], funcs[int(m[3])], int(m[4]))
         elif section == "StackFrames" and (m := FRAME.match(s)):
             # the text prints a frame's caller as its id + 1, and 1 for none (frame 3's caller is frame 2 when
-            # it reads parent_frame_id=3): the chains read this way follow the Python calls
+            # it reads parent_frame_id=3; tests/test_step_profile.py checks this on a known call chain)
             frames[int(m[1])] = (int(m[2]), int(m[3]) - 1)
 
-    def site(frame: int) -> str:
-        seen = set()
-        while frame in frames and frame not in seen:  # innermost first, then the callers
+    def chain(frame: int) -> list[tuple[str, str, int]]:
+        out, seen = [], set()
+        while frame in frames and frame not in seen:
             seen.add(frame)
             loc, frame = frames[frame]
-            if loc in locs and locs[loc][0] not in LOOP_FILES:
-                return "{}:{}:{}".format(*locs[loc])
-        return ""
+            if loc in locs:
+                out.append(locs[loc])
+        return out
 
-    return {f: site(f) for f in frames}
+    return {f: chain(f) for f in frames}
+
+
+def _site(chain: list[tuple[str, str, int]]) -> str:
+    """"file:function:line" of a chain's innermost call outside LOOP_FILES ("" if none)."""
+    return next(("{}:{}:{}".format(*c) for c in chain if c[0] not in LOOP_FILES), "")
 
 
 def kernel_sites(hlo: str) -> tuple[dict[str, str], dict[str, list[str]]]:
     """(instruction name -> its source line, fusion name -> the lines of the instructions fused into it, most
     frequent first). An instruction without a line is "(copy)" for XLA's copies and "(no source)" otherwise."""
-    sites = _sections(hlo)
+    sites = {frame: _site(chain) for frame, chain in call_chains(hlo).items()}
     out, calls, inside, body = {}, {}, collections.defaultdict(collections.Counter), None
     for line in hlo.splitlines():
         if m := re.match(r"(?:ENTRY )?%([\w.\-]+) \(", line):  # a computation's header: its instructions follow
