@@ -9,8 +9,8 @@ with XLA's per-kernel trace events on (`--xla_cpu_enable_xprof_traceme`). Each k
 instruction of the optimised program, whose metadata names the Python line that made it; a kernel's
 time goes to the innermost line outside `env/batched.py` (the loop around the step) that made its
 root instruction (a fusion's last), and to "(copy)" for the copies XLA inserts on its own; the
-kernel table also names the lines whose instructions were fused into it. The tables list the share of the kernels'
-summed time by line and the slowest kernels. Kernel times are wall-clock inside the traced call,
+kernel table also names the lines whose instructions were fused into it. The tables list the
+share of the kernels' summed time by line and the slowest kernels. Kernel times are wall-clock inside the traced call,
 so other work on the core counts: pause it, and compare shares rather than milliseconds across runs.
 """
 
@@ -19,12 +19,12 @@ from __future__ import annotations
 import os
 import sys
 
-if "jax" not in sys.modules:  # XLA reads its flags when JAX starts
-    from uavsearch.bench.env_throughput import WIDE_FLAG, _has_avx512
-
-    os.environ["XLA_FLAGS"] = " ".join(
-        [os.environ.get("XLA_FLAGS", ""), "--xla_cpu_enable_xprof_traceme=true", WIDE_FLAG if _has_avx512() else ""]
-    ).strip()
+# XLA reads XLA_FLAGS when JAX makes its CPU client, at the first computation. Run as a script, they are set here,
+# before the import below (whose own default, one device per core, then stays out: this runs on one device);
+# imported where JAX already runs (tests/test_step_profile.py), the environment is left alone
+SETS_FLAGS = "jax" not in sys.modules
+if SETS_FLAGS:
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_xprof_traceme=true").strip()
 
 import argparse  # noqa: E402
 import collections  # noqa: E402
@@ -37,11 +37,14 @@ import time  # noqa: E402
 
 import jax  # noqa: E402
 
-from uavsearch.bench.env_throughput import _actions, _rollout  # noqa: E402
+from uavsearch.bench.env_throughput import WIDE_FLAG, _actions, _has_avx512, _rollout  # noqa: E402
 from uavsearch.compiled import host_key  # noqa: E402
 from uavsearch.env.make import make  # noqa: E402
 from uavsearch.env.params import parse_overrides  # noqa: E402
 from uavsearch.provenance import git_commit  # noqa: E402
+
+if SETS_FLAGS and _has_avx512() and WIDE_FLAG not in os.environ["XLA_FLAGS"]:  # as env_throughput.py steps it
+    os.environ["XLA_FLAGS"] += " " + WIDE_FLAG
 
 LOOP_FILES = ("batched.py", "env_throughput.py")  # the rollout around the step: a kernel's site is inside the step
 LOCATION = re.compile(r"(\d+) \{file_name_id=(\d+) function_name_id=(\d+) line=(\d+)")

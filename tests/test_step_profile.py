@@ -15,7 +15,7 @@ SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "step_profile.py"
 def _step_profile():
     spec = importlib.util.spec_from_file_location("step_profile", SCRIPT)
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)  # JAX is already imported: the script leaves XLA's flags alone
+    spec.loader.exec_module(module)  # JAX is already imported: the script leaves XLA_FLAGS alone
     return module
 
 
@@ -40,3 +40,11 @@ def test_an_instructions_calls_are_read_innermost_first_and_its_site_skips_the_l
     assert f"test_step_profile.py:_inner:{line_of['_inner']}" in sites.values()
     assert sp._site([("batched.py", "_scan", 30), ("core.py", "step", 9)]) == "core.py:step:9"
     assert sp._site([("batched.py", "_scan", 30)]) == ""
+
+
+def test_imported_where_jax_runs_it_leaves_the_xla_flags_alone(monkeypatch):
+    import os
+
+    monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_enable_fast_math=false")
+    sp = _step_profile()
+    assert not sp.SETS_FLAGS and os.environ["XLA_FLAGS"] == "--xla_cpu_enable_fast_math=false"
