@@ -3,15 +3,17 @@
     python benchmarks/step_profile.py --scenario S0 --out benchmarks/results/step_profile_S0.md
     python benchmarks/step_profile.py --scenario S0 --env-set visit_count_bits=0
 
-Runs `--num-envs` auto-resetting environments for `--steps` random-action steps on one device, as
-`env_throughput.py` times them (the last state kept), once to compile and once under JAX's profiler
-with XLA's per-kernel trace events on (`--xla_cpu_enable_xprof_traceme`). Each kernel is an
-instruction of the optimised program, whose metadata names the Python line that made it; a kernel's
-time goes to the innermost line outside `env/batched.py` (the loop around the step) that made its
-root instruction (a fusion's last), and to "(copy)" for the copies XLA inserts on its own; the
-kernel table also names the lines whose instructions were fused into it. The tables list the
-share of the kernels' summed time by line and the slowest kernels. Kernel times are wall-clock inside the traced call,
-so other work on the core counts: pause it, and compare shares rather than milliseconds across runs.
+Runs `--num-envs` auto-resetting environments for `--steps` random-action steps on one of the devices
+`env_throughput.py` makes (one per core), as it times them (the last state kept): compiled once, then
+`--repeats` rounds of an untraced call and a call under JAX's profiler with XLA's per-kernel trace
+events on (`--xla_cpu_enable_xprof_traceme`); each kernel's time is its median over the rounds.
+Each kernel is an instruction of the optimised program, whose metadata names the Python line that
+made it; a kernel's time goes to the innermost line outside `env/batched.py` (the loop around the
+step) that made its root instruction (a fusion's last), and to "(copy)" for the copies XLA inserts
+on its own; the kernel table also names the lines whose instructions were fused into it. The
+tables list the share of the kernels' summed time by line and the slowest kernels. Kernel times
+are wall-clock inside the traced call, so other work on the core counts: pause it, and compare
+shares rather than milliseconds across runs.
 """
 
 from __future__ import annotations
@@ -19,11 +21,14 @@ from __future__ import annotations
 import os
 import sys
 
-# XLA reads XLA_FLAGS when JAX makes its CPU client, at the first computation. Run as a script, they are set here,
-# before the import below (whose own default, one device per core, then stays out: this runs on one device);
-# imported where JAX already runs (tests/test_step_profile.py), the environment is left alone
+# XLA reads XLA_FLAGS when JAX makes its CPU client, at the first computation. Run as a script, this profile takes
+# env_throughput.py's flags (one CPU device per core, 512-bit vectors on AVX-512; set by its import) and the trace
+# events; imported where JAX already runs (tests/test_step_profile.py), it leaves the environment alone
 SETS_FLAGS = "jax" not in sys.modules
-if SETS_FLAGS:
+
+from uavsearch.bench.env_throughput import _actions, _rollout  # noqa: E402  (first: its import sets its flags)
+
+if SETS_FLAGS:  # nothing has run yet
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_xprof_traceme=true").strip()
 
 import argparse  # noqa: E402
@@ -32,19 +37,16 @@ import glob  # noqa: E402
 import gzip  # noqa: E402
 import json  # noqa: E402
 import re  # noqa: E402
+import statistics  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 
 import jax  # noqa: E402
 
-from uavsearch.bench.env_throughput import WIDE_FLAG, _actions, _has_avx512, _rollout  # noqa: E402
 from uavsearch.compiled import host_key  # noqa: E402
 from uavsearch.env.make import make  # noqa: E402
 from uavsearch.env.params import parse_overrides  # noqa: E402
 from uavsearch.provenance import git_commit  # noqa: E402
-
-if SETS_FLAGS and _has_avx512() and WIDE_FLAG not in os.environ["XLA_FLAGS"]:  # as env_throughput.py steps it
-    os.environ["XLA_FLAGS"] += " " + WIDE_FLAG
 
 LOOP_FILES = ("batched.py", "env_throughput.py")  # the rollout around the step: a kernel's site is inside the step
 LOCATION = re.compile(r"(\d+) \{file_name_id=(\d+) function_name_id=(\d+) line=(\d+)")
@@ -144,6 +146,7 @@ def main() -> int:
     ap.add_argument("--env-set", nargs="*", default=[], metavar="KEY=VALUE", help="overrides, as `--env-set` takes them")
     ap.add_argument("--num-envs", type=int, default=512)
     ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--repeats", type=int, default=5, help="traced calls: each kernel's median over them")
     ap.add_argument("--top", type=int, default=25, help="how many lines and kernels to list")
     ap.add_argument("--out", help="also write the tables here (markdown)")
     a = ap.parse_args()
@@ -152,23 +155,30 @@ def main() -> int:
     acts = jax.jit(_actions(params, a.num_envs, a.steps))(jax.random.PRNGKey(1))
     compiled = jax.jit(_rollout(params)).lower(jax.random.PRNGKey(0), acts).compile()
     sites, fused = kernel_sites(compiled.as_text())
-    jax.block_until_ready(compiled(jax.random.PRNGKey(0), acts))
-    t0 = time.perf_counter()
-    jax.block_until_ready(compiled(jax.random.PRNGKey(0), acts))
-    rate = a.num_envs * a.steps / (time.perf_counter() - t0)
-    with tempfile.TemporaryDirectory() as trace_dir:
-        jax.profiler.start_trace(trace_dir, create_perfetto_trace=True)
-        jax.block_until_ready(compiled(jax.random.PRNGKey(0), acts))
-        jax.profiler.stop_trace()
-        times = kernel_times(trace_dir, sites)
-    total = sum(times.values())
+    call = lambda: jax.block_until_ready(compiled(jax.random.PRNGKey(0), acts))  # noqa: E731
+    call()
+    rates, traced, runs = [], [], []
+    for _ in range(a.repeats):  # an untraced call, then a traced one, each round
+        t0 = time.perf_counter()
+        call()
+        rates.append(a.num_envs * a.steps / (time.perf_counter() - t0))
+        with tempfile.TemporaryDirectory() as trace_dir:
+            jax.profiler.start_trace(trace_dir, create_perfetto_trace=True)
+            t0 = time.perf_counter()
+            call()
+            traced.append(time.perf_counter() - t0)
+            jax.profiler.stop_trace()
+            runs.append(kernel_times(trace_dir, sites))
+    times = collections.Counter({k: statistics.median(r[k] for r in runs) for k in set().union(*runs)})
+    rate, traced_s, total = statistics.median(rates), statistics.median(traced), sum(times.values())
     by_site = collections.Counter()
     for name, us in times.items():
         by_site[sites[name]] += us
     lines = [
         f"`python benchmarks/step_profile.py {' '.join(sys.argv[1:])}` at {git_commit()}: {a.scenario} ({a.evader} evader"
         f"{', ' + ' '.join(a.env_set) if a.env_set else ''}), {a.num_envs} environments x {a.steps} steps on one device,"
-        f" host {host_key()}; {rate:,.0f} env steps/s untraced; kernels {total / 1e3:.1f} ms traced;"
+        f" host {host_key()}; medians of {a.repeats} rounds: {rate:,.0f} env steps/s untraced, a traced call"
+        f" {1e3 * traced_s:.1f} ms, its kernels {total / 1e3:.1f} ms (each kernel's median summed);"
         f" {time.perf_counter() - t_start:.0f} s.",
         "", "| share | ms | source line |", "|---|---|---|",
         *(f"| {100 * us / total:.1f}% | {us / 1e3:.1f} | `{where}` |" for where, us in by_site.most_common(a.top)),
