@@ -45,13 +45,12 @@ def main() -> int:
     seconds, counts = collections.Counter(), collections.Counter()
     by_program, compiled = collections.Counter(), collections.Counter()
     file_wall, file_compile, file_programs = collections.Counter(), collections.Counter(), collections.Counter()
-    current, current_test = ["(collection)"], ["(collection)"]
+    current = ["(collection)"]  # the running test's node id; its file is the part before "::"
 
     class ByFile:  # a pytest plugin: which test file is running, and how long its tests took
         @staticmethod
         def pytest_runtest_logstart(nodeid, location):
-            current[0] = nodeid.split("::")[0]
-            current_test[0] = nodeid
+            current[0] = nodeid
 
         @staticmethod
         def pytest_runtest_logreport(report):
@@ -60,14 +59,15 @@ def main() -> int:
     def listen(event, duration, fun_name=None, **_):
         seconds[event] += duration
         counts[event] += 1
+        test_file = current[0].split("::")[0]
         if event in COMPILE_EVENTS:
-            file_compile[current[0]] += duration
+            file_compile[test_file] += duration
         if event == "/jax/core/compile/backend_compile_duration":
-            file_programs[current[0]] += 1
+            file_programs[test_file] += 1
             by_program[fun_name] += duration
             compiled[fun_name] += 1
             if fun_name in watched:
-                per_test.append((current_test[0], fun_name, duration))
+                per_test.append((current[0], fun_name, duration))
 
     monitoring.register_event_duration_secs_listener(listen)
     t0 = time.perf_counter()

@@ -3,17 +3,17 @@
     python benchmarks/step_profile.py --scenario S0 --out benchmarks/results/step_profile_S0.md
     python benchmarks/step_profile.py --scenario S0 --env-set visit_count_bits=0
 
-Runs `--num-envs` auto-resetting environments for `--steps` random-action steps on one of the devices
-`env_throughput.py` makes (one per core), as it times them (the last state kept): compiled once, then
-`--repeats` rounds of an untraced call and a call under JAX's profiler with XLA's per-kernel trace
-events on (`--xla_cpu_enable_xprof_traceme`); each kernel's time is its median over the rounds.
-Each kernel is an instruction of the optimised program, whose metadata names the Python line that
-made it; a kernel's time goes to the innermost line outside `env/batched.py` (the loop around the
-step) that made its root instruction (a fusion's last), and to "(copy)" for the copies XLA inserts
-on its own; the kernel table also names the lines whose instructions were fused into it. The
-tables list the share of the kernels' summed time by line and the slowest kernels. Kernel times
-are wall-clock inside the traced call, so other work on the core counts: pause it, and compare
-shares rather than milliseconds across runs.
+Runs `--num-envs` auto-resetting environments for `--steps` random-action steps on one of the
+devices `env_throughput.py` makes (one per core), as it times them (the last state kept): compiled
+once, then `--repeats` rounds of an untraced call and a call under JAX's profiler with XLA's
+per-kernel trace events on (`--xla_cpu_enable_xprof_traceme`); each kernel's time is its median over
+the rounds. Each kernel is an instruction of the optimised program, whose metadata names the Python
+line that made it; a kernel's time goes to the innermost line outside `env/batched.py` (the loop
+around the step) and this script that made its root instruction (a fusion's last), and to "(copy)"
+for the copies XLA inserts on its own; the kernel table also names the lines whose instructions were
+fused into it. The tables list the share of the kernels' summed time by line and the slowest
+kernels. Kernel times are wall-clock inside the traced call, so other work on the core counts: pause
+it, and compare shares rather than milliseconds across runs.
 """
 
 from __future__ import annotations
@@ -48,7 +48,8 @@ from uavsearch.env.make import make  # noqa: E402
 from uavsearch.env.params import parse_overrides  # noqa: E402
 from uavsearch.provenance import git_commit  # noqa: E402
 
-LOOP_FILES = ("batched.py", "env_throughput.py")  # the rollout around the step: a kernel's site is inside the step
+# the rollout around the step and this script, which jits it: a kernel's site is inside the step
+LOOP_FILES = ("batched.py", "env_throughput.py", os.path.basename(__file__))
 LOCATION = re.compile(r"(\d+) \{file_name_id=(\d+) function_name_id=(\d+) line=(\d+)")
 FRAME = re.compile(r"(\d+) \{file_location_id=(\d+) parent_frame_id=(\d+)")
 
@@ -110,9 +111,8 @@ def kernel_sites(hlo: str) -> tuple[dict[str, str], dict[str, list[str]]]:
             continue
         frame = re.search(r"stack_frame_id=(\d+)", line)
         where = sites.get(int(frame[1]), "") if frame else ""
-        if body:
-            if where:
-                inside[body][where] += 1
+        if body and where:
+            inside[body][where] += 1
         if callee := re.search(r"calls=%([\w.\-]+)", line):
             calls[m[1]] = callee[1]
         out[m[1]] = where or ("(copy)" if m[2] == "copy" else "(no source)")
