@@ -115,6 +115,54 @@ def test_mappo_budget_must_split_into_iterations():
         MADDPGConfig(noise_std=-0.1).validate()
 
 
+def test_mappo_anchor_is_checked_and_needs_memory_none():
+    with pytest.raises(ValueError, match="anchor_weight=-0.5"):
+        MAPPOConfig(anchor_weight=-0.5).validate()
+    with pytest.raises(ValueError, match="anchor_weight=0.4 pulls towards the start step by step: it needs memory"):
+        MAPPOConfig(anchor_weight=0.4, memory="gru").validate()
+
+
+def _anchored_ppo(weight: float):
+    return make_mappo_trainer(dataclasses.replace(TINY_PPO, anchor_weight=weight))
+
+
+def test_the_mappo_anchor_is_a_copy_of_the_start_actors_and_absent_at_weight_zero():
+    """Traced only: the default state has no anchor leaves (its checkpoints are unchanged); an anchored one holds
+    one more copy of the actors."""
+    key = jax.random.PRNGKey(0)
+    plain = jax.eval_shape(make_mappo_trainer(TINY_PPO).init, key)
+    anchored = jax.eval_shape(_anchored_ppo(0.4).init, key)
+    assert plain.anchor is None
+    assert len(jax.tree.leaves(anchored)) == len(jax.tree.leaves(plain)) + len(jax.tree.leaves(plain.actor))
+    assert jax.tree.structure(anchored.anchor) == jax.tree.structure(anchored.actor)
+
+
+@pytest.mark.slow
+def test_an_anchored_mappo_actor_stays_nearer_its_start_and_the_anchor_never_moves():
+    from uavsearch.algorithms.common.team import apply_actors, normalises_actor_inputs, shares_actor
+    from uavsearch.algorithms.common.trainer import jit_run
+    from uavsearch.algorithms.mappo.train import make_actor
+    from tests.helpers import leaves_equal
+
+    key = jax.random.PRNGKey(0)
+    trainer, plain = _anchored_ppo(100.0), make_mappo_trainer(TINY_PPO)
+    start = trainer.init(key)
+    assert leaves_equal(start.anchor, start.actor)
+    ts, metrics = jit_run(trainer)(start, TINY_PPO.steps)
+    free, _ = jit_run(plain)(plain.init(key), TINY_PPO.steps)
+    assert leaves_equal(ts.anchor, start.actor) and not leaves_equal(ts.actor, start.actor)
+    pull = np.asarray(metrics["losses/anchor"])
+    assert np.all(np.isfinite(pull)) and pull.max() > 0
+    actor = make_actor(TINY_PPO, TINY_PPO.make_env_params())
+    obs = ts.norm(start.obs) if normalises_actor_inputs(TINY_PPO) else start.obs  # as the actors read them
+
+    def drift(params):
+        mode = lambda p: apply_actors(actor, p, obs, shares_actor(TINY_PPO)).mode()  # noqa: E731
+        return float(jnp.mean((mode(params) - mode(start.actor)) ** 2))
+
+    assert drift(ts.actor) < 0.5 * drift(free.actor)
+
+
 @pytest.mark.slow
 def test_mappo_learns_clearly_above_random_on_a_reduced_budget():
     """100,000 environment steps of MAPPO on S0 against the evasive evader (a few seconds of training)."""

@@ -14,7 +14,7 @@ class MAPPOConfig(RunConfig):
 
     POSITIVE: ClassVar[tuple[str, ...]] = (*RunConfig.POSITIVE, "num_envs", "rollout_steps", "epochs", "minibatches",
                                            "max_grad_norm", "lr_actor", "lr_critic", "seq_len")  # fmt: skip
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = (*RunConfig.NONNEGATIVE, "entropy_coef")
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = (*RunConfig.NONNEGATIVE, "entropy_coef", "anchor_weight")
     UNIT: ClassVar[tuple[str, ...]] = (*RunConfig.UNIT, "clip", "value_clip", "gae_lambda")
 
     algo: Literal["mappo"] = "mappo"
@@ -48,6 +48,10 @@ class MAPPOConfig(RunConfig):
     flag (networks/recurrent.py); learnt on chunks of seq_len steps replayed from the carry of their first step"""
     seq_len: int = 25
     """with memory gru, the length of the training sequences a rollout is cut into (it must divide rollout_steps)"""
+    anchor_weight: float = 0.0
+    """a pull of the actors' deterministic actions towards their start's (the imitated actors with --imitation
+    dagger), as TD3+BC's behaviour term (`common/anchor.py`), beside the surrogate on standardised advantages;
+    0: none (choice, beyond the paper)"""
 
     @property
     def batch_steps(self) -> int:
@@ -72,6 +76,9 @@ class MAPPOConfig(RunConfig):
                            f"(num_envs * rollout_steps / seq_len)")
             if self.imitation != "none":
                 out.append(f"imitation={self.imitation!r} imitates step by step: it needs memory none")
+        if self.memory == "gru" and self.anchor_weight > 0:
+            out.append(f"anchor_weight={self.anchor_weight!r} pulls towards the start step by step: "
+                       "it needs memory none")
         return out
 
     @property

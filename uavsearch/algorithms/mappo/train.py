@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import optax
 
 from uavsearch import rng
+from uavsearch.algorithms.common.anchor import anchor_distance
 from uavsearch.algorithms.common.normalizer import RunningNorm, standardize, unstandardize
 from uavsearch.algorithms.common.team import (ActorWeights, TeamPolicy, apply_actors, apply_recurrent, has_memory,
                                                init_actors, normalises_actor_inputs, shares_actor)
@@ -56,6 +57,7 @@ class MAPPOState(NamedTuple):
     world_index: Any = None  # on a family, the pooled world of each environment [E]
     world_success: Any = None  # with learnability sampling, each pooled world's recent success [P]
     memory: Any = None  # with memory gru, each searcher's Memory for its next step [E, N, ...]
+    anchor: Any = None  # with anchor_weight, the actors the run started from (else None: no leaves)
 
 
 class Rollout(NamedTuple):
@@ -100,6 +102,7 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
     env_step = jax.vmap(step, in_axes=(0, 0, 0, None))
     family = config.family()  # (Family, "train") on a family's worlds, else None: one world
     recurrent = has_memory(config)
+    anchored = config.anchor_weight > 0
 
     def act_dist(actor, obs_n, memory):
         """(next carries or None, the team's ActionDist) of one step of every environment."""
@@ -140,7 +143,8 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
         critic = critic_mod.init(k_critic, gstate[0])
         return MAPPOState(actor, critic, opt_actor.init(actor), opt_critic.init(critic), RunningNorm.create(obs.shape[-1]),
                           RunningNorm.create(gstate.shape[-1]), RunningNorm.create(1), env_state, obs, gstate, k_run, jnp.zeros((), jnp.int32),
-                          own_world(env), idx, initial_world_success(config, env), memory)  # fmt: skip
+                          own_world(env), idx, initial_world_success(config, env), memory,
+                          actor if anchored else None)  # fmt: skip
 
     def collect(ts: MAPPOState, _):
         """One step of the E environments."""
@@ -190,7 +194,13 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
             ent = losses.masked_mean(losses.squashed_entropy(key, dist), mb.active)
             target = standardize(vnorm, mb.returns) if config.value_norm else mb.returns
             v = losses.value_loss(value(critic, mb.gstate), mb.value, target, config.value_clip)
-            return pi - config.entropy_coef * ent + v, (pi, v, ent, losses.masked_mean(jnp.abs(logp - mb.logp), mb.active))
+            aux = (pi, v, ent, losses.masked_mean(jnp.abs(logp - mb.logp), mb.active))
+            loss = pi - config.entropy_coef * ent + v
+            if not anchored:
+                return loss, aux
+            start = apply_actors(actor_mod, ts.anchor, mb.obs, shared)  # memory none: the same samples
+            pull = anchor_distance(dist.mode(), start.mode(), mb.active)
+            return loss + config.anchor_weight * pull, (*aux, pull)
 
         def minibatch(carry, xs):
             actor, critic, oa, oc = carry
@@ -208,9 +218,10 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
 
         carry = (ts.actor, ts.critic, ts.opt_actor, ts.opt_critic)
         (actor, critic, oa, oc), aux = jax.lax.scan(epoch, carry, jax.random.split(key, config.epochs))
-        pi, v, ent, kl = (jnp.mean(x) for x in aux)
+        means = [jnp.mean(x) for x in aux]
         ts = ts._replace(actor=actor, critic=critic, opt_actor=oa, opt_critic=oc)
-        return ts, {"losses/actor": pi, "losses/value": v, "losses/entropy": ent, "losses/logp_change": kl}
+        names = ["losses/actor", "losses/value", "losses/entropy", "losses/logp_change", "losses/anchor"]
+        return ts, dict(zip(names, means))  # losses/anchor only when anchored
 
     def iteration(ts: MAPPOState, _):
         """Collect T steps of E environments, compute GAE, learn."""
@@ -242,7 +253,8 @@ def make_trainer(config: MAPPOConfig, spec) -> Trainer:
         return ActorWeights(ts.actor, ts.norm)
 
     def set_weights(ts: MAPPOState, w: ActorWeights) -> MAPPOState:
-        return ts._replace(actor=w.actor, norm=w.norm)
+        """The state with these actors and statistics; set actors (the imitated ones) become the anchor too."""
+        return ts._replace(actor=w.actor, norm=w.norm, anchor=w.actor if anchored else None)
 
     policy = TeamPolicy(make_actor, config, None, spec.n_agents)
     return with_imitation(Trainer(init, run, update, weights, policy, config, None), set_weights)

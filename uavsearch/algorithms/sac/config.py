@@ -41,8 +41,9 @@ class SACConfig(OffPolicyConfig):
     """initial temperature (choice)"""
     anchor_weight: float = 0.0
     """a pull of the actors' deterministic actions towards their start's (the imitated actors with --imitation
-    dagger), in units of the critics' mean |Q| as TD3+BC scales its behaviour term (0.4 is its alpha of 2.5);
-    0: the paper's actor loss, eq. 45 (choice, beyond the paper)"""
+    dagger), as TD3+BC's behaviour term (`common/anchor.py`): for SAC in units of the critics' mean |Q| (0.4 is
+    TD3+BC's alpha of 2.5), for MAPPO beside its surrogate on standardised advantages; 0: none, the paper's
+    actor loss (choice, beyond the paper)"""
 
     @property
     def use_flows(self) -> bool:

@@ -8,6 +8,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from uavsearch.algorithms.common.anchor import anchor_distance
+
 
 def td_target(reward, terminated, next_q, next_logp, alpha, gamma) -> jax.Array:
     """y = r + gamma (1 - terminated) (min_k Q_k(s', a') - alpha log pi(a'|o')); next_q [2, B] -> [B].
@@ -29,15 +31,10 @@ def actor_loss(q: jax.Array, logp: jax.Array, alpha) -> jax.Array:
 
 
 def anchor_pull(q: jax.Array, mode: jax.Array, start_mode: jax.Array, active=None) -> jax.Array:
-    """The mean squared distance of the actors' deterministic actions [B, N, D] from their start's (held fixed),
-    over the active searchers (`active` [B, N]; None: all), times the critics' mean |min_k Q| (q [2, B], held
-    fixed): TD3+BC's scaling (Fujimoto & Gu 2021), so that a weight reads the same whatever the rewards' scale."""
-    sq = jnp.sum((mode - jax.lax.stop_gradient(start_mode)) ** 2, -1)
-    if active is None:
-        mean_sq = jnp.mean(sq)
-    else:
-        mean_sq = jnp.sum(jnp.where(active, sq, 0.0)) / jnp.maximum(jnp.sum(active), 1)
-    return jax.lax.stop_gradient(jnp.mean(jnp.abs(jnp.min(q, 0)))) * mean_sq
+    """`anchor.anchor_distance` of the actors' deterministic actions [B, N, D] from their start's, times the
+    critics' mean |min_k Q| (q [2, B], held fixed): TD3+BC's scaling (Fujimoto & Gu 2021), so that a weight reads
+    the same whatever the rewards' scale."""
+    return jax.lax.stop_gradient(jnp.mean(jnp.abs(jnp.min(q, 0)))) * anchor_distance(mode, start_mode, active)
 
 
 def target_entropy(n_agents: int, active=None):
