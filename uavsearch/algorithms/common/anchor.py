@@ -12,11 +12,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from uavsearch.algorithms.common.team import masked_mean
+
 
 def anchor_distance(mode: jax.Array, start_mode: jax.Array, active=None) -> jax.Array:
     """The mean squared distance of deterministic actions [B, N, D] from the start's (no gradient to the start),
     over the searchers where `active` [B, N] holds (None: every one)."""
-    sq = jnp.sum((mode - jax.lax.stop_gradient(start_mode)) ** 2, -1)
-    if active is None:
-        return jnp.mean(sq)
-    return jnp.sum(jnp.where(active, sq, 0.0)) / jnp.maximum(jnp.sum(active), 1)
+    return masked_mean(jnp.sum((mode - jax.lax.stop_gradient(start_mode)) ** 2, -1), active)

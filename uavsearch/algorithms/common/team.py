@@ -153,3 +153,10 @@ def for_scenario(env_params, trained_agents: int, any_team: bool = False):
     if env_params.n_agents == trained_agents:
         return env_params
     return env_params.replace(observed_teammates=trained_agents - 1)
+
+
+def masked_mean(x: jax.Array, mask: jax.Array | None) -> jax.Array:
+    """The mean of x over the entries where mask holds (mask None: all of them)."""
+    if mask is None:
+        return jnp.mean(x)
+    return jnp.sum(jnp.where(mask, x, 0.0)) / jnp.maximum(jnp.sum(mask), 1)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from uavsearch.algorithms.common.team import masked_mean  # noqa: F401 (MAPPO's losses read it as losses.masked_mean)
 from uavsearch.networks.actors import ActionDist
 
 
@@ -28,13 +29,6 @@ def gae(reward, value, next_value, done, gamma: float, lam: float) -> tuple[jax.
     _, adv = jax.lax.scan(back, jnp.zeros_like(reward[0]), (reward, value, next_value, done.astype(jnp.float32)),
                           reverse=True)  # fmt: skip
     return adv, adv + value
-
-
-def masked_mean(x: jax.Array, mask: jax.Array | None) -> jax.Array:
-    """The mean of x over the entries where mask holds (mask None: all of them)."""
-    if mask is None:
-        return jnp.mean(x)
-    return jnp.sum(jnp.where(mask, x, 0.0)) / jnp.maximum(jnp.sum(mask), 1)
 
 
 def surrogate_loss(logp_new, logp_old, advantage, clip: float, active=None) -> jax.Array:
