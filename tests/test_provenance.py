@@ -1,8 +1,11 @@
-"""The recorded commit is that of the checkout holding the code, whatever the working directory."""
+"""The recorded commit is that of the checkout holding the code, whatever the working directory; the recorded
+machine names the host key that decides XLA's code."""
 
+import os
 import subprocess
 
-from uavsearch.provenance import PACKAGE_DIR, git_commit
+from uavsearch.compiled import host_key
+from uavsearch.provenance import PACKAGE_DIR, git_commit, machine
 
 
 def _git(repo, *args):
@@ -33,3 +36,8 @@ def test_default_is_the_imported_package_not_the_working_directory(tmp_path, mon
         assert git_commit() == "unknown"
     else:
         assert git_commit().split("+")[0] == expected.stdout.strip()
+
+
+def test_the_machine_names_its_cores_and_host_key():
+    described = machine()
+    assert described.endswith(f", host {host_key()}") and f", {os.cpu_count()} cores, " in described

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import platform
 import subprocess
 from pathlib import Path
 
@@ -20,3 +22,14 @@ def git_commit(where: Path | str = PACKAGE_DIR) -> str:
         return head + ("+dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def machine() -> str:
+    """What a result was computed on: architecture, system, cores, JAX's devices and `compiled.host_key()` (the
+    CPU's instruction sets decide XLA's code, so the last float of a result; docs/testing.md)."""
+    import jax
+
+    from uavsearch.compiled import host_key
+
+    return (f"{platform.machine()}, {platform.system()}, {os.cpu_count()} cores, {jax.device_count()} "
+            f"{jax.default_backend()} device(s), host {host_key()}")

@@ -41,6 +41,7 @@ def test_failures_at_one_step_and_point_are_one_group():
     assert table.startswith("5 of 10 episodes (50.0%)") and "at 3 distinct points" in table
     assert "| 0 | 3 | 30.0 | 52 | search | 0: obstacle 4 at (419.2, 457.8) |" in table
     assert sum(line.startswith("|") for line in table.splitlines()) == 4  # the header, its rule, the top two
+    assert "at 1 distinct point." in failures.table(rows[:1], groups[1:2], episodes=10, top=1)
 
 
 @pytest.mark.parametrize("scenario", ["S0", pytest.param("family:test", marks=pytest.mark.slow)])  # 35 s

@@ -102,8 +102,8 @@ def record(policy: str, scenario: str, evader: str | None, episodes: int, seed: 
 def table(failures: list[dict], groups: list[dict], episodes: int, top: int) -> str:
     """The summary line and the largest `top` groups as markdown."""
     n = len(failures)
-    lines = [f"{n} of {episodes} episodes ({100.0 * n / episodes:.1f}%) end in a collision or departure, at "
-             f"{len(groups)} distinct points.", "",
+    points = f"{len(groups)} distinct point" + ("" if len(groups) == 1 else "s")
+    lines = [f"{n} of {episodes} episodes ({100.0 * n / episodes:.1f}%) end in a collision or departure, at {points}.", "",
              "| group | episodes | % of all | step | phase | searcher: kind at point (m) |", "|---|---|---|---|---|---|"]  # fmt: skip
     for k, g in enumerate(groups[:top]):
         what = "; ".join(f"{i}: {', '.join(kinds)} at ({g['points'][i][0]}, {g['points'][i][1]})"

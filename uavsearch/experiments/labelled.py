@@ -6,9 +6,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import pathlib
-import platform
 import statistics
 import sys
+
+from uavsearch.provenance import machine
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,11 +44,11 @@ def cell(values: list, scale: float) -> str:
 
 def write(out: str, module: str, argv: list[str] | None, data: dict, meta: dict, table: str, note: str) -> None:
     """Write metrics.json ({**data, "meta": meta + command}) and table.md (the table, then the note with the
-    command, commit and wall-clock of `meta`) under `out`, and print the table."""
+    command, commit, machine and wall-clock of `meta`) under `out`, and print the table."""
     command = " ".join([f"python -m {module}", *(sys.argv[1:] if argv is None else argv)])
-    meta = {"command": command, "machine": platform.processor() or platform.machine(), **meta}
+    meta = {"command": command, "machine": machine(), **meta}
     where = pathlib.Path(out)
     where.mkdir(parents=True, exist_ok=True)
     (where / "metrics.json").write_text(json.dumps({**data, "meta": meta}, indent=2) + "\n")
-    (where / "table.md").write_text(f"{table}\n{note} Written by `{command}` at {meta['commit']} in {meta['wall_clock_s']} s.\n")
+    (where / "table.md").write_text(f"{table}\n{note} Written by `{command}` at {meta['commit']} on {meta['machine']} in {meta['wall_clock_s']} s.\n")
     print((where / "table.md").read_text())
