@@ -6,11 +6,11 @@ STAMP := $(VENV)/.installed
 .PHONY: demo test test-slow bench clean
 
 # uv installs what pip would, a few times faster (benchmarks/results/install_time_uv.json); pip where uv
-# cannot be had
-INSTALL = $(BIN)/pip install -q uv && $(BIN)/uv pip install -q --python $(BIN)/python --compile-bytecode -e
-PIP_INSTALL = $(BIN)/pip install -q -e
+# cannot be had; both at the versions of constraints.txt (those behind the results since 2026-12-23)
+INSTALL = $(BIN)/pip install -q -c constraints.txt uv && $(BIN)/uv pip install -q --python $(BIN)/python --compile-bytecode -c constraints.txt -e
+PIP_INSTALL = $(BIN)/pip install -q -c constraints.txt -e
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(INSTALL) ".[dev,bench]" || $(PIP_INSTALL) ".[dev,bench]"
 	touch $(STAMP)

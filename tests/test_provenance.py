@@ -1,11 +1,13 @@
 """The recorded commit is that of the checkout holding the code, whatever the working directory; the recorded
-machine names the host key that decides XLA's code."""
+machine names the host key that decides XLA's code, and the library versions are the installed ones."""
 
 import os
 import subprocess
 
 from uavsearch.compiled import host_key
-from uavsearch.provenance import PACKAGE_DIR, git_commit, machine
+import jax
+
+from uavsearch.provenance import PACKAGE_DIR, git_commit, libraries, machine, stamp
 
 
 def _git(repo, *args):
@@ -40,4 +42,12 @@ def test_default_is_the_imported_package_not_the_working_directory(tmp_path, mon
 
 def test_the_machine_names_its_cores_and_host_key():
     described = machine()
-    assert described.endswith(f", host {host_key()}") and f", {os.cpu_count()} cores, " in described
+    assert f", host {host_key()}" in described and f", {os.cpu_count()} cores, " in described
+
+
+def test_the_stamp_holds_the_machine_and_the_installed_versions(monkeypatch):
+    monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_enable_fast_math=false")
+    assert machine().endswith(", XLA_FLAGS=--xla_cpu_enable_fast_math=false")
+    versions = libraries()
+    assert versions["jax"] == jax.__version__ and set(versions) >= {"jaxlib", "flax", "optax", "numpy", "flashbax"}
+    assert stamp("eval_") == {"eval_machine": machine(), "eval_libraries": versions}

@@ -24,7 +24,7 @@ from uavsearch.algorithms.sac.config import SACConfig
 from uavsearch.algorithms.sac.train import make_trainer
 from uavsearch.episodes import evaluate_policy, render_policy
 from uavsearch.plotting.curves import learning_curves
-from uavsearch.provenance import git_commit, machine
+from uavsearch.provenance import git_commit, stamp
 
 KEYS = ("success_rate", "reward_mean", "task_time_mean", "collision_departure_rate", "search_time_mean",
         "disappearance_time_mean")  # fmt: skip
@@ -99,7 +99,7 @@ def main(argv=None) -> None:
         learning_curves({"ngasac": read(run_dir)}, out / "curves.png", f"NGASAC on S0 (evasive), {a.train_steps} steps, seed {a.seed}")
     meta = {"command": f"python -m uavsearch.demo --out {a.out} --train-steps {a.train_steps} --episodes {a.episodes} "
             f"--seed {a.seed}" + ("" if a.pretrained else " --no-pretrained") + f" --generalist '{a.generalist}' --unseen {a.unseen}", "commit": git_commit(), "seed": a.seed, "wall_clock_s": round(time.perf_counter() - t0, 1),
-            "machine": machine()}  # fmt: skip
+            **stamp()}  # fmt: skip
     (out / "metrics.json").write_text(json.dumps({"results": results, "meta": meta}, indent=2) + "\n")
     lines = ["| policy / world | " + " | ".join(KEYS) + " |", "|---" * (len(KEYS) + 1) + "|"]
     lines += [f"| {name} | " + " | ".join(_fmt(m[k]) for k in KEYS) + " |" for name, m in results.items()]

@@ -24,12 +24,35 @@ def git_commit(where: Path | str = PACKAGE_DIR) -> str:
         return "unknown"
 
 
+LIBRARIES = ("jax", "jaxlib", "flax", "optax", "numpy", "flashbax")  # they trace, compile and compute a result
+
+
+def libraries() -> dict[str, str]:
+    """{name: installed version ('none' if absent)} of the libraries a result's numbers depend on."""
+    from importlib import metadata
+
+    out = {}
+    for name in LIBRARIES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "none"
+    return out
+
+
 def machine() -> str:
     """What a result was computed on: architecture, system, cores, JAX's devices and `compiled.host_key()` (the
-    CPU's instruction sets decide XLA's code, so the last float of a result; docs/testing.md)."""
+    CPU's instruction sets decide XLA's code, so the last float of a result; docs/testing.md), and XLA_FLAGS
+    where they are set."""
     import jax
 
     from uavsearch.compiled import host_key
 
+    flags = os.environ.get("XLA_FLAGS", "")
     return (f"{platform.machine()}, {platform.system()}, {os.cpu_count()} cores, {jax.device_count()} "
-            f"{jax.default_backend()} device(s), host {host_key()}")
+            f"{jax.default_backend()} device(s), host {host_key()}" + (f", XLA_FLAGS={flags}" if flags else ""))
+
+
+def stamp(prefix: str = "") -> dict[str, object]:
+    """The machine and the library versions for a result's metadata, each key led by `prefix`."""
+    return {f"{prefix}machine": machine(), f"{prefix}libraries": libraries()}

@@ -32,7 +32,6 @@ import types
 
 MAX_BYTES = 512 << 20
 _ADDRESS = re.compile(r"0x[0-9a-fA-F]{6,}")
-_LIBRARIES = ("jax", "jaxlib", "flax", "optax", "numpy", "flashbax")
 _on = False
 _loaded: dict = {}  # path -> the executable read back (or kept) in this process
 
@@ -64,17 +63,13 @@ def directory() -> pathlib.Path | None:
 def fingerprint() -> str:
     """A digest of everything a kept result depends on besides its own key: every source file of the
     package, the versions of the libraries that trace and compile, XLA's flags and the CPU's instruction sets."""
-    from importlib import metadata
-
     from uavsearch.compiled import host_key
+    from uavsearch.provenance import libraries
 
     h = hashlib.sha256(host_key().encode())
     h.update(f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')};".encode())  # they change the compiled code
-    for name in _LIBRARIES:
-        try:
-            h.update(f"{name}={metadata.version(name)};".encode())
-        except metadata.PackageNotFoundError:
-            h.update(f"{name}=none;".encode())
+    for name, version in libraries().items():
+        h.update(f"{name}={version};".encode())
     root = pathlib.Path(__file__).resolve().parent
     for path in sorted(root.rglob("*.py")):
         h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")

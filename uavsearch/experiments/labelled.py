@@ -9,7 +9,7 @@ import pathlib
 import statistics
 import sys
 
-from uavsearch.provenance import machine
+from uavsearch.provenance import stamp
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,7 +46,7 @@ def write(out: str, module: str, argv: list[str] | None, data: dict, meta: dict,
     """Write metrics.json ({**data, "meta": meta + command}) and table.md (the table, then the note with the
     command, commit, machine and wall-clock of `meta`) under `out`, and print the table."""
     command = " ".join([f"python -m {module}", *(sys.argv[1:] if argv is None else argv)])
-    meta = {"command": command, "machine": machine(), **meta}
+    meta = {"command": command, **stamp(), **meta}
     where = pathlib.Path(out)
     where.mkdir(parents=True, exist_ok=True)
     (where / "metrics.json").write_text(json.dumps({**data, "meta": meta}, indent=2) + "\n")

@@ -18,7 +18,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import pathlib
-import platform
 import time
 
 import tyro
@@ -27,7 +26,7 @@ from uavsearch.algorithms.common.logger import copy_record, read
 from uavsearch.episodes import evaluate_both_readings, render_policy, select_checkpoint
 from uavsearch.experiments.paper import reported
 from uavsearch.plotting.curves import learning_curves
-from uavsearch.provenance import git_commit
+from uavsearch.provenance import git_commit, stamp
 from uavsearch.algorithms.common.rundir import RunDir, seed_dir, seeds_under
 from uavsearch.algorithms.common.runner import group_size
 
@@ -142,7 +141,7 @@ def main(argv=None) -> None:
             "report_commit": git_commit(), "train_wall_clock_s": last["wall_clock_s"], "train_steps": last["step"],
             "train_machine": last.get("machine"), "eval_episodes": a.episodes,
             "eval_seed": a.seed, "report_wall_clock_s": round(time.perf_counter() - t0, 1),
-            "report_machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
+            **stamp("report_")}  # fmt: skip
     (out / "metrics.json").write_text(json.dumps({"results": results, "paper": paper, "meta": meta}, indent=2) + "\n")
     ours = [label for label, _, _ in columns] + ["heuristic"]
     heads = [f"{algo} (ours, {which})" for _, which, _ in columns] + ["heuristic (ours)"]

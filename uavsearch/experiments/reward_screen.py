@@ -34,7 +34,7 @@ from uavsearch.algorithms.common.runner import RunDirError, train_missing
 from uavsearch.algorithms.registry import TRAINERS, make_config
 from uavsearch.env.params import parse_overrides
 from uavsearch.plotting.curves import learning_curves
-from uavsearch.provenance import git_commit, machine
+from uavsearch.provenance import git_commit, stamp
 from uavsearch.algorithms.common.rundir import RunDir
 
 LAST = 10  # evaluations at the end of a run that the "late" column averages
@@ -142,7 +142,7 @@ def screen(algo: str, variants: dict[str, tuple[str, ...]], seeds: list[int], st
            f"--steps {steps} --seeds "
            f"{' '.join(map(str, seeds))} --runs-dir {runs_dir} --variants "
            + " ".join(f"{n}={','.join(s)}" for n, s in variants.items()) + f" --out {out}")  # fmt: skip
-    meta = {"command": cmd, "commit": git_commit(), "machine": machine(),
+    meta = {"command": cmd, "commit": git_commit(), **stamp(),
             "this_call_wall_clock_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
     (out / "table.md").write_text(
         text

@@ -20,7 +20,8 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from uavsearch.algorithms.common.team import ActorWeights, apply_actors, normalises_actor_inputs, shares_actor
+from uavsearch.algorithms.common.team import (ActorWeights, apply_actors, masked_mean, normalises_actor_inputs,
+                                              shares_actor)
 from uavsearch.algorithms.common.trainer import Trainer, pick_worlds, pooled_reset, pooled_step
 from uavsearch.algorithms.heuristic.policy import make_heuristic
 from uavsearch.env.core import reset, step
@@ -51,10 +52,7 @@ def with_imitation(trainer: Trainer, set_weights) -> Trainer:
 
 def _mean(x: jax.Array, active) -> jax.Array:
     """Mean of x [B, N, D] over every entry, or over the active searchers' (`active` [B, N])."""
-    if active is None:
-        return jnp.mean(x)
-    w = jnp.broadcast_to(active[..., None], x.shape)
-    return jnp.sum(jnp.where(w, x, 0.0)) / jnp.maximum(jnp.sum(w), 1)
+    return masked_mean(x, None if active is None else jnp.broadcast_to(active[..., None], x.shape))
 
 
 def imitation_loss(module, shared: bool, actor, obs: jax.Array, target: jax.Array, log_std: float,

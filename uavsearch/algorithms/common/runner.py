@@ -31,7 +31,7 @@ from uavsearch.algorithms.common.logger import MetricsLogger
 from uavsearch.algorithms.common.trainer import jit_many, jit_run, own_world
 from uavsearch.evaluation.metrics import aggregate
 from uavsearch.evaluation.rollout import evaluate_weights
-from uavsearch.provenance import git_commit, machine
+from uavsearch.provenance import git_commit, stamp
 
 
 TOP_K = 5  # acting checkpoints kept by evaluation success, for an unbiased choice afterwards
@@ -142,7 +142,7 @@ def _summary(m: dict) -> dict:
 def _save_last(run_dir, state, step, wall, best, commits, finished=False, history=()):
     """checkpoints/last: the full state with the replay compacted."""
     meta = {"step": step, "wall_clock_s": wall, "best_success": best, "finished": finished, "commits": commits,
-            "machine": machine()}  # fmt: skip
+            **stamp()}  # fmt: skip
     if history:
         meta["history"] = list(history)
     extra = replay.compact(state.replay) if hasattr(state, "replay") else None

@@ -12,11 +12,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import pathlib
-import platform
 import time
 
 from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS, Cell, SeedGroup
 from uavsearch.algorithms.common.rundir import RunDir
+from uavsearch.provenance import stamp
 
 EVAL_SEED = 0
 
@@ -119,7 +119,7 @@ def train_together(group: SeedGroup, runs: pathlib.Path, budget: Budget, progres
 def _meta(t0: float, commit: str, **fields) -> dict:
     """Where and when a raw record was evaluated; `commit` is the plan's, read before it wrote anything."""
     return {**fields, "eval_commit": commit, "eval_wall_clock_s": round(time.perf_counter() - t0, 1),
-            "eval_machine": f"{platform.machine()}, {platform.system()}"}  # fmt: skip
+            **stamp("eval_")}  # fmt: skip
 
 
 def evaluate_cell(cell: Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, commit: str) -> dict:
