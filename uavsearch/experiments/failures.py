@@ -68,14 +68,15 @@ def episode_failures(rec, traj, obstacles_of, active_of, size: float, safe_dista
 
     fell = np.asarray(rec.collision | rec.departure)
     length = np.asarray(rec.length)
+    positions, phases = np.asarray(traj.state.pos), np.asarray(traj.state.phase)  # one transfer each
     out = []
     for e in np.flatnonzero(fell):
         t = int(length[e]) - 1  # the step on which the episode ended
-        pos = np.asarray(traj.state.pos[e, t])
+        pos = positions[e, t]
         kinds = failure_kinds(pos, obstacles_of(e), active_of(e), size, safe_distance)
         failing = {str(i): k for i, k in enumerate(kinds) if k}
         out.append({"episode": int(e), "step": t + 1, "time_s": (t + 1) * dt,
-                    "phase": PHASE_NAMES[int(traj.state.phase[e, t])], "searchers": failing,
+                    "phase": PHASE_NAMES[int(phases[e, t])], "searchers": failing,
                     "points": {i: np.round(pos[int(i)].astype(np.float64), PLACES).tolist() for i in failing}})  # fmt: skip
     return out
 
