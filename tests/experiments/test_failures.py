@@ -47,9 +47,8 @@ def test_failures_at_one_step_and_point_are_one_group():
 @pytest.mark.parametrize("scenario", ["S0", pytest.param("family:test", marks=pytest.mark.slow)])  # 35 s
 def test_every_failure_is_found_and_named_as_the_environment_flags_it(scenario):
     params, rec, s0, traj, active = failures.record("random", scenario, None, 40, 3)
-    obstacles = np.asarray(s0.obstacles)
-    found = failures.episode_failures(rec, traj, lambda e: obstacles[e], lambda e: active[e], params.size,
-                                      params.safe_distance, params.dt)  # fmt: skip
+    found = failures.episode_failures(rec, traj, np.asarray(s0.obstacles), active, params.size, params.safe_distance,
+                                      params.dt)  # fmt: skip
     collision, departure = np.asarray(rec.collision), np.asarray(rec.departure)
     assert [f["episode"] for f in found] == np.flatnonzero(collision | departure).tolist()
     assert len(found) >= 10  # the random policy fails often within 140 s

@@ -61,9 +61,11 @@ def group(failures: list[dict]) -> list[dict]:
     return [{**g, "count": len(g["episodes"])} for g in out]
 
 
-def episode_failures(rec, traj, obstacles_of, active_of, size: float, safe_distance: float, dt: float) -> list[dict]:
-    """One dict per failing episode of a recorded batch (`rollout.record_in`): its last state's failing searchers
-    with their kinds and rounded points, the step (1-based), time and phase."""
+def episode_failures(rec, traj, obstacles: np.ndarray, active: np.ndarray, size: float, safe_distance: float,
+                     dt: float) -> list[dict]:  # fmt: skip
+    """One dict per failing episode of a recorded batch (`rollout.record_in`) whose episodes have the obstacles
+    [E, M, 4] and active searchers [E, N]: its last state's failing searchers with their kinds and rounded points,
+    the step (1-based), time and phase."""
     from uavsearch.env.state import PHASE_NAMES
 
     fell = np.asarray(rec.collision | rec.departure)
@@ -73,7 +75,7 @@ def episode_failures(rec, traj, obstacles_of, active_of, size: float, safe_dista
     for e in np.flatnonzero(fell):
         t = int(length[e]) - 1  # the step on which the episode ended
         pos = positions[e, t]
-        kinds = failure_kinds(pos, obstacles_of(e), active_of(e), size, safe_distance)
+        kinds = failure_kinds(pos, obstacles[e], active[e], size, safe_distance)
         failing = {str(i): k for i, k in enumerate(kinds) if k}
         out.append({"episode": int(e), "step": t + 1, "time_s": (t + 1) * dt,
                     "phase": PHASE_NAMES[int(phases[e, t])], "searchers": failing,
@@ -142,8 +144,7 @@ def main(argv: list[str] | None = None) -> None:
     t0, commit = time.perf_counter(), git_commit()
     params, rec, s0, traj, active = record(a.policy, a.scenario, a.evader, a.episodes, a.seed)
     obstacles = np.asarray(s0.obstacles)  # [E, M, 4]: each episode's layout (a drawn one included)
-    failures = episode_failures(rec, traj, lambda e: obstacles[e], lambda e: active[e], params.size,
-                                params.safe_distance, params.dt)  # fmt: skip
+    failures = episode_failures(rec, traj, obstacles, active, params.size, params.safe_distance, params.dt)
     groups = group(failures)
     meta = {"commit": commit, "wall_clock_s": round(time.perf_counter() - t0, 1), "policy": a.policy,
             "scenario": a.scenario, "evader": a.evader, "episodes": a.episodes, "seed": a.seed}  # fmt: skip
