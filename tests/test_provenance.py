@@ -4,9 +4,9 @@ machine names the host key that decides XLA's code, and the library versions are
 import os
 import subprocess
 
-from uavsearch.compiled import host_key
 import jax
 
+from uavsearch.compiled import host_key
 from uavsearch.provenance import PACKAGE_DIR, git_commit, libraries, machine, stamp
 
 

@@ -32,8 +32,9 @@ def failure_kinds(pos: np.ndarray, obstacles: np.ndarray, active: np.ndarray, si
     """Per searcher, what it fails by at positions pos [N, 2] (the env's rules, `env.core._failures`):
     'obstacle k' for each obstacle k [M, 4] (x0, y0, x1, y1, closed) it is inside, 'searcher j' for each active
     teammate nearer than safe_distance, 'boundary' outside [0, size]^2; [] for an inactive searcher."""
-    x, y = pos[:, 0, None], pos[:, 1, None]
-    inside = (x >= obstacles[:, 0]) & (x <= obstacles[:, 2]) & (y >= obstacles[:, 1]) & (y <= obstacles[:, 3])
+    from uavsearch.env.geometry import inside_area, inside_rects  # comparisons alone: numpy in, numpy out
+
+    inside, within = inside_rects(pos, obstacles), inside_area(pos, size)
     near = np.linalg.norm(pos[:, None] - pos[None], axis=-1) < safe_distance
     out = []
     for i in range(len(pos)):
@@ -42,7 +43,7 @@ def failure_kinds(pos: np.ndarray, obstacles: np.ndarray, active: np.ndarray, si
             continue
         kinds = [f"obstacle {k}" for k in np.flatnonzero(inside[i])]
         kinds += [f"searcher {j}" for j in np.flatnonzero(near[i] & active) if j != i]
-        if not (0.0 <= pos[i, 0] <= size and 0.0 <= pos[i, 1] <= size):
+        if not within[i]:
             kinds.append("boundary")
         out.append(kinds)
     return out
