@@ -1,4 +1,5 @@
-"""The generalist table (`experiments/generalist.py`): team starts, the worst decile by hand, and a small table."""
+"""The generalist table (`experiments/generalist.py`): team starts, the worst decile by hand, a small table, and
+rows reused from an earlier table."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 
 from uavsearch.env import make
+from uavsearch.episodes import evaluate_policy
 from uavsearch.experiments import generalist
 
 
@@ -41,3 +43,26 @@ def test_a_small_table_with_the_heuristic(tmp_path):
     assert np.mean(fam["world_success"]) == pytest.approx(fam["success_rate"])
     table = (tmp_path / "table.md").read_text()
     assert "| h (1) |" in table and "family:test worst 10%" in table and data["meta"]["commit"]
+
+
+def test_reuse_takes_only_what_was_flown_alike(tmp_path):
+    first, second, third = (tmp_path / n for n in ("first", "second", "third"))
+    small = ["--worlds", "S0", "--teams", "3", "--episodes", "20"]
+    generalist.main(["--policies", "h=heuristic", *small, "--out", str(first)])
+    generalist.main(["--policies", "heur=heuristic", "r=random", *small, "--reuse", str(first), "--out", str(second)])
+    old, new = (json.loads((d / "metrics.json").read_text()) for d in (first, second))
+    assert new["results"]["heur"] == old["results"]["h"]  # taken, under its new label
+    heur, rand = new["meta"]["rows"]
+    assert heur["reused_from"] == str(first) and heur["commit"] == old["meta"]["rows"][0]["commit"]
+    assert "reused_from" not in rand and rand["seconds"] > 0
+    flown_alone = evaluate_policy("random", "S0", None, 20, 0)[0]
+    assert new["results"]["r"][0]["S0"]["success_rate"] == flown_alone["success_rate"]
+    assert "1 of the 2 policies were taken from" in (second / "table.md").read_text()
+
+    old["meta"]["rows"][0]["libraries"] = {**old["meta"]["rows"][0]["libraries"], "jax": "0.0"}
+    (first / "metrics.json").write_text(json.dumps(old))  # other versions: flown again
+    generalist.main(["--policies", "h=heuristic", *small, "--reuse", str(first), "--out", str(third)])
+    (row,) = json.loads((third / "metrics.json").read_text())["meta"]["rows"]
+    assert "reused_from" not in row
+    assert generalist.earlier_rows(str(first), 40, 0, None) == {}  # other episodes: nothing to take
+    assert generalist.earlier_rows(str(first), 20, 0, None)["heuristic"][0] == old["results"]["h"][0]

@@ -10,19 +10,27 @@ success over all episodes, and the mean over the worst tenth of the worlds (each
 episodes, episode i flying world i mod 100); leave it out while screening, so that no setting is chosen
 on the worlds a final table reports. Team size n flies S0 with the first n of S0's and S4's clustered starts
 continued in the same 20 m grid. Writes metrics.json (every metric of every world and policy, with the
-command, commit, machine and wall-clock) and table.md.
+command, commit, machine and wall-clock, and each policy's own commit, machine, libraries and seconds) and
+table.md.
+
+`--reuse DIR` takes a policy from an earlier table instead of flying it again, so that a row can be added to a
+long table: only where DIR flew the same policy with the same episodes, seed and evader, every column asked for,
+on this machine with these library versions (a last-bit change of the numerics can move a fixed-start world's
+reading; docs/results.md). The row keeps the commit it was flown at.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import pathlib
 import time
 
 import numpy as np
 import tyro
 
 from uavsearch.experiments.labelled import LabelledPolicies, cell, parse, write
-from uavsearch.provenance import git_commit
+from uavsearch.provenance import git_commit, stamp
 
 FIGURES = [("success %", "success_rate", 100.0), ("collision departure %", "collision_departure_rate", 100.0),
            ("task time s", "task_time_mean", 1.0), ("search time s", "search_time_mean", 1.0),
@@ -73,6 +81,33 @@ def evaluate_policy_everywhere(policy: str, worlds: tuple[str, ...], family: tup
     return out
 
 
+def earlier_rows(where: str, episodes: int, seed: int, evader: str | None) -> dict[str, tuple[dict, dict]]:
+    """{policy: (its columns, its provenance)} of an earlier table under `where` flown with these episodes, seed
+    and evader ({} where they differ); a table written before rows kept their own provenance gives each its
+    table's commit, machine and libraries (none recorded: never reused)."""
+    data = json.loads((pathlib.Path(where) / "metrics.json").read_text())
+    meta = data["meta"]
+    if (meta["episodes"], meta["seed"], meta.get("evader")) != (episodes, seed, evader):
+        return {}
+    rows = meta.get("rows") or [{"policy": p, "commit": meta["commit"], "machine": meta.get("machine"),
+                                 "libraries": meta.get("libraries")} for p in meta["policies"]]  # fmt: skip
+    order: dict[str, int] = {}
+    out = {}
+    for row in rows:
+        label, policy = parse((row["policy"],))[0]
+        i = order[label] = order.get(label, -1) + 1
+        out[policy] = (data["results"][label][i], row)
+    return out
+
+
+def reusable(found: tuple[dict, dict] | None, columns: list[str], here: dict) -> bool:
+    """Whether an earlier policy's (columns, provenance) has every column, flown on this machine and libraries."""
+    if found is None:
+        return False
+    record, row = found
+    return all(c in record for c in columns) and all(row.get(k) == v for k, v in here.items())
+
+
 def tables(results: dict[str, list[dict]], columns: list[str]) -> str:
     """One markdown table per figure: rows the labels, columns the worlds (and the family's worst decile)."""
     lines = []
@@ -101,6 +136,9 @@ class Args(LabelledPolicies):
     """team sizes flown on S0"""
     evader: str | None = None
     """the evader of the worlds (None: each scenario's own, evasive for S0-S5)"""
+    reuse: str | None = None
+    """an earlier table's directory: its policies flown with these episodes, seed, evader and columns on this
+    machine and library versions are taken from it, each with its own commit, instead of flown again"""
     episodes: int = 1000
     """episodes per world and policy"""
     seed: int = 0
@@ -111,15 +149,31 @@ def main(argv: list[str] | None = None) -> None:
     a = tyro.cli(Args, args=argv)
     t0, commit = time.perf_counter(), git_commit()  # the code that runs is the code at the start
     named = parse(a.policies)
-    results: dict[str, list[dict]] = {}
-    for label, policy in named:
-        results.setdefault(label, []).append(
-            evaluate_policy_everywhere(policy, a.worlds, a.family, a.teams, a.evader, a.episodes, a.seed))
     columns = [*a.worlds, *a.family, *(f"S0 n={n}" for n in a.teams)]
+    earlier = earlier_rows(a.reuse, a.episodes, a.seed, a.evader) if a.reuse else {}
+    here = stamp()
+    results: dict[str, list[dict]] = {}
+    rows = []
+    for label, policy in named:
+        t = time.perf_counter()
+        if reusable(earlier.get(policy), columns, here):
+            record, row = earlier[policy]
+            row = {**row, "policy": f"{label}={policy}", "reused_from": a.reuse}
+            record = {c: record[c] for c in columns}
+        else:
+            record = evaluate_policy_everywhere(policy, a.worlds, a.family, a.teams, a.evader, a.episodes, a.seed)
+            row = {"policy": f"{label}={policy}", "commit": commit, **here, "seconds": round(time.perf_counter() - t, 1)}
+        results.setdefault(label, []).append(record)
+        rows.append(row)
+    reused = sorted({r["commit"] for r in rows if "reused_from" in r})
     meta = {"commit": commit, "wall_clock_s": round(time.perf_counter() - t0, 1), "episodes": a.episodes,
-            "seed": a.seed, "policies": [f"{label}={policy}" for label, policy in named]}  # fmt: skip
+            "seed": a.seed, "evader": a.evader, "policies": [f"{label}={policy}" for label, policy in named],
+            "rows": rows}  # fmt: skip
     note = (f"{a.episodes} episodes per world and policy, seed {a.seed}, zero-shot; mean ± sd over the policies of "
             f"a label (their count in brackets).")
+    if reused:
+        note += (f" {sum('reused_from' in r for r in rows)} of the {len(rows)} policies were taken from "
+                 f"`{a.reuse}`, flown at {', '.join(reused)} on this machine and library versions.")
     write(a.out, "uavsearch.experiments.generalist", argv, {"results": results}, meta, tables(results, columns), note)
 
 
