@@ -60,6 +60,13 @@ def test_every_failure_is_found_and_named_as_the_environment_flags_it(scenario):
         assert f["step"] == int(rec.length[e])
     metrics, _ = evaluate_policy("random", scenario, None, 40, 3)  # the same keys: the same episodes
     assert len(found) / 40 == pytest.approx(metrics["collision_departure_rate"])
+    ends = failures.outcome_counts(rec, params)
+    assert sum(ends.values()) == 40 and ends["collision_departure"] == len(found)
+    assert ends["success"] / 40 == pytest.approx(metrics["success_rate"])
+    first_seen, lost = np.asarray(rec.first_seen), np.asarray(rec.open_loss_steps) > 0
+    timeout = ~np.asarray(rec.success) & ~(collision | departure)
+    assert ends["never_found"] == int((timeout & (first_seen < 0)).sum())
+    assert ends["lost_at_end"] == int((timeout & (first_seen >= 0) & lost).sum())
 
 
 def test_the_command_writes_its_table_and_the_largest_groups_path(tmp_path):
@@ -68,6 +75,9 @@ def test_the_command_writes_its_table_and_the_largest_groups_path(tmp_path):
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert sum(g["count"] for g in data["groups"]) == len(data["failures"]) > 0
     assert data["meta"]["commit"] and data["meta"]["seed"] == 3
-    assert (tmp_path / "path.png").stat().st_size > 0 and "distinct points" in (tmp_path / "table.md").read_text()
+    text = (tmp_path / "table.md").read_text()
+    assert (tmp_path / "path.png").stat().st_size > 0 and "distinct points" in text
+    share = 100.0 * data["outcomes"]["collision_departure"] / 40
+    assert text.startswith("Outcomes: success ") and f"collision departure {share:.1f}%" in text
     with pytest.raises(SystemExit, match="episodes=0"):
         failures.main(["--policy", "random", "--episodes", "0", "--out", str(tmp_path)])

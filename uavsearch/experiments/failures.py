@@ -1,5 +1,6 @@
-"""Where a policy fails: every collision and departure of its episodes on one world, with the searcher, the
-kind, the step, the phase and the point, and the failures grouped by where they happen.
+"""Where a policy fails: how each of its episodes on one world ends (`family_breakdown`'s five outcomes: success,
+collision or departure, never found, lost at the end, other timeout), and every collision and departure with the
+searcher, the kind, the step, the phase and the point, grouped by where they happen.
 
     python -m uavsearch.experiments.failures --policy results/x/report_s0 --scenario S0 --episodes 1000 \
         --out results/x_failures
@@ -8,7 +9,8 @@ The episodes are those `evaluate` and the generalist table fly under the same se
 shares here split their collision/departure column. A deterministic policy on a world with fixed starts flies
 one path until something random (the evader) makes it differ, so a single mistake on that path repeats in
 every episode still on it: the groups show whether a failure rate is many slips or one replayed path.
-Writes metrics.json (every failing episode, the groups, the command, commit, machine and wall-clock),
+Writes metrics.json (the outcome counts, every failing episode, the groups, the command, commit, machine and
+wall-clock),
 table.md, and path.png (the first episode of the largest group).
 """
 
@@ -103,11 +105,24 @@ def record(policy: str, scenario: str, evader: str | None, episodes: int, seed: 
     return params, rec, s0, traj, np.asarray(envs.active)
 
 
-def table(failures: list[dict], groups: list[dict], episodes: int, top: int) -> str:
-    """The summary line and the largest `top` groups as markdown."""
+def outcome_counts(rec, params) -> dict[str, int]:
+    """{outcome: episodes} of a recorded batch, in `family_breakdown.OUTCOMES`' order."""
+    from uavsearch.evaluation.metrics import per_episode
+    from uavsearch.experiments.family_breakdown import OUTCOMES, outcomes
+
+    counts = np.bincount(outcomes(per_episode(rec, params)), minlength=len(OUTCOMES))
+    return dict(zip(OUTCOMES, counts.tolist()))
+
+
+def table(failures: list[dict], groups: list[dict], episodes: int, top: int, ends: dict[str, int] | None = None) -> str:
+    """The outcomes' shares (where given), the summary line and the largest `top` groups as markdown."""
+    from uavsearch.experiments.family_breakdown import HEADS
+
     n = len(failures)
     points = f"{len(groups)} distinct point" + ("" if len(groups) == 1 else "s")
-    lines = [f"{n} of {episodes} episodes ({100.0 * n / episodes:.1f}%) end in a collision or departure, at {points}.", "",
+    shares = [f"{h.removesuffix(' %')} {100.0 * c / episodes:.1f}%" for h, c in zip(HEADS, (ends or {}).values())]
+    lines = [f"Outcomes: {', '.join(shares)}.", ""] if shares else []
+    lines += [f"{n} of {episodes} episodes ({100.0 * n / episodes:.1f}%) end in a collision or departure, at {points}.", "",
              "| group | episodes | % of all | step | phase | searcher: kind at point (m) |", "|---|---|---|---|---|---|"]  # fmt: skip
     for k, g in enumerate(groups[:top]):
         what = "; ".join(f"{i}: {', '.join(kinds)} at ({g['points'][i][0]}, {g['points'][i][1]})"
@@ -147,10 +162,11 @@ def main(argv: list[str] | None = None) -> None:
     obstacles = np.asarray(s0.obstacles)  # [E, M, 4]: each episode's layout (a drawn one included)
     failures = episode_failures(rec, traj, obstacles, active, params.size, params.safe_distance, params.dt)
     groups = group(failures)
+    ends = outcome_counts(rec, params)
     meta = {"commit": commit, "wall_clock_s": round(time.perf_counter() - t0, 1), "policy": a.policy,
             "scenario": a.scenario, "evader": a.evader, "episodes": a.episodes, "seed": a.seed}  # fmt: skip
-    write(a.out, "uavsearch.experiments.failures", argv, {"failures": failures, "groups": groups}, meta,
-          table(failures, groups, a.episodes, a.top), f"Seed {a.seed}.")  # fmt: skip
+    write(a.out, "uavsearch.experiments.failures", argv, {"outcomes": ends, "failures": failures, "groups": groups},
+          meta, table(failures, groups, a.episodes, a.top, ends), f"Seed {a.seed}.")  # fmt: skip
     if groups:
         e = groups[0]["episodes"][0]
         one = jax.tree.map(lambda x: x[e], (s0, traj))
