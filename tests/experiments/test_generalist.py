@@ -66,3 +66,5 @@ def test_reuse_takes_only_what_was_flown_alike(tmp_path):
     assert "reused_from" not in row
     assert generalist.earlier_rows(str(first), 40, 0, None) == {}  # other episodes: nothing to take
     assert generalist.earlier_rows(str(first), 20, 0, None)["heuristic"][0] == old["results"]["h"][0]
+    with pytest.raises(SystemExit, match="reuse='nowhere' holds no metrics.json"):
+        generalist.earlier_rows("nowhere", 20, 0, None)

@@ -85,7 +85,10 @@ def earlier_rows(where: str, episodes: int, seed: int, evader: str | None) -> di
     """{policy: (its columns, its provenance)} of an earlier table under `where` flown with these episodes, seed
     and evader ({} where they differ); a table written before rows kept their own provenance gives each its
     table's commit, machine and libraries (none recorded: never reused)."""
-    data = json.loads((pathlib.Path(where) / "metrics.json").read_text())
+    path = pathlib.Path(where) / "metrics.json"
+    if not path.is_file():
+        raise SystemExit(f"reuse={where!r} holds no metrics.json of an earlier table")
+    data = json.loads(path.read_text())
     meta = data["meta"]
     if (meta["episodes"], meta["seed"], meta.get("evader")) != (episodes, seed, evader):
         return {}
