@@ -17,7 +17,7 @@ import pytest
 from tests.helpers import leaves_equal, tiny_config
 from uavsearch.algorithms.common.logger import read
 from uavsearch.algorithms.common.rundir import RunDir
-from uavsearch.algorithms.common.runner import load_state, train_runs
+from uavsearch.algorithms.common.runner import group_size, last_group, load_state, train_run, train_runs
 from uavsearch.algorithms.common.trainer import jit_many, jit_run
 from uavsearch.algorithms.mappo.train import make_trainer
 
@@ -81,6 +81,22 @@ def test_a_resumed_group_ends_where_the_straight_one_does(together):
         assert leaves_equal(straight, split)
         assert read(root / name) == [{**r, "train/steps_per_s": q["train/steps_per_s"]}
                                      for r, q in zip(read(root / f"split_{name}"), read(root / name))]  # fmt: skip
+
+
+def test_a_run_of_a_group_resumed_alone_says_so_once(tmp_path):
+    trainers = [make_trainer(c) for c in WORLDS]
+    dirs = [tmp_path / "a", tmp_path / "b"]
+    train_runs(trainers, dirs, SEEDS, stop_after=TINY.eval_every, **QUIET)
+    train_run(trainers[0], dirs[0], SEEDS[0], **QUIET)
+    longer = make_trainer(dataclasses.replace(WORLDS[0], steps=TINY.steps + TINY.eval_every))
+    train_run(longer, dirs[0], SEEDS[0], **QUIET)  # alone again: nothing more to say of its program
+    meta = RunDir(dirs[0]).last_meta()
+    assert meta["finished"] and meta["step"] == TINY.steps + TINY.eval_every
+    assert meta["history"] == [{"step": 0, "event": "trained with 2 runs in one vmapped program"},
+                               {"step": TINY.eval_every, "event": "trained alone"},
+                               {"step": TINY.steps, "event": f"extended to {TINY.steps + TINY.eval_every} steps"}]
+    assert group_size(meta["history"]) == 2 and last_group(meta["history"]) == 1
+    assert last_group(meta["history"][:1]) == 2 and last_group([]) == 1
 
 
 def test_runs_that_cannot_share_a_program_are_refused_before_anything_is_written(tmp_path):

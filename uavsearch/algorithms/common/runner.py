@@ -214,6 +214,8 @@ def train_run(trainer, run_dir: str | pathlib.Path, seed: int = 0, progress: boo
     """
     commit = git_commit()  # the code that runs: read before the start, which with imitation takes minutes
     run = _Run(trainer, pathlib.Path(run_dir), seed, tensorboard, start_from, commit)
+    if last_group(run.history) > 1:  # a group's run going on alone: its numbers are now the solo program's
+        run.history.append(alone_event(run.step))
     return _loop([run], jit_run(trainer, donate=True), progress, stop_after)[0]
 
 
@@ -255,8 +257,24 @@ def group_event(step: int, runs: int) -> dict:
     return {"step": step, "event": f"trained with {runs} runs in one vmapped program"}
 
 
+def alone_event(step: int) -> dict:
+    """The history entry of a run that trained in a group and goes on alone (`train_run`)."""
+    return {"step": step, "event": "trained alone"}
+
+
+def last_group(history) -> int:
+    """The size of the group a run's history says it trained in last (1: alone, or never in a group)."""
+    for e in reversed(history):
+        event = e.get("event", "")
+        if event == alone_event(0)["event"]:
+            return 1
+        if event.startswith("trained with "):
+            return int(event.split()[2])
+    return 1
+
+
 def group_size(history) -> int:
-    """How many runs a run's history says it trained with in one program (1 when it trained alone)."""
+    """How many runs a run's history says it started training with in one program (1 when it started alone)."""
     sizes = [int(e["event"].split()[2]) for e in history if e.get("event", "").startswith("trained with ")]
     return sizes[0] if sizes else 1
 
