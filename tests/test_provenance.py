@@ -7,7 +7,7 @@ import subprocess
 import jax
 
 from uavsearch.compiled import host_key
-from uavsearch.provenance import PACKAGE_DIR, git_commit, libraries, machine, stamp
+from uavsearch.provenance import PACKAGE_DIR, git_commit, libraries, machine, stamp, unchanged_since
 
 
 def _git(repo, *args):
@@ -24,6 +24,28 @@ def test_commit_of_a_given_checkout_and_its_dirty_mark(tmp_path):
     assert git_commit(repo) == _git(repo, "rev-parse", "--short", "HEAD")
     (repo / "a.txt").write_text("two\n")
     assert git_commit(repo) == _git(repo, "rev-parse", "--short", "HEAD") + "+dirty"
+
+
+def test_unchanged_since_a_commit_committed_or_not(tmp_path):
+    repo = tmp_path / "repo"
+    (repo / "code").mkdir(parents=True)
+    _git(repo, "init", "-q")
+    commit = lambda m: _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qam", m)  # noqa: E731
+    (repo / "code" / "a.py").write_text("one\n")
+    (repo / "b.txt").write_text("one\n")
+    _git(repo, "add", ".")
+    commit("one")
+    first = git_commit(repo)
+    assert unchanged_since(first, [repo / "code", repo / "b.txt"], repo)
+    (repo / "code" / "a.py").write_text("two\n")  # not committed
+    assert not unchanged_since(first, [repo / "code"], repo) and unchanged_since(first, [repo / "b.txt"], repo)
+    commit("two")
+    assert not unchanged_since(first, [repo / "code"], repo) and unchanged_since(git_commit(repo), [repo / "code"], repo)
+    assert not unchanged_since(first + "+dirty", [repo / "b.txt"], repo) and not unchanged_since("unknown", [repo], repo)
+    assert not unchanged_since(first, [tmp_path / "elsewhere"], repo)  # outside the checkout
+    (repo / "runs").mkdir()
+    (repo / "runs" / "c.txt").write_text("not tracked\n")
+    assert not unchanged_since(git_commit(repo), [repo / "runs"], repo)  # nothing git could vouch for
 
 
 def test_outside_a_checkout_is_unknown(tmp_path):

@@ -24,6 +24,21 @@ def git_commit(where: Path | str = PACKAGE_DIR) -> str:
         return "unknown"
 
 
+def unchanged_since(commit: str, paths, where: Path | str = PACKAGE_DIR) -> bool:
+    """Whether the files under `paths` (of the checkout holding `where`) are today what they were at `commit`:
+    nothing changed since, committed or not (a '+dirty' or 'unknown' commit, or a path git does not track, as
+    an ignored run directory or one outside the checkout: never)."""
+    if commit in ("", "unknown") or commit.endswith("+dirty"):
+        return False
+    paths = [str(Path(p).resolve()) for p in paths]
+    quiet = {"cwd": where, "stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    try:
+        tracked = all(subprocess.call(["git", "ls-files", "--error-unmatch", "--", p], **quiet) == 0 for p in paths)
+        return tracked and subprocess.call(["git", "diff", "--quiet", commit, "--", *paths], **quiet) == 0
+    except OSError:
+        return False
+
+
 LIBRARIES = ("jax", "jaxlib", "flax", "optax", "numpy", "flashbax")  # they trace, compile and compute a result
 
 

@@ -45,10 +45,12 @@ def test_a_small_table_with_the_heuristic(tmp_path):
     assert "| h (1) |" in table and "family:test worst 10%" in table and data["meta"]["commit"]
 
 
-def test_reuse_takes_only_what_was_flown_alike(tmp_path):
+def test_reuse_takes_only_what_was_flown_alike(tmp_path, monkeypatch):
     first, second, third = (tmp_path / n for n in ("first", "second", "third"))
     small = ["--worlds", "S0", "--teams", "3", "--episodes", "20"]
     generalist.main(["--policies", "h=heuristic", *small, "--out", str(first)])
+    asked = []  # the package's files unchanged since (provenance.unchanged_since, tested there), whatever this tree
+    monkeypatch.setattr(generalist, "unchanged_since", lambda commit, files: asked.append((commit, files)) or True)
     generalist.main(["--policies", "heur=heuristic", "r=random", *small, "--reuse", str(first), "--out", str(second)])
     old, new = (json.loads((d / "metrics.json").read_text()) for d in (first, second))
     assert new["results"]["heur"] == old["results"]["h"]  # taken, under its new label
@@ -58,6 +60,13 @@ def test_reuse_takes_only_what_was_flown_alike(tmp_path):
     flown_alone = evaluate_policy("random", "S0", None, 20, 0)[0]
     assert new["results"]["r"][0]["S0"]["success_rate"] == flown_alone["success_rate"]
     assert "1 of the 2 policies were taken from" in (second / "table.md").read_text()
+    assert asked == [(old["meta"]["rows"][0]["commit"], [generalist.PACKAGE_DIR])]  # a name: the package alone
+
+    monkeypatch.setattr(generalist, "unchanged_since", lambda commit, files: False)  # code changed since: flown
+    generalist.main(["--policies", "h=heuristic", *small, "--reuse", str(first), "--out", str(third)])
+    (row,) = json.loads((third / "metrics.json").read_text())["meta"]["rows"]
+    assert "reused_from" not in row
+    monkeypatch.setattr(generalist, "unchanged_since", lambda commit, files: True)
 
     old["meta"]["rows"][0]["libraries"] = {**old["meta"]["rows"][0]["libraries"], "jax": "0.0"}
     (first / "metrics.json").write_text(json.dumps(old))  # other versions: flown again

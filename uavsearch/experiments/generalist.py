@@ -16,7 +16,8 @@ table.md.
 `--reuse DIR` takes a policy from an earlier table instead of flying it again, so that a row can be added to a
 long table: only where DIR flew the same policy with the same episodes, seed and evader, every column asked for,
 on this machine with these library versions (a last-bit change of the numerics can move a fixed-start world's
-reading; docs/results.md). The row keeps the commit it was flown at.
+reading; docs/results.md), at a commit whose package and policy files are those of today (committed, unchanged
+since). The row keeps the commit it was flown at.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import numpy as np
 import tyro
 
 from uavsearch.experiments.labelled import LabelledPolicies, cell, parse, write
-from uavsearch.provenance import git_commit, stamp
+from uavsearch.provenance import PACKAGE_DIR, git_commit, stamp, unchanged_since
 
 FIGURES = [("success %", "success_rate", 100.0), ("collision departure %", "collision_departure_rate", 100.0),
            ("task time s", "task_time_mean", 1.0), ("search time s", "search_time_mean", 1.0),
@@ -103,12 +104,17 @@ def earlier_rows(where: str, episodes: int, seed: int, evader: str | None) -> di
     return out
 
 
-def reusable(found: tuple[dict, dict] | None, columns: list[str], here: dict) -> bool:
-    """Whether an earlier policy's (columns, provenance) has every column, flown on this machine and libraries."""
+def reusable(policy: str, found: tuple[dict, dict] | None, columns: list[str], here: dict) -> bool:
+    """Whether an earlier policy's (columns, provenance) has every column, flown on this machine and libraries by
+    the package as it is today, from the policy's files as they are today (committed: an ignored run directory
+    is never taken)."""
     if found is None:
         return False
     record, row = found
-    return all(c in record for c in columns) and all(row.get(k) == v for k, v in here.items())
+    source = pathlib.Path(policy.split(":")[0])  # a run directory's checkpoint selector after ':'
+    files = [PACKAGE_DIR, *([source] if source.exists() else [])]  # a name (heuristic, pretrained:X): the package
+    return (all(c in record for c in columns) and all(row.get(k) == v for k, v in here.items())
+            and unchanged_since(row["commit"], files))  # fmt: skip
 
 
 def tables(results: dict[str, list[dict]], columns: list[str]) -> str:
@@ -141,7 +147,8 @@ class Args(LabelledPolicies):
     """the evader of the worlds (None: each scenario's own, evasive for S0-S5)"""
     reuse: str | None = None
     """an earlier table's directory: its policies flown with these episodes, seed, evader and columns on this
-    machine and library versions are taken from it, each with its own commit, instead of flown again"""
+    machine and library versions, by today's package from today's policy files, are taken from it, each with its
+    own commit, instead of flown again"""
     episodes: int = 1000
     """episodes per world and policy"""
     seed: int = 0
@@ -159,7 +166,7 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
     for label, policy in named:
         t = time.perf_counter()
-        if reusable(earlier.get(policy), columns, here):
+        if reusable(policy, earlier.get(policy), columns, here):
             record, row = earlier[policy]
             row = {**row, "policy": f"{label}={policy}", "reused_from": a.reuse}
             record = {c: record[c] for c in columns}
