@@ -257,25 +257,35 @@ def group_event(step: int, runs: int) -> dict:
     return {"step": step, "event": f"trained with {runs} runs in one vmapped program"}
 
 
+ALONE = "trained alone"
+
+
 def alone_event(step: int) -> dict:
     """The history entry of a run that trained in a group and goes on alone (`train_run`)."""
-    return {"step": step, "event": "trained alone"}
+    return {"step": step, "event": ALONE}
+
+
+def _group_sizes(history) -> list[int]:
+    """The size of each program a run's history names, in order: N for a group of N, 1 for going on alone."""
+    sizes = []
+    for e in history:
+        event = e.get("event", "")
+        if event == ALONE:
+            sizes.append(1)
+        elif event.startswith("trained with "):
+            sizes.append(int(event.split()[2]))
+    return sizes
 
 
 def last_group(history) -> int:
     """The size of the group a run's history says it trained in last (1: alone, or never in a group)."""
-    for e in reversed(history):
-        event = e.get("event", "")
-        if event == alone_event(0)["event"]:
-            return 1
-        if event.startswith("trained with "):
-            return int(event.split()[2])
-    return 1
+    sizes = _group_sizes(history)
+    return sizes[-1] if sizes else 1
 
 
 def group_size(history) -> int:
-    """How many runs a run's history says it started training with in one program (1 when it started alone)."""
-    sizes = [int(e["event"].split()[2]) for e in history if e.get("event", "").startswith("trained with ")]
+    """The size of the first vmapped group a run's history names (1 when it never trained in one)."""
+    sizes = [n for n in _group_sizes(history) if n > 1]
     return sizes[0] if sizes else 1
 
 
