@@ -45,7 +45,13 @@ tables above and in `results/` beside this directory):
 - Table 4 falls off away from S0: the policy trained on S0's fixed layout meets denser and other
   obstacles (S2, S3) and, in S4, a fourth searcher that reuses the first searcher's actor
   (searcher i uses actor i mod 3), a team the critic never trained with. The paper does not say
-  how its 3-searcher policy flew four searchers."""
+  how its 3-searcher policy flew four searchers.
+- The family-trained NGASAC, from scratch on the family's many worlds (two to six searchers, both
+  evaders), falls below the S0-trained one, on S0 too: it searches long before a first find and
+  loses the evader more often than the heuristic. The same entity actor on the same family, started
+  from the heuristic and anchored to it, flies S0-S4 close to the heuristic and beats it on the
+  held-out worlds (`results/generalist/`), so the shortfall is in learning the task from scratch
+  within the budget, not in what the actor can represent."""
 
 
 def _cells(out: pathlib.Path) -> list[str]:
