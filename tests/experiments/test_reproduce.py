@@ -140,8 +140,10 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     out, runs = tmp_path / "out", tmp_path / "runs"
     args = ["table3", "--quick", "--algos", "mappo", "--out", str(out), "--runs", str(runs), "--no-progress"]
     main([*args, "--seeds", "1"])
-    first = {p: p.stat().st_mtime_ns for p in [*runs.glob("*/checkpoints/last/meta.json"), *out.glob("raw/*.json")]}
-    assert sorted(p.parent.parent.parent.name for p in first if p.name == "meta.json") == ["mappo_evasive_s0", "mappo_random_s0"]
+    first = {p: p.stat().st_mtime_ns for p in [*runs.glob("*/checkpoints/last/meta.json"), *out.glob("raw/*.json"),
+                                               *out.glob("checkpoints/*/checkpoint/*")]}  # fmt: skip
+    assert sorted(d.name for d in (out / "checkpoints").iterdir()) == ["mappo_evasive_s0", "mappo_random_s0"]
+    assert sorted(p.parent.parent.parent.name for p in first if runs in p.parents) == ["mappo_evasive_s0", "mappo_random_s0"]
     untrained = main([*args, "--seeds", "2", "--no-train"])
     assert [(c["cell"], c["status"]) for c in untrained["cells"]] == [
         ("mappo_evasive_s0", "done"), ("mappo_evasive_s1", "missing"), ("mappo_random_s0", "done"), ("mappo_random_s1", "missing")]
@@ -162,7 +164,22 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     figures = json.loads((out / "figures" / "figures.json").read_text())
     expected = {f"fig{n}.{ext}" for n in (8, 9, 10, 11, 12) for ext in ("png", "pdf")} | {"episode_random.gif", "episode_evasive.gif"}
     assert set(figures) == expected and all((out / "figures" / f).stat().st_size > 1000 for f in expected)
-    assert figures["episode_evasive.gif"].startswith(f"{runs}/mappo_evasive_s0:")  # no NGASAC in this plan: the first algorithm
+    assert figures["episode_evasive.gif"].startswith(f"{out}/checkpoints/mappo_evasive_s0")  # no NGASAC here: the first algorithm
+
+    # Each cell's chosen checkpoint is kept beside the raw records, byte for byte, and flies as the record says.
+    from uavsearch.algorithms.common.rundir import PolicySpec
+    from uavsearch.experiments.reproduce.cells import _both_readings
+
+    for cell in ("mappo_evasive_s0", "mappo_random_s1"):
+        record = json.loads((out / "raw" / f"{cell}.json").read_text())
+        spec = PolicySpec.parse(record["selection"]["chosen"])
+        kept = out / "checkpoints" / cell
+        source = spec.run.checkpoint(spec.checkpoint)
+        assert sorted(p.name for p in (kept / "checkpoint").iterdir()) == sorted(p.name for p in source.iterdir())
+        assert all((kept / "checkpoint" / p.name).read_bytes() == p.read_bytes() for p in source.iterdir())
+        assert (kept / "config.json").read_bytes() == (runs / cell / "config.json").read_bytes()
+        again = _both_readings(str(kept), "S0", cell.split("_")[1], record["identity"]["episodes"])
+        assert {k: again[k] for k in ("success_rate", "reward_mean")} == {k: record["results"][k] for k in ("success_rate", "reward_mean")}
 
     # A fresh clone of the reproduction: the raw records and figures, not the runs. Nothing is trained,
     # evaluated or drawn again (the trajectory figures kept without their runs, the others from the same
@@ -171,7 +188,7 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
     from uavsearch.experiments.reproduce.run import QUICK_EPISODES
 
     shutil.move(runs, tmp_path / "elsewhere")
-    kept = [*out.glob("raw/*.json"), *(out / "figures" / f for f in expected)]
+    kept = [*out.glob("raw/*.json"), *(out / "figures" / f for f in expected), *(out / "checkpoints").rglob("*")]
     stamps = {p: p.stat().st_mtime_ns for p in kept}
     for flags in (["--no-train"], []):
         clone = main([*args, "--seeds", "2", *flags])
@@ -341,7 +358,7 @@ def test_quick_plan_of_everything_writes_every_table_and_figure(tmp_path):
     expected = {f"fig{n}.{ext}" for n in range(8, 15) for ext in ("png", "pdf")} | {"episode_random.gif", "episode_evasive.gif"}
     assert set(json.loads((out / "figures" / "figures.json").read_text())) == expected
     assert all((out / "figures" / f).stat().st_size > 1000 for f in expected)
-    assert result["figures"]["fig13.png"].startswith(f"{tmp_path / 'runs'}/ngasac_family_s0:")  # the family-trained
+    assert result["figures"]["fig13.png"].startswith(f"{out}/checkpoints/ngasac_family_s0 ")  # the family-trained, kept
 
 
 def _where(cell: Cell) -> dict:

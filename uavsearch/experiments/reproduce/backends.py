@@ -30,8 +30,8 @@ from concurrent.futures.process import BrokenProcessPool
 
 from uavsearch.experiments.reproduce import plan
 from uavsearch.compiled import release_if_crowded
-from uavsearch.experiments.reproduce.cells import (Budget, evaluate_cell, evaluate_table4, kept_elsewhere,
-                                                   train_cell, train_together)
+from uavsearch.experiments.reproduce.cells import (Budget, evaluate_cell, evaluate_table4, keep_checkpoint,
+                                                   kept_elsewhere, train_cell, train_together)
 from uavsearch.algorithms.common.rundir import RunDir
 
 BACKENDS = ("local", "ray")
@@ -47,7 +47,8 @@ def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
     """Train (or reuse) and evaluate one cell; returns its status. With train=False a cell whose run
     is not finished is left alone and reported "missing". A cell whose run is not on this machine but
     whose raw records were made on this budget is done: its records are kept as they are (a committed
-    reproduction on a fresh clone). `commit` (the plan's) goes in the raw records."""
+    reproduction on a fresh clone). An evaluated cell's chosen checkpoint is kept beside the raw records
+    (`cells.keep_checkpoint`). `commit` (the plan's) goes in the raw records."""
     t0 = time.perf_counter()
     if (record := kept_elsewhere(cell, runs, raw, budget, table4)) is not None:
         return {"cell": cell.name, "status": "done", "train_steps": record["identity"]["train_steps"],
@@ -55,7 +56,7 @@ def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
     if not train and not finished(runs / cell.name):
         return {"cell": cell.name, "status": "missing"}
     last = train_cell(cell, runs, budget, progress)
-    evaluate_cell(cell, runs, raw, budget, commit)
+    keep_checkpoint(evaluate_cell(cell, runs, raw, budget, commit), raw.parent)
     if table4:
         evaluate_table4(cell, runs, raw, budget, commit)
     return {"cell": cell.name, "status": "done", "train_steps": last["step"], "wall_clock_s": round(time.perf_counter() - t0, 1)}

@@ -4,18 +4,22 @@ A cell's evaluation follows `report_run`: the run's top candidates are re-evalua
 `select_episodes` episodes of their own key stream, and the chosen one on `episodes` reporting
 episodes (seed 0, the same episodes for every cell and the heuristic), its returns also counted
 in the paper's reading. A raw file is reused while it describes the same finished run under the
-same evaluation settings; anything else is evaluated again.
+same evaluation settings; anything else is evaluated again. The chosen checkpoint is kept beside
+the raw records (`keep_checkpoint`: out/checkpoints/<cell>, a report directory), so a clean clone of the
+reproduction can fly every cell it reports and draw its trajectory figures without the run directories.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import pathlib
+import shutil
 import time
 
 from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS, Cell, SeedGroup
-from uavsearch.algorithms.common.rundir import RunDir
+from uavsearch.algorithms.common.rundir import PolicySpec, RunDir
 from uavsearch.provenance import stamp
 
 EVAL_SEED = 0
@@ -114,6 +118,41 @@ def train_together(group: SeedGroup, runs: pathlib.Path, budget: Budget, progres
     trained = train_missing([(trainer, c.seed, runs / c.name) for c in group.cells], progress=progress)
     return {"cell": group.name, "status": "done", "trained_together": [[d.name for d in g] for g in trained],
             "wall_clock_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
+
+
+def kept_checkpoint(out: pathlib.Path, record: dict) -> pathlib.Path:
+    """Where a cell's chosen checkpoint is kept: out/checkpoints/<its run directory's name, the cell's>."""
+    return out / "checkpoints" / PolicySpec.parse(record["selection"]["chosen"]).run.path.name
+
+
+def _digests(config: pathlib.Path, checkpoint: pathlib.Path) -> dict[str, str]:
+    """{path under the kept directory: sha256} of a config.json and a checkpoint directory's files."""
+    files = {"config.json": config, **{f"checkpoint/{p.relative_to(checkpoint)}": p
+                                       for p in sorted(checkpoint.rglob("*")) if p.is_file()}}  # fmt: skip
+    return {name: hashlib.sha256(p.read_bytes()).hexdigest() for name, p in files.items()}
+
+
+def keep_checkpoint(record: dict, out: pathlib.Path) -> pathlib.Path | None:
+    """Copy a raw record's chosen checkpoint, with its run's config.json, to `kept_checkpoint` (config.json and
+    checkpoint/: a report directory, which `--policy` flies as the run's best); returns that directory. A
+    copy there of the same files is left untouched; with the run not on this machine, an earlier copy is
+    returned as it is (None if there is none). An acting checkpoint is small: the actors' weights alone."""
+    spec = PolicySpec.parse(record["selection"]["chosen"])
+    dest, source = kept_checkpoint(out, record), spec.run.checkpoint(spec.checkpoint)
+    if not source.is_dir():
+        return dest if dest.is_dir() else None
+    wanted = _digests(spec.run.config, source)
+    if dest.is_dir() and _digests(dest / "config.json", dest / "checkpoint") == wanted:
+        return dest
+    tmp = dest.with_name(dest.name + ".tmp")  # written whole, then moved in: never half a checkpoint
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    shutil.copy(spec.run.config, tmp / "config.json")
+    shutil.copytree(source, tmp / "checkpoint")
+    if dest.exists():
+        shutil.rmtree(dest)
+    tmp.replace(dest)
+    return dest
 
 
 def _meta(t0: float, commit: str, **fields) -> dict:

@@ -10,7 +10,8 @@
 - 14: Table 5's four metrics as bars (the paper's as black marks).
 
 Trajectories show NGASAC's seed-0 chosen checkpoint (the first algorithm of the plan when it has no
-NGASAC) on evaluation episode `EPISODE_SEED`, whatever its outcome, which each title states.
+NGASAC), its copy under out/checkpoints/ where there is one, on evaluation episode `EPISODE_SEED`,
+whatever its outcome, which each title states.
 `figures.json` names the source of every file; `inputs.json` holds a digest of what each figure was drawn
 from (its records, or its chosen checkpoints' files, and the code that draws it), and a figure whose files
 are there with the same digest is not drawn again: the same inputs draw the same bytes (tested), so a
@@ -35,6 +36,7 @@ import numpy as np  # noqa: E402
 
 from uavsearch.experiments import paper  # noqa: E402
 from uavsearch.experiments.reproduce import stats  # noqa: E402
+from uavsearch.experiments.reproduce.cells import kept_checkpoint  # noqa: E402
 from uavsearch.experiments.reproduce.plan import EVADERS, MIXED, TABLE3_ALGOS, TABLE4_SCENARIOS, TABLE5_ALGOS  # noqa: E402
 from uavsearch.experiments.reproduce.tables import seed_records  # noqa: E402
 
@@ -161,11 +163,14 @@ def ablation_bars(algos: dict[str, list[dict]], out: pathlib.Path) -> list[str]:
 
 def _trajectory_policy(raw: pathlib.Path, evader: str, algos=TABLE3_ALGOS) -> tuple[str, str, float] | None:
     """(algo, chosen checkpoint, its mean task time in s) of seed 0 of NGASAC, else of the first of `algos`
-    with a seed-0 record (`evader` MIXED: the family-trained cells')."""
+    with a seed-0 record (`evader` MIXED: the family-trained cells'). The checkpoint is its copy kept beside
+    the raw records where there is one (`cells.keep_checkpoint`), so a clean clone draws the same figure."""
     for algo in algos:
         records = seed_records(raw, algo, evader)
         if records and records[0]["identity"]["cell"]["seed"] == 0:
-            return algo, records[0]["selection"]["chosen"], records[0]["results"]["task_time_mean"]
+            kept = kept_checkpoint(raw.parent, records[0])
+            chosen = str(kept) if kept.is_dir() else records[0]["selection"]["chosen"]
+            return algo, chosen, records[0]["results"]["task_time_mean"]
     return None
 
 
@@ -227,7 +232,8 @@ def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episod
     """Write the figures of each table in `which` under out/figures from whatever raw records exist; returns
     {file: its source} of those figures, also written to figures.json. A figure whose files are there, drawn
     from the same inputs (`inputs.json`), is kept as it is. `episodes=False` leaves out the trajectory figures
-    and GIFs, the only ones that need the chosen checkpoints (the run directories) beside the raw records."""
+    and GIFs, the only ones that need the chosen checkpoints (kept under out/checkpoints/, else the run
+    directories) beside the raw records."""
     from uavsearch.plotting.trajectories import episode_gif
 
     fig_dir = out / "figures"
