@@ -125,3 +125,33 @@ def test_report_train_command_of_a_grouped_seed_is_the_num_seeds_command(tmp_pat
                                                    f"500000 --num-envs 4 --num-seeds 2 --seed 3 --run-dir {tmp_path / 'r'}")
     assert train_command(config, run) == ("uavsearch train --algo ngasac --scenario S0 --evader random --steps 500000 "
                                           f"--num-envs 4 --seed 4 --run-dir {run}")  # trained alone
+
+
+def test_a_report_keeps_the_checkpoint_it_chose_and_flies_as_it_reports(tmp_path):
+    """report_run copies the checkpoint it chose into OUT/checkpoint with the run's config, byte for byte, so OUT
+    is a policy whose success and reward on the report's episodes are the report's own; keeping it again
+    rewrites nothing."""
+    from tests.helpers import tiny_trainer
+
+    from uavsearch.algorithms.common.rundir import PolicySpec, keep_chosen
+    from uavsearch.algorithms.common.runner import train_run
+    from uavsearch.episodes import evaluate_both_readings
+    from uavsearch.experiments.report_run import main
+
+    run, out = tmp_path / "run", tmp_path / "report"
+    train_run(tiny_trainer("mappo"), run, 0, progress=False, tensorboard=False)
+    main(["--run", str(run), "--out", str(out), "--episodes", "4", "--select-episodes", "4"])
+    metrics = json.loads((out / "metrics.json").read_text())
+    chosen = metrics["meta"]["selection"]["chosen"]
+    spec = PolicySpec.parse(chosen)
+    source = spec.run.checkpoint(spec.checkpoint)
+    kept = sorted((out / "checkpoint").iterdir())
+    assert [p.name for p in kept] == sorted(p.name for p in source.iterdir()) and kept
+    assert all(p.read_bytes() == (source / p.name).read_bytes() for p in kept)
+    assert (out / "config.json").read_bytes() == (run / "config.json").read_bytes()
+    config = json.loads((run / "config.json").read_text())
+    again, _ = evaluate_both_readings(str(out), config["scenario"], config.get("evader"), 4, 0)
+    ours = metrics["results"]["mappo"]
+    assert (again["success_rate"], again["reward_mean"]) == (ours["success_rate"], ours["reward_mean"])
+    stamps = {p: p.stat().st_mtime_ns for p in kept}
+    assert keep_chosen(chosen, out) == out and {p: p.stat().st_mtime_ns for p in kept} == stamps

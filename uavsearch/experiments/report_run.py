@@ -10,7 +10,8 @@ reporting episodes, beside the last checkpoint, the imitated actors it started f
 scenario's own reading (the default, aligned) and in the paper's, on the same episodes.
 Writes under --out: metrics.json (ours, the heuristic's, the paper's, the selection, with
 provenance), table.md, curves.png (evaluation reward and success against steps), episode.gif/.png
-of the chosen checkpoint, and copies of the run's config.json and metrics.jsonl.
+of the chosen checkpoint, copies of the run's config.json and metrics.jsonl, and the chosen checkpoint in
+checkpoint/ (`rundir.keep_chosen`), so that --out is itself a policy (`--policy OUT` flies what it reports).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from uavsearch.episodes import evaluate_both_readings, render_policy, select_che
 from uavsearch.experiments.paper import reported
 from uavsearch.plotting.curves import learning_curves
 from uavsearch.provenance import git_commit, stamp
-from uavsearch.algorithms.common.rundir import RunDir, seed_dir, seeds_under
+from uavsearch.algorithms.common.rundir import RunDir, keep_chosen, seed_dir, seeds_under
 from uavsearch.algorithms.common.runner import group_size
 
 ROWS = [("reward", "reward_mean", "reward_std", 1.0), ("paper_reward", "paper_reward_mean", "paper_reward_std", 1.0),
@@ -133,6 +134,7 @@ def main(argv=None) -> None:
                         {"paper": paper["success"][0] / 100} if "success" in paper else {}))  # fmt: skip
     render_policy(selection["chosen"], out / "episode.gif", scenario, None if evader == "either" else evader, a.seed)
     copy_record(run, out)
+    keep_chosen(selection["chosen"], out)
     train_cmd = train_command(config, a.run, last.get("history", []))
     env_set = config.get("env_set") or []
     meta = {"train_command": train_cmd, "report_command": f"python -m uavsearch.experiments.report_run --run {a.run} "

@@ -5,14 +5,17 @@ best (the best-evaluated actors), start (the imitated actors training began from
 acting checkpoints kept by evaluation success). `RunDir` names each of them; `PolicySpec` reads
 `heuristic`, `random`, `pretrained:NAME` or `RUN[:best|last|start|step_N]`. A report directory
 (`report_run`'s output, committed under results/: config.json and checkpoint/, the checkpoint the report
-chose) reads as a run whose best is that checkpoint, so a clean clone evaluates every committed report.
+chose) reads as a run whose best is that checkpoint, so a clean clone evaluates every committed report;
+`keep_chosen` makes one (`report_run` and `reproduce` both keep their chosen checkpoints so).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import pathlib
+import shutil
 
 CHECKPOINTS = ("best", "last", "start")  # and step_N, a top checkpoint
 
@@ -133,3 +136,33 @@ class PolicySpec:
     def run(self) -> RunDir:
         """The run directory of a run's checkpoint."""
         return RunDir(pathlib.Path(self.name))
+
+
+def _digests(config: pathlib.Path, checkpoint: pathlib.Path) -> dict[str, str]:
+    """{path under a report directory: sha256} of its config.json and its checkpoint directory's files."""
+    files = {"config.json": config, **{f"checkpoint/{p.relative_to(checkpoint)}": p
+                                       for p in sorted(checkpoint.rglob("*")) if p.is_file()}}  # fmt: skip
+    return {name: hashlib.sha256(p.read_bytes()).hexdigest() for name, p in files.items() if p.is_file()}
+
+
+def keep_chosen(chosen: str, dest: str | pathlib.Path) -> pathlib.Path | None:
+    """Make `dest` a report directory of the run checkpoint `chosen` (RUN:NAME, as `select_checkpoint` names
+    it): the run's config.json and, in dest/checkpoint/, the checkpoint's files (an acting checkpoint: the
+    actors' weights alone, 0.1-0.3 MB); dest's other files are left alone. Returns dest. A copy there of the
+    same files is left untouched; with the run not on this machine, an earlier copy is returned as it is
+    (None if there is none). The checkpoint is copied whole beside, then moved in: never half of one."""
+    spec, dest = PolicySpec.parse(chosen), pathlib.Path(dest)
+    run, kept = spec.run, RunDir(dest).reported
+    source = run.checkpoint(spec.checkpoint)
+    if not source.is_dir():
+        return dest if kept.is_dir() else None
+    if kept.is_dir() and _digests(dest / "config.json", kept) == _digests(run.config, source):
+        return dest
+    tmp = dest / "checkpoint.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(source, tmp)  # makes dest too
+    if kept.exists():
+        shutil.rmtree(kept)
+    tmp.replace(kept)
+    shutil.copy(run.config, dest / "config.json")
+    return dest

@@ -12,14 +12,12 @@ reproduction can fly every cell it reports and draw its trajectory figures witho
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import pathlib
-import shutil
 import time
 
 from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS, Cell, SeedGroup
-from uavsearch.algorithms.common.rundir import PolicySpec, RunDir
+from uavsearch.algorithms.common.rundir import PolicySpec, RunDir, keep_chosen
 from uavsearch.provenance import stamp
 
 EVAL_SEED = 0
@@ -125,34 +123,11 @@ def kept_checkpoint(out: pathlib.Path, record: dict) -> pathlib.Path:
     return out / "checkpoints" / PolicySpec.parse(record["selection"]["chosen"]).run.path.name
 
 
-def _digests(config: pathlib.Path, checkpoint: pathlib.Path) -> dict[str, str]:
-    """{path under the kept directory: sha256} of a config.json and a checkpoint directory's files."""
-    files = {"config.json": config, **{f"checkpoint/{p.relative_to(checkpoint)}": p
-                                       for p in sorted(checkpoint.rglob("*")) if p.is_file()}}  # fmt: skip
-    return {name: hashlib.sha256(p.read_bytes()).hexdigest() for name, p in files.items()}
-
-
 def keep_checkpoint(record: dict, out: pathlib.Path) -> pathlib.Path | None:
-    """Copy a raw record's chosen checkpoint, with its run's config.json, to `kept_checkpoint` (config.json and
-    checkpoint/: a report directory, which `--policy` flies as the run's best); returns that directory. A
-    copy there of the same files is left untouched; with the run not on this machine, an earlier copy is
-    returned as it is (None if there is none). An acting checkpoint is small: the actors' weights alone."""
-    spec = PolicySpec.parse(record["selection"]["chosen"])
-    dest, source = kept_checkpoint(out, record), spec.run.checkpoint(spec.checkpoint)
-    if not source.is_dir():
-        return dest if dest.is_dir() else None
-    wanted = _digests(spec.run.config, source)
-    if dest.is_dir() and _digests(dest / "config.json", dest / "checkpoint") == wanted:
-        return dest
-    tmp = dest.with_name(dest.name + ".tmp")  # written whole, then moved in: never half a checkpoint
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    shutil.copy(spec.run.config, tmp / "config.json")
-    shutil.copytree(source, tmp / "checkpoint")
-    if dest.exists():
-        shutil.rmtree(dest)
-    tmp.replace(dest)
-    return dest
+    """Keep a raw record's chosen checkpoint, with its run's config.json, in `kept_checkpoint` (a report
+    directory, which `--policy` flies as the run's best: `rundir.keep_chosen`); returns that directory, or
+    None when neither the run nor an earlier copy is here."""
+    return keep_chosen(record["selection"]["chosen"], kept_checkpoint(out, record))
 
 
 def _meta(t0: float, commit: str, **fields) -> dict:
