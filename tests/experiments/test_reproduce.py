@@ -195,6 +195,17 @@ def test_quick_plan_end_to_end_and_a_rerun_trains_nothing_finished(tmp_path):
         assert [c["status"] for c in clone["cells"]] == ["done"] * 4 and not runs.exists()
         assert {p: p.stat().st_mtime_ns for p in kept} == stamps and clone["tables"] == finished["tables"]
     assert json.loads((out / "figures" / "figures.json").read_text()) == figures
+
+    # A cell trained again from an empty run directory: its records stand while it trains; then it trains from
+    # the start, and the same seed at the same commit is the same run, so its records and kept checkpoint stand.
+    (runs / "mappo_random_s1").mkdir(parents=True)
+    training = main([*args, "--seeds", "2", "--no-train"])
+    assert [c["status"] for c in training["cells"]] == ["done"] * 4 and training["tables"] == finished["tables"]
+    assert training["cells"][3]["run"].startswith("training again here")
+    again = main([*args, "--seeds", "2"])
+    last = json.loads((runs / "mappo_random_s1" / "checkpoints" / "last" / "meta.json").read_text())
+    assert last["finished"] and last["step"] == 800 and again["tables"] == finished["tables"]
+    assert {p: p.stat().st_mtime_ns for p in kept} == stamps
     budget = Budget(quick=True, **QUICK_EPISODES)
     assert recorded(Cell("mappo", "random", 1), out / "raw", budget) is not None
     for other in (dataclasses.replace(budget, episodes=21), dataclasses.replace(budget, select_episodes=5)):

@@ -31,7 +31,7 @@ from concurrent.futures.process import BrokenProcessPool
 from uavsearch.experiments.reproduce import plan
 from uavsearch.compiled import release_if_crowded
 from uavsearch.experiments.reproduce.cells import (Budget, evaluate_cell, evaluate_table4, keep_checkpoint,
-                                                   kept_elsewhere, train_cell, train_together)
+                                                   kept_elsewhere, recorded, train_cell, train_together)
 from uavsearch.algorithms.common.rundir import RunDir
 
 BACKENDS = ("local", "ray")
@@ -45,7 +45,8 @@ def finished(run_dir: pathlib.Path) -> bool:
 def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Budget, table4: bool,
              progress: bool, train: bool, commit: str) -> dict:  # fmt: skip
     """Train (or reuse) and evaluate one cell; returns its status. With train=False a cell whose run
-    is not finished is left alone and reported "missing". A cell whose run is not on this machine but
+    is not finished is left alone and reported "missing", or "done" while its earlier raw records stand (a
+    cell trained again, its run started afresh in an empty run directory). A cell whose run is not on this machine but
     whose raw records were made on this budget is done: its records are kept as they are (a committed
     reproduction on a fresh clone). An evaluated cell's chosen checkpoint is kept beside the raw records
     (`cells.keep_checkpoint`). `commit` (the plan's) goes in the raw records."""
@@ -54,6 +55,9 @@ def run_cell(cell: plan.Cell, runs: pathlib.Path, raw: pathlib.Path, budget: Bud
         return {"cell": cell.name, "status": "done", "train_steps": record["identity"]["train_steps"],
                 "wall_clock_s": 0.0, "run": "not on this machine: its raw records are reused"}  # fmt: skip
     if not train and not finished(runs / cell.name):
+        if (record := recorded(cell, raw, budget, table4)) is not None:  # trained again: its records stand till then
+            return {"cell": cell.name, "status": "done", "train_steps": record["identity"]["train_steps"], "wall_clock_s": 0.0,
+                    "run": "training again here: its earlier records stand until it has finished"}  # fmt: skip
         return {"cell": cell.name, "status": "missing"}
     last = train_cell(cell, runs, budget, progress)
     keep_checkpoint(evaluate_cell(cell, runs, raw, budget, commit), raw.parent)
