@@ -138,8 +138,9 @@ class PolicySpec:
         return RunDir(pathlib.Path(self.name))
 
 
-def _digests(config: pathlib.Path, checkpoint: pathlib.Path) -> dict[str, str]:
-    """{path under a report directory: sha256} of its config.json and its checkpoint directory's files."""
+def checkpoint_digests(config: pathlib.Path, checkpoint: pathlib.Path) -> dict[str, str]:
+    """{path under a report directory: sha256} of a config.json and a checkpoint directory's files: what an
+    episode of that checkpoint depends on, the same for a run's checkpoint and for its kept copy."""
     files = {"config.json": config, **{f"checkpoint/{p.relative_to(checkpoint)}": p
                                        for p in sorted(checkpoint.rglob("*")) if p.is_file()}}  # fmt: skip
     return {name: hashlib.sha256(p.read_bytes()).hexdigest() for name, p in files.items() if p.is_file()}
@@ -156,7 +157,7 @@ def keep_chosen(chosen: str, dest: str | pathlib.Path) -> pathlib.Path | None:
     source = run.checkpoint(spec.checkpoint)
     if not source.is_dir():
         return dest if kept.is_dir() else None
-    if kept.is_dir() and _digests(dest / "config.json", kept) == _digests(run.config, source):
+    if kept.is_dir() and checkpoint_digests(dest / "config.json", kept) == checkpoint_digests(run.config, source):
         return dest
     tmp = dest / "checkpoint.tmp"
     shutil.rmtree(tmp, ignore_errors=True)

@@ -219,13 +219,12 @@ def _digest(*parts) -> str:
 
 
 def _checkpoint_files(policy: str) -> list[str]:
-    """A run checkpoint's files (and its run's config) as digests, in path order: what an episode of it depends on."""
-    from uavsearch.algorithms.common.rundir import PolicySpec
+    """A run checkpoint's files and its run's config as "path:sha256", in path order (`rundir.checkpoint_digests`):
+    what an episode of it depends on."""
+    from uavsearch.algorithms.common.rundir import PolicySpec, checkpoint_digests
 
     spec = PolicySpec.parse(policy)
-    run = spec.run
-    files = [p for p in (run.config, *sorted(run.checkpoint(spec.checkpoint).rglob("*"))) if p.is_file()]
-    return [f"{p.relative_to(run.path)}:{hashlib.sha256(p.read_bytes()).hexdigest()}" for p in files]
+    return [f"{k}:{v}" for k, v in sorted(checkpoint_digests(spec.run.config, spec.run.checkpoint(spec.checkpoint)).items())]
 
 
 def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episodes: bool = True) -> dict:
