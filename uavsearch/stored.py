@@ -27,8 +27,9 @@ import os
 import pathlib
 import pickle
 import re
-import tempfile
 import types
+
+from uavsearch.atomic import atomic_path
 
 MAX_BYTES = 512 << 20
 _ADDRESS = re.compile(r"0x[0-9a-fA-F]{6,}")
@@ -132,9 +133,8 @@ def _read(path: pathlib.Path):
 def _write(path: pathlib.Path, obj) -> None:
     """Write an entry whole (temporary name, then rename) and trim the directory to MAX_BYTES."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(dir=path.parent, prefix=".tmp-", delete=False) as f:
+    with atomic_path(path) as tmp, tmp.open("wb") as f:
         pickle.dump(obj, f, protocol=pickle.HIGHEST_PROTOCOL)
-    os.replace(f.name, path)
     _trim(path.parent)
 
 

@@ -10,6 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.lines import Line2D
 
+from uavsearch.atomic import atomic_path
 from uavsearch.env.render import PHASE_COLOURS, FrameDrawer, draw_paths, draw_state
 from uavsearch.env.state import PHASE_NAMES
 
@@ -68,4 +69,5 @@ def gif_frames(states, params, every: int = 1) -> list[np.ndarray]:
 def episode_gif(states, params, path: str | pathlib.Path, fps: int = 10, every: int = 1) -> None:
     """Save an animated GIF of an episode, one frame per `every` steps (and the last), `fps` frames a second."""
     # imageio's pillow writer reads `duration` in milliseconds per frame (1 / fps would be a 0 ms delay)
-    imageio.mimsave(path, gif_frames(states, params, every), duration=1000.0 / fps, loop=0)
+    with atomic_path(path) as tmp:  # written whole: a reader never opens half a GIF
+        imageio.mimsave(tmp, gif_frames(states, params, every), format="GIF", duration=1000.0 / fps, loop=0)

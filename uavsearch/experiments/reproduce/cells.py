@@ -18,6 +18,7 @@ import time
 
 from uavsearch.experiments.reproduce.plan import TABLE4_SCENARIOS, Cell, SeedGroup
 from uavsearch.algorithms.common.rundir import PolicySpec, RunDir, keep_chosen
+from uavsearch.atomic import write_atomic
 from uavsearch.provenance import stamp
 
 EVAL_SEED = 0
@@ -47,9 +48,7 @@ class Budget:
 def _write(path: pathlib.Path, record: dict) -> dict:
     """Write a raw record atomically and return it."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(record, indent=2) + "\n")
-    tmp.replace(path)
+    write_atomic(path, json.dumps(record, indent=2) + "\n")
     return record
 
 

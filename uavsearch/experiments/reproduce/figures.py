@@ -34,6 +34,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from uavsearch.atomic import atomic_path, write_atomic  # noqa: E402
 from uavsearch.experiments import paper  # noqa: E402
 from uavsearch.experiments.reproduce import stats  # noqa: E402
 from uavsearch.experiments.reproduce.cells import kept_checkpoint  # noqa: E402
@@ -56,7 +57,8 @@ def _save(fig, out: pathlib.Path, name: str) -> list[str]:
     fig.tight_layout()
     paths = [out / f"{name}.{ext}" for ext in ("png", "pdf")]
     for p in paths:
-        fig.savefig(p, dpi=120, metadata={"CreationDate": None} if p.suffix == ".pdf" else None)
+        with atomic_path(p) as tmp:
+            fig.savefig(tmp, format=p.suffix[1:], dpi=120, metadata={"CreationDate": None} if p.suffix == ".pdf" else None)
     plt.close(fig)
     return [str(p) for p in paths]
 
@@ -291,6 +293,6 @@ def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episod
     if "table5" in which and ablations:
         draw("fig14", both("fig14"), _digest("fig14", ablations), lambda: named(ablation_bars(ablations, fig_dir), "raw/*.json results"))
     # every figure written so far, by this table's call or an earlier one's
-    index.write_text(json.dumps(dict(sorted({**before, **sources}.items())), indent=2) + "\n")
-    inputs_path.write_text(json.dumps(dict(sorted(inputs.items())), indent=2) + "\n")
+    write_atomic(index, json.dumps(dict(sorted({**before, **sources}.items())), indent=2) + "\n")
+    write_atomic(inputs_path, json.dumps(dict(sorted(inputs.items())), indent=2) + "\n")
     return sources

@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 import pathlib
 
+from uavsearch.atomic import write_atomic
+
 # (CSV metric, label, scale shown, higher is better)
 VERDICT_METRICS = [("success_rate", "success %", True), ("collision_departure_rate", "collision/departure %", False),
                    ("task_time_mean", "task time s", False), ("search_time_mean", "search time s", False),
@@ -124,5 +126,5 @@ def write_report(out: pathlib.Path) -> str:
                 continue
             lines += [f"- `figures/{name}` ({source}):", "", f"  ![{name}](figures/{name})", ""]
     text = "\n".join(lines).rstrip() + "\n"
-    (out / "README.md").write_text(text)
+    write_atomic(out / "README.md", text)
     return text

@@ -29,6 +29,7 @@ from uavsearch.experiments.reproduce.cells import Budget, evaluate_heuristic, ke
 from uavsearch.experiments.reproduce.figures import write_figures
 from uavsearch.experiments.reproduce.report import write_report
 from uavsearch.experiments.reproduce.tables import write_tables
+from uavsearch.atomic import write_atomic
 from uavsearch.provenance import git_commit
 
 QUICK_EPISODES = {"episodes": 20, "table4_episodes": 4, "select_episodes": 4}
@@ -50,17 +51,17 @@ class Args:
     """only the cells of these algorithms (default: every one the tables need)"""
     cells: tuple[str, ...] = ()
     """only these cells, by name (e.g. ablation2_evasive_s0; default: every one the tables need)"""
-    steps: int = 500_000
+    steps: int = Budget.steps
     """environment steps per training on S0"""
-    family_steps: int = 2_000_000
+    family_steps: int = Budget.family_steps
     """environment steps per training on the family (Table 4's family-trained NGASAC)"""
-    episodes: int = 1000
+    episodes: int = Budget.episodes
     """reporting episodes per cell (Tables 3 and 5)"""
-    table4_episodes: int = 100
+    table4_episodes: int = Budget.table4_episodes
     """episodes per scenario in Table 4 (the paper's 100)"""
-    select_episodes: int = 300
+    select_episodes: int = Budget.select_episodes
     """episodes per candidate checkpoint when choosing a cell's reported one"""
-    quick: bool = False
+    quick: bool = Budget.quick
     """the whole pipeline on a tiny budget (a test of the plumbing): tiny networks and runs, few episodes"""
     progress: bool = True
     """a progress bar per training (local backend with one job only)"""
@@ -115,7 +116,7 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
     figures = write_figures(raw, out, list(wanted))
     summary = {"command": command, "commit": commit, "which": which, "seeds": seeds, "algos": list(algos), "backend": backend, "jobs": jobs, "train": train,
                "seeds_together": seeds_together, "budget": dataclasses.asdict(budget), "groups": groups, "cells": statuses}  # fmt: skip
-    (out / "plan.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_atomic(out / "plan.json", json.dumps(summary, indent=2) + "\n")
     return {"cells": statuses, "groups": groups, "tables": texts, "figures": figures}
 
 

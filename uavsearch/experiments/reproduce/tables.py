@@ -14,6 +14,7 @@ import io
 import json
 import pathlib
 
+from uavsearch.atomic import write_atomic
 from uavsearch.experiments import paper
 from uavsearch.experiments.reproduce import stats
 from uavsearch.experiments.reproduce.plan import EVADERS, MIXED, TABLE3_ALGOS, TABLE4_SCENARIOS, TABLE5_ALGOS, Cell
@@ -232,7 +233,7 @@ def write_tables(raw: pathlib.Path, out: pathlib.Path, which: list[str]) -> dict
         writer = csv.DictWriter(buf, CSV_FIELDS)
         writer.writeheader()
         writer.writerows(rows)
-        (out / f"{name}.md").write_text(text + "\n")
-        (out / f"{name}.csv").write_text(buf.getvalue())
+        write_atomic(out / f"{name}.md", text + "\n")
+        write_atomic(out / f"{name}.csv", buf.getvalue())
         texts[name] = text
     return texts
