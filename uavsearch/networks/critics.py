@@ -62,19 +62,42 @@ def target_graph(graph: GraphObs, present: jax.Array | None = None) -> dict:
     return {"nodes": nodes, "mask": _batch_last(valid, 1), "queries": n}
 
 
+def _per_searcher(x: jax.Array, n: int) -> jax.Array:
+    """[B, N*F] -> [B, N, F]: a joint input split by searcher."""
+    return x.reshape(x.shape[:-1] + (n, x.shape[-1] // n))
+
+
+def _mean_over_present(x: jax.Array, present: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(the mean of x [B, N, F] over the searchers present [B, N], the share of the N slots present [B, 1])."""
+    w = present[..., None].astype(x.dtype)
+    count = jnp.sum(w, -2)
+    return jnp.sum(x * w, -2) / jnp.maximum(count, 1.0), count / present.shape[-1]
+
+
 class GraphCritic(nn.Module):
-    """q = MLP_q2(MLP_q1(O || u) || ELU(Dropout(H_O || H_T))) (eq. 38, 39)."""
+    """q = MLP_q2(MLP_q1(O || u) || ELU(Dropout(H_O || H_T))) (eq. 38, 39).
+
+    With `pooled`, the team is read as a set (a choice for a family's worlds, beyond the paper): MLP_q1 reads each
+    searcher's o_i || u_i, its outputs and each searcher's ELU(Dropout(h_i)) are averaged over the searchers
+    present, and MLP_q2 reads those means and the share of the slots present, as `SetCritic` does; so any team
+    size and searcher order give the same function, and an absent searcher counts for nothing.
+    """
 
     hidden: int = 64
     heads: int = 2
     gat_features: int = 16  # per head
     dropout: float = 0.01
     masked: bool = False  # searchers may be inactive (a family's worlds): they are no nodes, and their outputs zero
+    pooled: bool = False  # MLP_q1 per searcher and MLP_q2 on the means over the searchers present
 
     @nn.compact
     def __call__(self, obs: jax.Array, act: jax.Array, graph: GraphObs, deterministic: bool = True) -> jax.Array:
         """obs [B, N*O], act [B, N*2], graph (batched GraphObs) -> q [B]."""
-        o_u = MLP((self.hidden, self.hidden))((obs, act))  # eq. 38; the obs part is constant for the actor
+        n = graph.searchers.shape[-2]
+        if self.pooled:  # eq. 38 per searcher: [B, N, H]
+            o_u = MLP((self.hidden, self.hidden))((_per_searcher(obs, n), _per_searcher(act, n)))
+        else:
+            o_u = MLP((self.hidden, self.hidden))((obs, act))  # eq. 38; the obs part is constant for the actor
         present = searchers_present(graph.searchers) if self.masked else None  # [B, N]
         h_o = GAT(self.heads, self.gat_features, name="mhgat_o")(**obstacle_graph(graph, present))  # [H, Fo, N, B]
         h_t = GAT(self.heads, self.gat_features, name="mhgat_t")(**target_graph(graph, present))
@@ -87,7 +110,12 @@ class GraphCritic(nn.Module):
             h = jnp.where(_batch_last(present, 1)[:, None], h, 0.0)
         h = h.reshape((-1,) + h.shape[2:])  # [N * 2HFo, B]: searcher, then H_O || H_T
         h = nn.elu(HashDropout(self.dropout, features_first=True)(h, deterministic))
-        return MLP((self.hidden,), out=1)((o_u, jnp.moveaxis(h, 0, -1)))[..., 0]  # eq. 39
+        h = jnp.moveaxis(h, 0, -1)  # [B, N * 2HFo]
+        if not self.pooled:
+            return MLP((self.hidden,), out=1)((o_u, h))[..., 0]  # eq. 39
+        present = jnp.ones(o_u.shape[:-1], bool) if present is None else present
+        pooled, share = _mean_over_present(jnp.concatenate([o_u, _per_searcher(h, n)], -1), present)
+        return MLP((self.hidden,), out=1)((pooled, share))[..., 0]
 
 
 class MLPCritic(nn.Module):
@@ -117,13 +145,8 @@ class SetCritic(nn.Module):
         n = act.shape[-1] // 2
         if present is None:
             present = jnp.ones(act.shape[:-1] + (n,), bool)
-        o = obs.reshape(obs.shape[:-1] + (n, obs.shape[-1] // n))
-        a = act.reshape(act.shape[:-1] + (n, act.shape[-1] // n))
-        each = MLP((self.hidden, self.hidden))((o, a))  # [B, N, H]
-        w = present[..., None].astype(each.dtype)
-        count = jnp.sum(w, -2)  # [B, 1]
-        pooled = jnp.sum(each * w, -2) / jnp.maximum(count, 1.0)
-        return MLP((self.hidden,), out=1)((pooled, count / n))[..., 0]
+        each = MLP((self.hidden, self.hidden))((_per_searcher(obs, n), _per_searcher(act, n)))  # [B, N, H]
+        return MLP((self.hidden,), out=1)(_mean_over_present(each, present))[..., 0]
 
 
 class Twin(nn.Module):

@@ -37,6 +37,10 @@ class SACConfig(OffPolicyConfig):
     """output features per head (choice: 8 trains faster than 16 on XLA:CPU; docs/choices.md gives the measurement)"""
     dropout: float = 0.01
     """dropout rate in the critics (Table 2)"""
+    set_critic: bool = False
+    """the MHGAT critic reads the team as a set: eq. 38's MLP on each searcher's observation and action, then
+    its outputs and the searchers' MHGAT features averaged over the searchers present (choice, for a family's
+    worlds; off: the paper's joint input, slot by slot)"""
     init_alpha: float = 1.0
     """initial temperature (choice)"""
     anchor_weight: float = 0.0
@@ -44,6 +48,14 @@ class SACConfig(OffPolicyConfig):
     dagger), as TD3+BC's behaviour term (`common/anchor.py`): for SAC in units of the critics' mean |Q| (0.4 is
     TD3+BC's alpha of 2.5), for MAPPO beside its surrogate on standardised advantages; 0: none, the paper's
     actor loss (choice, beyond the paper)"""
+
+    def errors(self) -> list[str]:
+        """RunConfig's checks, and a set critic only where there is an MHGAT critic to read the team as a set."""
+        out = super().errors()
+        if self.set_critic and self.algo in VARIANTS and not self.use_graph:
+            out.append(f"set_critic=True reads the MHGAT critic's team as a set, and algo={self.algo!r} has none "
+                       "(its MLP critic is a set on a family's worlds already)")
+        return out
 
     @property
     def use_flows(self) -> bool:

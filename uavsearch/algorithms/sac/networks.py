@@ -80,7 +80,7 @@ def make_networks(config: SACConfig, spec) -> Networks:
     family = config.family() is not None
     if config.use_graph:
         critic = GraphCritic(hidden=config.hidden, heads=config.heads, gat_features=config.gat_features,
-                             dropout=config.dropout, masked=family)  # fmt: skip
+                             dropout=config.dropout, masked=family, pooled=config.set_critic)  # fmt: skip
     else:
         critic = SetCritic(hidden=config.hidden) if family else MLPCritic(hidden=config.hidden)
     return Networks(make_actor(config, spec), Twin(critic), shares_actor(config), family and not config.use_graph)
