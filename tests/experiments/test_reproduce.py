@@ -32,13 +32,23 @@ def test_plans_name_their_cells_and_reject_bad_input():
         cells("table9", 1)
     with pytest.raises(ValueError, match="seeds=0 must be > 0"):
         cells("table3", 0)
-    t4 = cells("table4", 2)  # the S0-trained and the family-trained NGASAC
-    assert [c.name for c in t4] == ["ngasac_evasive_s0", "ngasac_evasive_s1", "ngasac_family_s0", "ngasac_family_s1"]
-    family = t4[2]
+    t4 = cells("table4", 2)  # the S0-trained and the family-trained NGASAC, the latter with either critic
+    assert [c.name for c in t4] == ["ngasac_evasive_s0", "ngasac_evasive_s1", "ngasac_family_s0", "ngasac_family_set_s0",
+                                    "ngasac_family_s1", "ngasac_family_set_s1"]  # fmt: skip
+    family, set_family = t4[2], t4[3]
     assert family.in_table4 and family.eval_evader == "evasive" and not Cell("masac", "evasive", 0).in_table4
-    config = Budget(steps=1000, family_steps=3000).config(family)
-    assert (config.scenario, config.evader, config.actor, config.steps) == ("family:train", None, "entity", 3000)
-    assert Budget(steps=1000, family_steps=3000).config(t4[0]).steps == 1000
+    assert set_family.in_table4 and set_family.eval_evader == "evasive"
+    budget = Budget(steps=1000, family_steps=3000, set_family_steps=2000)
+    config = budget.config(family)
+    assert (config.scenario, config.evader, config.actor, config.steps, config.set_critic) == (
+        "family:train", None, "entity", 3000, False)  # fmt: skip
+    config = budget.config(set_family)
+    assert (config.scenario, config.actor, config.steps, config.set_critic) == ("family:train", "entity", 2000, True)
+    assert budget.config(t4[0]).steps == 1000
+    # the records made before a cell had a critic still name the paper's-critic cells; the set ones say so
+    assert "critic" not in family.identity() and set_family.identity()["critic"] == "set"
+    with pytest.raises(ValueError, match="critic='pooled' is unknown; valid: joint, set"):
+        Cell("ngasac", "mixed", 0, world="family:train", critic="pooled")
     named = cells("table5", 2, names=("masac_evasive_s0", "ablation2_evasive_s1"))
     assert [c.name for c in named] == ["ablation2_evasive_s1", "masac_evasive_s0"]  # the plan's order
     with pytest.raises(ValueError, match="cells item 'ablation2_evasive_s2' is not in the plan of which='table5', seeds=2"):
@@ -298,6 +308,18 @@ def test_table4_gives_each_scenario_beside_the_paper_and_the_heuristic(tmp_path)
     success = next(line for line in family.splitlines() if line.startswith("| success % |"))
     assert success.startswith("| success % | 40.0 ± 10.0 | 77.4 | 90.0 |")  # seeds 0.3, 0.4, 0.5
     assert {r["column"] for r in rows if r["setting"] == "S2"} == {"S2", "S2 heuristic", "S2 (family)"}
+    for seed in (0, 1):  # the set critic's family cells: a third block, apart from the paper's critic's
+        cell = dataclasses.asdict(Cell("ngasac", "mixed", seed, world="family:train", critic="set"))
+        scenarios = {s: {"success_rate": 0.7 + 0.2 * seed} for s in TABLE4_SCENARIOS}
+        record = {"identity": {"of": {"cell": cell}, "table4_episodes": 100}, "scenarios": scenarios}
+        (raw / f"ngasac_family_set_s{seed}_table4.json").write_text(json.dumps(record))
+    text, rows = table4(raw)
+    family, set_family = text.split("### Table 4, the family-trained NGASAC")[1:]
+    assert "| S0 (family, 3 seeds) |" in family and set_family.startswith(" with the set critic")
+    assert "| S0 (family, set critic, 2 seeds) | S0 (paper) | S0 heuristic |" in set_family
+    success = next(line for line in set_family.splitlines() if line.startswith("| success % |"))
+    assert success.startswith("| success % | 80.0 ± 14.1 | 77.4 | 90.0 |")  # seeds 0.7, 0.9
+    assert {r["column"] for r in rows if r["setting"] == "S2"} == {"S2", "S2 heuristic", "S2 (family)", "S2 (family, set critic)"}
 
 
 def _full_record(raw, cell: Cell, shift: float):
@@ -369,7 +391,8 @@ def test_quick_plan_of_everything_writes_every_table_and_figure(tmp_path):
     expected = {f"fig{n}.{ext}" for n in range(8, 15) for ext in ("png", "pdf")} | {"episode_random.gif", "episode_evasive.gif"}
     assert set(json.loads((out / "figures" / "figures.json").read_text())) == expected
     assert all((out / "figures" / f).stat().st_size > 1000 for f in expected)
-    assert result["figures"]["fig13.png"].startswith(f"{out}/checkpoints/ngasac_family_s0 ")  # the family-trained, kept
+    # the family-trained policy with the set critic, kept beside the raw records
+    assert result["figures"]["fig13.png"].startswith(f"{out}/checkpoints/ngasac_family_set_s0 ")
 
 
 def _where(cell: Cell) -> dict:

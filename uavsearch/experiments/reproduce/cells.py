@@ -30,7 +30,10 @@ class Budget:
 
     steps: int = 500_000
     family_steps: int = 2_000_000
-    """training steps of a family cell (many worlds need more samples than S0's one)"""
+    """training steps of a family cell with the paper's critic (many worlds need more samples than S0's one)"""
+    set_family_steps: int = 300_000
+    """training steps of a family cell with the set critic (its screen's training-split evaluations stood at
+    72-84% from 2e4 to 1.1e5 steps; three seeds of 3e5 fit a day's two cores, three of 2e6 take four days)"""
     episodes: int = 1000
     """reporting episodes of each cell and of the heuristic (Tables 3 and 5)"""
     table4_episodes: int = 100
@@ -42,7 +45,9 @@ class Budget:
 
     def config(self, cell: Cell):
         """The cell's config on this budget."""
-        return cell.config(self.family_steps if cell.family else self.steps, self.quick)
+        if not cell.family:
+            return cell.config(self.steps, self.quick)
+        return cell.config(self.set_family_steps if cell.critic == "set" else self.family_steps, self.quick)
 
 
 def _write(path: pathlib.Path, record: dict) -> dict:

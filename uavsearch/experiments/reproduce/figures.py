@@ -163,12 +163,13 @@ def ablation_bars(algos: dict[str, list[dict]], out: pathlib.Path) -> list[str]:
     return _save(fig, out, "fig14")
 
 
-def _trajectory_policy(raw: pathlib.Path, evader: str, algos=TABLE3_ALGOS) -> tuple[str, str, float] | None:
+def _trajectory_policy(raw: pathlib.Path, evader: str, algos=TABLE3_ALGOS, critic: str = "joint") -> tuple[str, str, float] | None:
     """(algo, chosen checkpoint, its mean task time in s) of seed 0 of NGASAC, else of the first of `algos`
-    with a seed-0 record (`evader` MIXED: the family-trained cells'). The checkpoint is its copy kept beside
-    the raw records where there is one (`cells.keep_checkpoint`), so a clean clone draws the same figure."""
+    with a seed-0 record (`evader` MIXED: the family-trained cells' with `critic`). The checkpoint is its copy
+    kept beside the raw records where there is one (`cells.keep_checkpoint`), so a clean clone draws the same
+    figure."""
     for algo in algos:
-        records = seed_records(raw, algo, evader)
+        records = seed_records(raw, algo, evader, critic=critic)
         if records and records[0]["identity"]["cell"]["seed"] == 0:
             kept = kept_checkpoint(raw.parent, records[0])
             chosen = str(kept) if kept.is_dir() else records[0]["selection"]["chosen"]
@@ -282,9 +283,12 @@ def write_figures(raw: pathlib.Path, out: pathlib.Path, which: list[str], episod
 
         files = [*both("fig12"), *(f"episode_{p[2]}.gif" for p in panels)]
         draw("fig12", files, _digest("fig12", panels, [_checkpoint_files(p[0]) for p in panels]), fig12)
-    # Figure 13: the family-trained policy where it has records (it never trained on S1-S5), else the S0-trained
-    wanted = "table4" in which and episodes
-    p = wanted and (_trajectory_policy(raw, MIXED, ("ngasac",)) or _trajectory_policy(raw, "evasive"))
+    # Figure 13: a family-trained policy where one has records (it never trained on S1-S5; the set critic's
+    # first, the better of the two on the family's training worlds), else the S0-trained
+    p = None
+    if "table4" in which and episodes:
+        family = (_trajectory_policy(raw, MIXED, ("ngasac",), critic) for critic in ("set", "joint"))
+        p = next((f for f in family if f), None) or _trajectory_policy(raw, "evasive")
     if p and _here(p[1], "fig13"):
         panels13 = [(p[1], s, "evasive", None) for s in TABLE4_SCENARIOS[1:]]
         draw("fig13", both("fig13"), _digest("fig13", panels13, _checkpoint_files(p[1])),

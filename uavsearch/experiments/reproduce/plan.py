@@ -2,7 +2,7 @@
 
 A cell is one training run (algorithm × evader × seed on S0, under the default reward reading or,
 for one NGASAC column per evader, the paper's; for Table 4 also NGASAC × seed on the family's training
-split, whose worlds bring either evader). Its run directory is `<runs>/<cell name>`; the
+split, whose worlds bring either evader, once with the paper's critic and once with the set critic). Its run directory is `<runs>/<cell name>`; the
 runner reuses a finished run and resumes an unfinished one (`runner.train_unless_finished`), so
 rerunning a plan after an interruption repeats no finished work. Evaluations of a cell go to
 `<out>/raw/<cell name>.json`.
@@ -23,6 +23,7 @@ MIXED = "mixed"  # a family cell's evader: each of its worlds brings its own
 # family's two to six), and four environments per step with two updates each take half the updates per
 # transition of the default one and one, so a step costs about half as much where the updates dominate
 FAMILY_FIELDS = {"actor": "entity", "num_envs": 4, "updates_per_step": 2}
+CRITICS = ("joint", "set")  # a cell's critic: the paper's (eq. 38 on the joint input) or `--set-critic`'s
 
 # --quick: the whole pipeline at the trainers' tiny size (`registry.TINY_FIELDS`) on a tiny budget
 QUICK_BUDGET = {"mappo": (800, 400)}  # algo -> (steps, eval_every); the others (216, 108)
@@ -39,6 +40,12 @@ class Cell:
     """the reward reading it trains under: the default, or the paper's as written (`reward=paper`)"""
     world: str = "S0"
     """where it trains: S0, or the family's training split (FAMILY, its evader then MIXED)"""
+    critic: str = "joint"
+    """the critic's input: the paper's joint one, or the team as a set (`--set-critic`, a family cell's only)"""
+
+    def __post_init__(self):
+        if self.critic not in CRITICS:
+            raise ValueError(f"critic={self.critic!r} is unknown; valid: {', '.join(CRITICS)}")
 
     @property
     def family(self) -> bool:
@@ -48,15 +55,18 @@ class Cell:
     @property
     def name(self) -> str:
         """Its run directory's and raw file's name."""
-        where = "family" if self.family else self.evader
+        where = ("family" if self.family else self.evader) + ("" if self.critic == "joint" else f"_{self.critic}")
         return f"{self.algo}_{where}_s{self.seed}" + ("" if self.reading == "default" else f"_{self.reading}")
 
     def identity(self) -> dict:
-        """The cell as its raw records name it: an S0 cell without `world`, as every record made before the
-        family cells had it, so that those records still stand for their cells."""
+        """The cell as its raw records name it: an S0 cell without `world` and a joint-critic cell without
+        `critic`, as every record made before those fields had it, so that those records still stand for
+        their cells."""
         fields = dataclasses.asdict(self)
         if not self.family:
             del fields["world"]
+        if self.critic == "joint":
+            del fields["critic"]
         return fields
 
     @property
@@ -76,6 +86,8 @@ class Cell:
         fields = {"scenario": self.world, "evader": None if self.family else self.evader, "steps": steps}
         if self.family:
             fields.update(FAMILY_FIELDS)
+        if self.critic == "set":
+            fields["set_critic"] = True
         if self.reading != "default":
             fields["env_set"] = (f"reward={self.reading}",)
         if quick:
@@ -101,7 +113,7 @@ def seed_groups(chosen: list[Cell]) -> list[SeedGroup]:
     """`chosen` grouped by everything but the seed, each group's seeds in order, groups in plan order."""
     groups: dict[tuple, list[Cell]] = {}
     for c in sorted(chosen):
-        groups.setdefault((c.algo, c.evader, c.reading, c.world), []).append(c)
+        groups.setdefault((c.algo, c.evader, c.reading, c.world, c.critic), []).append(c)
     return [SeedGroup(tuple(g)) for g in groups.values()]
 
 
@@ -124,7 +136,7 @@ def cells(which: str, seeds: int, algos: tuple[str, ...] = (), names: tuple[str,
             out |= {Cell("ngasac", e, 0, "paper") for e in EVADERS}  # the paper's reading, one column of its own
         if table == "table4":
             out |= {Cell("ngasac", "evasive", s) for s in range(seeds)}
-            out |= {Cell("ngasac", MIXED, s, world=FAMILY) for s in range(seeds)}
+            out |= {Cell("ngasac", MIXED, s, world=FAMILY, critic=c) for c in CRITICS for s in range(seeds)}
         if table == "table5":
             out |= {Cell(a, "evasive", s) for a in TABLE5_ALGOS for s in range(seeds)}
     chosen = sorted(c for c in out if not algos or c.algo in algos)

@@ -54,7 +54,9 @@ class Args:
     steps: int = Budget.steps
     """environment steps per training on S0"""
     family_steps: int = Budget.family_steps
-    """environment steps per training on the family (Table 4's family-trained NGASAC)"""
+    """environment steps per training on the family (Table 4's family-trained NGASAC, the paper's critic)"""
+    set_family_steps: int = Budget.set_family_steps
+    """environment steps per training on the family with the set critic (Table 4's other family block)"""
     episodes: int = Budget.episodes
     """reporting episodes per cell (Tables 3 and 5)"""
     table4_episodes: int = Budget.table4_episodes
@@ -123,12 +125,13 @@ def reproduce(which: str, out: pathlib.Path, runs: pathlib.Path, seeds: int, bud
 def main(argv=None) -> dict:
     """Parse the arguments and reproduce."""
     a = tyro.cli(Args, args=argv, prog="uavsearch reproduce")
-    for name in ("seeds", "steps", "family_steps", "episodes", "table4_episodes", "select_episodes"):
+    for name in ("seeds", "steps", "family_steps", "set_family_steps", "episodes", "table4_episodes", "select_episodes"):
         if getattr(a, name) <= 0:
             raise SystemExit(f"error: {name}={getattr(a, name)!r} must be > 0")
     command = "uavsearch reproduce " + " ".join(sys.argv[1:] if argv is None else argv)
     sizes = QUICK_EPISODES if a.quick else {k: getattr(a, k) for k in QUICK_EPISODES}
-    budget = Budget(steps=a.steps, family_steps=a.family_steps, quick=a.quick, **sizes)
+    budget = Budget(steps=a.steps, family_steps=a.family_steps, set_family_steps=a.set_family_steps, quick=a.quick,
+                    **sizes)  # fmt: skip
     try:
         result = reproduce(a.which, pathlib.Path(a.out), pathlib.Path(a.runs), a.seeds, budget, a.progress, a.algos,
                            a.backend, a.address, a.cpus_per_cell, a.train, command, a.jobs, a.cells, a.seeds_together)  # fmt: skip

@@ -36,16 +36,17 @@ def _load(raw: pathlib.Path, name: str) -> dict | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
-def seed_records(raw: pathlib.Path, algo: str, evader: str, reading: str = "default", suffix: str = "") -> list[dict]:
-    """The raw records of every seed of (algo, evader, reading) present, in seed order (`suffix`: "_table4"
-    for the Table 4 records)."""
+def seed_records(raw: pathlib.Path, algo: str, evader: str, reading: str = "default", suffix: str = "",
+                 critic: str = "joint") -> list[dict]:  # fmt: skip
+    """The raw records of every seed of (algo, evader, reading, critic) present, in seed order (`suffix`:
+    "_table4" for the Table 4 records)."""
     found = []
     for path in raw.glob("*.json"):
         record = json.loads(path.read_text())
         identity = record["identity"]
         cell = identity.get("cell") or identity.get("of", {}).get("cell")
-        if cell and path.stem == Cell(**cell).name + suffix and (cell["algo"], cell["evader"], cell["reading"]) == (
-                algo, evader, reading):  # fmt: skip
+        if cell and path.stem == Cell(**cell).name + suffix and (
+                cell["algo"], cell["evader"], cell["reading"], cell.get("critic", "joint")) == (algo, evader, reading, critic):  # fmt: skip
             found.append((cell["seed"], record))
     return [r for _, r in sorted(found, key=lambda x: x[0])]
 
@@ -173,12 +174,15 @@ def table3(raw: pathlib.Path) -> tuple[str, list[dict]]:
 
 def table4(raw: pathlib.Path) -> tuple[str, list[dict]]:
     """Table 4: the evasive-trained NGASAC on S0-S5 beside the heuristic on the same episodes, and the
-    family-trained NGASAC (never trained on S0-S5) likewise when its records exist."""
+    family-trained NGASAC (never trained on S0-S5), with the paper's critic and with the set critic,
+    likewise when their records exist."""
     heuristic = _load(raw, "heuristic_evasive_table4")
-    blocks = [("the evasive-trained NGASAC", "evasive", "ours"), ("the family-trained NGASAC", MIXED, "family")]
+    blocks = [("the evasive-trained NGASAC", "evasive", "ours", "joint"),
+              ("the family-trained NGASAC", MIXED, "family", "joint"),
+              ("the family-trained NGASAC with the set critic (`--set-critic`)", MIXED, "family, set critic", "set")]  # fmt: skip
     texts, rows = [], []
-    for title, evader, label in blocks:
-        records = seed_records(raw, "ngasac", evader, suffix="_table4")
+    for title, evader, label, critic in blocks:
+        records = seed_records(raw, "ngasac", evader, suffix="_table4", critic=critic)
         if records:
             text, block_rows = _table4_block(title, label, records, heuristic)
             texts.append(text)
