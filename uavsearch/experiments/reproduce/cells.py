@@ -32,8 +32,9 @@ class Budget:
     family_steps: int = 2_000_000
     """training steps of a family cell with the paper's critic (many worlds need more samples than S0's one)"""
     set_family_steps: int = 300_000
-    """training steps of a family cell with the set critic (its screen's training-split evaluations stood at
-    72-84% from 2e4 to 1.1e5 steps; three seeds of 3e5 fit a day's two cores, three of 2e6 take four days)"""
+    """training steps of a family cell with the set critic: in its screen (`results/family_critic_screen/`) its
+    training-split evaluations stood at 68-82% from 2e4 to 5e4 steps, and a seed of 3e5 trains in about an
+    hour on a core, where each paper's-critic cell's 2e6 took 19 h (`results/paper/raw/ngasac_family_s0.json`)"""
     episodes: int = 1000
     """reporting episodes of each cell and of the heuristic (Tables 3 and 5)"""
     table4_episodes: int = 100
