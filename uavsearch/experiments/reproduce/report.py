@@ -48,12 +48,17 @@ tables above and in `results/` beside this directory):
   obstacles (S2, S3) and, in S4, a fourth searcher that reuses the first searcher's actor
   (searcher i uses actor i mod 3), a team the critic never trained with. The paper does not say
   how its 3-searcher policy flew four searchers.
-- The family-trained NGASAC, from scratch on the family's many worlds (two to six searchers, both
-  evaders), falls below the S0-trained one, on S0 too: it searches long before a first find and
-  loses the evader more often than the heuristic. The same entity actor on the same family, started
-  from the heuristic and anchored to it, flies S0-S4 close to the heuristic and beats it on the
-  held-out worlds (`results/generalist/`), so the shortfall is in learning the task from scratch
-  within the budget, not in what the actor can represent."""
+- The family-trained NGASAC with the paper's critic, from scratch on the family's many worlds (two to
+  six searchers, both evaders), falls below the S0-trained one, on S0 too: it searches long before a
+  first find and loses the evader more often than the heuristic. That critic reads the team's
+  observations and actions concatenated slot by slot, so on the family each slot and each team size
+  is learnt apart. With the set critic (the third block: the same MHGAT critic reading each searcher
+  apart, then averaging over those present) the same training, in under a sixth of the steps, beats
+  the S0-trained policy on S1-S4, yet stays below the paper and the heuristic on every scenario, S5's
+  static targets most, and still loses the evader more often than the heuristic. The same entity
+  actor on the same family, started from the heuristic and anchored to it, flies S0-S4 close to the
+  heuristic and beats it on the held-out worlds (`results/generalist/`), so the shortfall is in
+  learning the task from scratch within the budget, not in what the actor can represent."""
 
 
 def _cells(out: pathlib.Path) -> list[str]:
