@@ -30,11 +30,11 @@ class Budget:
 
     steps: int = 500_000
     family_steps: int = 2_000_000
-    """training steps of a family cell with the paper's critic (many worlds need more samples than S0's one)"""
+    """training steps of a family cell with the paper's critic (many worlds need more samples than S0's)"""
     set_family_steps: int = 300_000
-    """training steps of a family cell with the set critic: in its screen (`results/family_critic_screen/`) its
-    training-split evaluations stood at 68-82% from 2e4 to 5e4 steps, and a seed of 3e5 trains in about an
-    hour on a core, where each paper's-critic cell's 2e6 took 19 h (`results/paper/raw/ngasac_family_s0.json`)"""
+    """training steps of a family cell with the set critic: in its screen (`results/family_critic_screen/`)
+    its training-split evaluations stood at 68-82% from 2e4 to 5e4 steps, and a seed of 3e5 trains in about
+    85 minutes on a core, where each paper's-critic cell's 2e6 took 19 h (`raw/ngasac_family_s0.json`)"""
     episodes: int = 1000
     """reporting episodes of each cell and of the heuristic (Tables 3 and 5)"""
     table4_episodes: int = 100

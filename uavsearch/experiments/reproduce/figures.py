@@ -163,7 +163,8 @@ def ablation_bars(algos: dict[str, list[dict]], out: pathlib.Path) -> list[str]:
     return _save(fig, out, "fig14")
 
 
-def _trajectory_policy(raw: pathlib.Path, evader: str, algos=TABLE3_ALGOS, critic: str = "joint") -> tuple[str, str, float] | None:
+def _trajectory_policy(raw: pathlib.Path, evader: str, algos=TABLE3_ALGOS,
+                       critic: str = "joint") -> tuple[str, str, float] | None:  # fmt: skip
     """(algo, chosen checkpoint, its mean task time in s) of seed 0 of NGASAC, else of the first of `algos`
     with a seed-0 record (`evader` MIXED: the family-trained cells' with `critic`). The checkpoint is its copy
     kept beside the raw records where there is one (`cells.keep_checkpoint`), so a clean clone draws the same

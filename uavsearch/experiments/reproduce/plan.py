@@ -2,8 +2,8 @@
 
 A cell is one training run (algorithm × evader × seed on S0, under the default reward reading or,
 for one NGASAC column per evader, the paper's; for Table 4 also NGASAC × seed on the family's training
-split, whose worlds bring either evader, once with the paper's critic and once with the set critic). Its run directory is `<runs>/<cell name>`; the
-runner reuses a finished run and resumes an unfinished one (`runner.train_unless_finished`), so
+split, whose worlds bring either evader, once with the paper's critic and once with the set critic).
+Its run directory is `<runs>/<cell name>`; the runner reuses a finished run and resumes an unfinished one (`runner.train_unless_finished`), so
 rerunning a plan after an interruption repeats no finished work. Evaluations of a cell go to
 `<out>/raw/<cell name>.json`.
 """
@@ -41,7 +41,7 @@ class Cell:
     world: str = "S0"
     """where it trains: S0, or the family's training split (FAMILY, its evader then MIXED)"""
     critic: str = "joint"
-    """the critic's input: the paper's joint one, or the team as a set (`--set-critic`, a family cell's only)"""
+    """the critic's input: the paper's joint one, or the team as a set (`--set-critic`: family cells)"""
 
     def __post_init__(self):
         if self.critic not in CRITICS:
@@ -55,7 +55,8 @@ class Cell:
     @property
     def name(self) -> str:
         """Its run directory's and raw file's name."""
-        where = ("family" if self.family else self.evader) + ("" if self.critic == "joint" else f"_{self.critic}")
+        where = "family" if self.family else self.evader
+        where += "" if self.critic == "joint" else f"_{self.critic}"
         return f"{self.algo}_{where}_s{self.seed}" + ("" if self.reading == "default" else f"_{self.reading}")
 
     def identity(self) -> dict:
