@@ -44,10 +44,11 @@ def seed_records(raw: pathlib.Path, algo: str, evader: str, reading: str = "defa
     for path in raw.glob("*.json"):
         record = json.loads(path.read_text())
         identity = record["identity"]
-        cell = identity.get("cell") or identity.get("of", {}).get("cell")
-        if cell and path.stem == Cell(**cell).name + suffix and (
-                cell["algo"], cell["evader"], cell["reading"], cell.get("critic", "joint")) == (algo, evader, reading, critic):  # fmt: skip
-            found.append((cell["seed"], record))
+        fields = identity.get("cell") or identity.get("of", {}).get("cell")
+        cell = Cell(**fields) if fields else None  # a record made before a field existed: its default
+        if cell and path.stem == cell.name + suffix and (cell.algo, cell.evader, cell.reading, cell.critic) == (
+                algo, evader, reading, critic):  # fmt: skip
+            found.append((cell.seed, record))
     return [r for _, r in sorted(found, key=lambda x: x[0])]
 
 
