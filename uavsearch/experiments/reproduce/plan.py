@@ -4,8 +4,8 @@ A cell is one training run (algorithm × evader × seed on S0, under the default
 for one NGASAC column per evader, the paper's; for Table 4 also NGASAC × seed on the family's training
 split, whose worlds bring either evader, once with the paper's critic and once with the set critic).
 Its run directory is `<runs>/<cell name>`; the runner reuses a finished run and resumes an unfinished
-one (`runner.train_unless_finished`), so rerunning a plan after an interruption repeats no finished work. Evaluations of a cell go to
-`<out>/raw/<cell name>.json`.
+one (`runner.train_unless_finished`), so rerunning a plan after an interruption repeats no finished
+work. Evaluations of a cell go to `<out>/raw/<cell name>.json`.
 """
 
 from __future__ import annotations
